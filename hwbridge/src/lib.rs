@@ -1,0 +1,1 @@
+//! hwbridge (placeholder: see issue 9).

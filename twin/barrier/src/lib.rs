@@ -1,0 +1,1 @@
+//! Safety barrier certificates (placeholder: see issue 3).
