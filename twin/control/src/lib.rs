@@ -6,5 +6,7 @@
 //! # Layout
 //! - [`mapping`]: single-integrator <-> unicycle mappings through the
 //!   projection point ahead of the axle.
+//! - [`unicycle`]: unicycle controllers (CLF position controller).
 
 pub mod mapping;
+pub mod unicycle;

@@ -1,1 +1,38 @@
-//! twin core
+//! The twin's simulation core: a physics-based digital twin of the
+//! Robotarium swarm-robotics testbed.
+//!
+//! A [`Scene`](scene::Scene) read from TOML describes the arena, the robots,
+//! the controller, the safety settings and the noise; a
+//! [`Twin`](pipeline::Twin) runs it step by step through the pipeline
+//!
+//! ```text
+//! sense -> control -> safety -> actuate -> physics -> score
+//! ```
+//!
+//! in a rapier2d contact world, scoring damage and safety as the Robotarium
+//! paper defines them. This crate has no graphics, recording or camera
+//! dependencies; those live in their own crates.
+//!
+//! # Layout
+//! - [`scene`]: the scene file format, its checks and precise errors.
+//! - [`model`]: robot profiles, wheel limits, the simulation-to-hardware gap.
+//! - [`world`]: the rapier2d contact world and its motors.
+//! - [`control`]: the controller API, the registry, built-in controllers.
+//! - [`pipeline`]: the step pipeline ([`Twin`](pipeline::Twin)), step
+//!   records, run summaries, the safety stage.
+//! - [`score`]: damage and safety scores.
+//! - [`checks`]: the testbed simulator's end-of-run checks.
+//! - [`proximity`]: closest pairs without all-pairs loops.
+//! - [`noise`]: seeded random streams.
+//! - [`digest`]: bit-exact digests of runs, for determinism tests.
+
+pub mod checks;
+pub mod control;
+pub mod digest;
+pub mod model;
+pub mod noise;
+pub mod pipeline;
+pub mod proximity;
+pub mod scene;
+pub mod score;
+pub mod world;

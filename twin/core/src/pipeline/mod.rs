@@ -1,0 +1,12 @@
+//! The step pipeline: sense -> control -> safety -> actuate -> physics ->
+//! score, each stage timed.
+
+mod record;
+mod safety;
+mod summary;
+mod twin;
+
+pub use record::{Stage, StageTimes, StepRecord};
+pub use safety::{SafetyStage, SafetyStatus};
+pub use summary::{RobotSummary, RunSummary, SafetySummary};
+pub use twin::{Twin, TwinError};

@@ -1,0 +1,145 @@
+//! What one step did, for scoring, recording and tests.
+
+use serde::Serialize;
+
+use crate::checks::StepViolations;
+use crate::control::CommandKind;
+use crate::world::Contact;
+
+/// The stages of a step, in order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Stage {
+    /// Observe the robots (camera, with noise).
+    Sense,
+    /// Run the user's controller.
+    Control,
+    /// Filter commands through the barrier certificates.
+    Safety,
+    /// Wheel limits, the gap and the motors.
+    Actuate,
+    /// Advance the contact world.
+    Physics,
+    /// Contacts, damage, checks.
+    Score,
+}
+
+impl Stage {
+    /// Every stage, in pipeline order.
+    pub const ALL: [Stage; 6] = [
+        Stage::Sense,
+        Stage::Control,
+        Stage::Safety,
+        Stage::Actuate,
+        Stage::Physics,
+        Stage::Score,
+    ];
+
+    /// The stage's name, as in docs and recordings.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::Sense => "sense",
+            Stage::Control => "control",
+            Stage::Safety => "safety",
+            Stage::Actuate => "actuate",
+            Stage::Physics => "physics",
+            Stage::Score => "score",
+        }
+    }
+}
+
+/// Wall-clock seconds spent in each stage.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct StageTimes {
+    pub sense: f64,
+    pub control: f64,
+    pub safety: f64,
+    pub actuate: f64,
+    pub physics: f64,
+    pub score: f64,
+}
+
+impl StageTimes {
+    /// Seconds of `stage`.
+    pub fn get_mut(&mut self, stage: Stage) -> &mut f64 {
+        match stage {
+            Stage::Sense => &mut self.sense,
+            Stage::Control => &mut self.control,
+            Stage::Safety => &mut self.safety,
+            Stage::Actuate => &mut self.actuate,
+            Stage::Physics => &mut self.physics,
+            Stage::Score => &mut self.score,
+        }
+    }
+
+    /// Sum of all stages (s).
+    #[must_use]
+    pub fn total(&self) -> f64 {
+        self.sense + self.control + self.safety + self.actuate + self.physics + self.score
+    }
+
+    /// Adds another set of times.
+    pub fn add(&mut self, o: &StageTimes) {
+        self.sense += o.sense;
+        self.control += o.control;
+        self.safety += o.safety;
+        self.actuate += o.actuate;
+        self.physics += o.physics;
+        self.score += o.score;
+    }
+}
+
+/// One step: the state at its start (time `time_s`), what every stage did,
+/// and the state at its end. Per-robot vectors are in scene order.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct StepRecord {
+    /// Step index `k`, from 0.
+    pub step: u64,
+    /// `t_k = k dt` (s).
+    pub time_s: f64,
+    /// True poses `[x_m, y_m, theta_rad]` at `t_k`.
+    pub true_poses: Vec<[f64; 3]>,
+    /// True velocities `[vx_mps, vy_mps, omega_radps]` at `t_k`.
+    pub velocities: Vec<[f64; 3]>,
+    /// What the camera reported at `t_k` (what control and safety saw).
+    pub observed_poses: Vec<[f64; 3]>,
+    /// How the controller's raw commands are to be read.
+    #[serde(skip)]
+    pub nominal_kind: Option<CommandKind>,
+    /// The controller's commands as it returned them.
+    pub raw_commands: Vec<[f64; 2]>,
+    /// Nominal unicycle commands `[v_mps, omega_radps]` (`u_hat`).
+    pub nominal: Vec<[f64; 2]>,
+    /// Commands after the safety filter (`u*`).
+    pub safe: Vec<[f64; 2]>,
+    /// Whether the safety filter changed the robot's command.
+    pub modified: Vec<bool>,
+    /// `|u* - u_hat|` of the robot's projection-point velocity (m/s).
+    pub deviation_mps: Vec<f64>,
+    /// Whether the robot was braked to zero (non-finite command or a failed
+    /// filter).
+    pub braked: Vec<bool>,
+    /// Commands after per-wheel clipping: what the motors executed.
+    pub applied: Vec<[f64; 2]>,
+    /// Whether the safe command exceeded the wheel limits.
+    pub actuator_exceeded: Vec<bool>,
+    /// Contacts during the step.
+    pub contacts: Vec<Contact>,
+    /// Whether each robot touched anything during the step.
+    pub in_contact: Vec<bool>,
+    /// Damage of each robot during the step (J).
+    pub damage_increment_j: Vec<f64>,
+    /// Damage of each robot up to the end of the step (J).
+    pub damage_j: Vec<f64>,
+    /// True poses at `t_{k+1}`.
+    pub poses_after: Vec<[f64; 3]>,
+    /// End-of-run check violations at `t_{k+1}`.
+    pub violations: StepViolations,
+    /// Smallest centre distance between two robots at `t_{k+1}` (m).
+    pub min_pair_distance_m: Option<f64>,
+    /// The safety filter's status this step.
+    pub safety_status: String,
+    /// Wall-clock time of each stage in this step (s).
+    pub stage_time_s: StageTimes,
+}

@@ -1,0 +1,69 @@
+//! The summary of a run: what `twin run` prints.
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+
+use super::record::StageTimes;
+use crate::checks::{CheckCounts, CheckVerdict};
+use crate::scene::{BarrierMode, BarrierProfile, RobotKind};
+
+/// One robot's share of a run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RobotSummary {
+    pub id: u32,
+    pub kind: RobotKind,
+    /// `D_i` (J).
+    pub damage_j: f64,
+    /// `s_i = 1 - D_i / d_i,max`.
+    pub safety_score: f64,
+    /// Steps in which the safety filter changed its command.
+    pub modified_steps: u64,
+    /// Steps in which it was braked (non-finite command, failed filter).
+    pub braked_steps: u64,
+    /// Mean over all steps of `|u* - u_hat|` (m/s, projection point).
+    pub mean_deviation_mps: f64,
+    /// Largest `|u* - u_hat|` (m/s).
+    pub max_deviation_mps: f64,
+    /// Pose at the end `[x_m, y_m, theta_rad]`.
+    pub final_pose: [f64; 3],
+}
+
+/// How the safety filter ran.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SafetySummary {
+    pub enabled: bool,
+    pub profile: BarrierProfile,
+    pub mode: BarrierMode,
+    /// Steps per filter status (`solved`, `pass_through`, `infeasible`, ...).
+    pub status_steps: BTreeMap<String, u64>,
+}
+
+/// Everything `twin run` reports.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunSummary {
+    pub scene: String,
+    pub scene_file: String,
+    /// SHA-256 of the scene file.
+    pub scene_hash: String,
+    pub seed: u64,
+    pub steps: u64,
+    pub sim_time_s: f64,
+    pub wall_time_s: f64,
+    /// Simulated seconds per wall-clock second.
+    pub real_time_factor: f64,
+    /// `D` (J).
+    pub damage_j: f64,
+    /// `S = 1 - D / D_max`.
+    pub safety_score: f64,
+    /// `S > 0` and every `s_i > 0`.
+    pub may_run_without_barriers: bool,
+    pub robots: Vec<RobotSummary>,
+    /// Smallest centre distance between two robots over the run (m).
+    pub min_pair_distance_m: Option<f64>,
+    pub checks: CheckCounts,
+    pub verdict: CheckVerdict,
+    pub safety: SafetySummary,
+    /// Wall-clock seconds per stage over the run.
+    pub stage_time_s: StageTimes,
+}

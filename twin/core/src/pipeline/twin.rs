@@ -1,0 +1,372 @@
+//! The twin: one run of a scene, step by step.
+
+use std::time::Instant;
+
+use rand_chacha::ChaCha8Rng;
+
+use super::record::{Stage, StageTimes, StepRecord};
+use super::safety::SafetyStage;
+use super::summary::{RobotSummary, RunSummary, SafetySummary};
+use crate::checks::{CheckSettings, Checker};
+use crate::control::{CommandKind, Controller, ControllerRegistry, Observation};
+use crate::model::RobotModel;
+use crate::noise::{Stream, gaussian, stream};
+use crate::proximity::Sweep;
+use crate::scene::{Scene, SceneError};
+use crate::score::DamageMeter;
+use crate::world::ContactWorld;
+use twin_control::mapping::si_to_uni;
+
+/// Why a run could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum TwinError {
+    /// The scene (or its controller's parameters) is invalid.
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+}
+
+/// One run of a scene: the contact world, the controller, the filter and
+/// the scores, advanced one step at a time.
+pub struct Twin {
+    scene: Scene,
+    /// The robot model of this run (the scene's, with this run's gap).
+    model: RobotModel,
+    seed: u64,
+    world: ContactWorld,
+    controller: Box<dyn Controller>,
+    safety: SafetyStage,
+    damage: DamageMeter,
+    checker: Checker,
+    sweep: Sweep,
+    observation_rng: ChaCha8Rng,
+    dynamics_rng: ChaCha8Rng,
+    ids: Vec<u32>,
+    record: StepRecord,
+    step: u64,
+    totals: Totals,
+    started: Option<Instant>,
+    wall_time_s: f64,
+}
+
+/// Per-robot tallies over the run.
+#[derive(Debug, Clone, Default)]
+struct Totals {
+    stage_time_s: StageTimes,
+    modified_steps: Vec<u64>,
+    braked_steps: Vec<u64>,
+    deviation_sum_mps: Vec<f64>,
+    deviation_max_mps: Vec<f64>,
+    min_pair_distance_m: Option<f64>,
+    status_counts: std::collections::BTreeMap<String, u64>,
+}
+
+impl Twin {
+    /// A run of `scene` with the controller its `[controller.<name>]` names,
+    /// looked up in `registry`, and the random draws of `seed`.
+    pub fn new(scene: &Scene, registry: &ControllerRegistry, seed: u64) -> Result<Self, TwinError> {
+        let controller = registry.build(scene)?;
+        Self::with_controller(scene, controller, seed)
+    }
+
+    /// A run of `scene` driven by `controller`.
+    pub fn with_controller(
+        scene: &Scene,
+        controller: Box<dyn Controller>,
+        seed: u64,
+    ) -> Result<Self, TwinError> {
+        let n = scene.robots.len();
+        let noise = &scene.noise;
+        let mut model = scene.model.clone();
+        let mut gap_rng = stream(seed, Stream::Gap);
+        for (g, std) in model.gap.iter_mut().zip(noise.gap_std) {
+            *g = (*g + gaussian(&mut gap_rng, std)).max(1e-3);
+        }
+        let mut initial_rng = stream(seed, Stream::Initial);
+        let poses: Vec<[f64; 3]> = scene
+            .robots
+            .iter()
+            .map(|r| {
+                let p = r.pose;
+                [
+                    p[0] + gaussian(&mut initial_rng, noise.initial_position_std_m),
+                    p[1] + gaussian(&mut initial_rng, noise.initial_position_std_m),
+                    p[2] + gaussian(&mut initial_rng, noise.initial_heading_std_rad),
+                ]
+            })
+            .collect();
+        let world = ContactWorld::new(scene, &model, &poses);
+        let mut record = StepRecord::default();
+        record.true_poses = poses.clone();
+        record.velocities = vec![[0.0; 3]; n];
+        record.damage_j = vec![0.0; n];
+        Ok(Self {
+            model,
+            seed,
+            world,
+            controller,
+            safety: SafetyStage::new(scene),
+            damage: DamageMeter::new(scene.model.mass_kg, &vec![0.0; n]),
+            checker: Checker::new(CheckSettings::for_scene(scene)),
+            sweep: Sweep::default(),
+            observation_rng: stream(seed, Stream::Observation),
+            dynamics_rng: stream(seed, Stream::Dynamics),
+            ids: scene.robots.iter().map(|r| r.id).collect(),
+            record,
+            step: 0,
+            totals: Totals {
+                modified_steps: vec![0; n],
+                braked_steps: vec![0; n],
+                deviation_sum_mps: vec![0.0; n],
+                deviation_max_mps: vec![0.0; n],
+                ..Totals::default()
+            },
+            started: None,
+            wall_time_s: 0.0,
+            scene: scene.clone(),
+        })
+    }
+
+    /// The scene being run.
+    #[must_use]
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    /// The robot model of this run (with this run's gap coefficients).
+    #[must_use]
+    pub fn model(&self) -> &RobotModel {
+        &self.model
+    }
+
+    /// Steps taken so far.
+    #[must_use]
+    pub fn steps_done(&self) -> u64 {
+        self.step
+    }
+
+    /// Whether the scene's duration has been simulated.
+    #[must_use]
+    pub fn is_finished(&self) -> bool {
+        self.step >= self.scene.steps()
+    }
+
+    /// The current true poses `[x_m, y_m, theta_rad]`, scene order.
+    #[must_use]
+    pub fn poses(&self) -> Vec<[f64; 3]> {
+        (0..self.world.len()).map(|i| self.world.pose(i)).collect()
+    }
+
+    /// Advances one step through every stage and returns what it did.
+    pub fn step(&mut self) -> &StepRecord {
+        let started = *self.started.get_or_insert_with(Instant::now);
+        let n = self.world.len();
+        let dt = self.scene.dt_s;
+        let r = &mut self.record;
+        r.step = self.step;
+        r.time_s = self.step as f64 * dt;
+        let mut times = StageTimes::default();
+        let mut clock = Instant::now();
+        let mut lap = |stage: Stage, times: &mut StageTimes| {
+            let now = Instant::now();
+            *times.get_mut(stage) = (now - clock).as_secs_f64();
+            clock = now;
+        };
+
+        // sense: the true state, and what the camera reports of it.
+        r.true_poses.clear();
+        r.velocities.clear();
+        r.observed_poses.clear();
+        let obs_std = self.scene.noise.observation_std;
+        for i in 0..n {
+            let p = self.world.pose(i);
+            r.true_poses.push(p);
+            r.velocities.push(self.world.velocity(i));
+            let rng = &mut self.observation_rng;
+            r.observed_poses.push([
+                p[0] + gaussian(rng, obs_std[0]),
+                p[1] + gaussian(rng, obs_std[1]),
+                p[2] + gaussian(rng, obs_std[2]),
+            ]);
+        }
+        lap(Stage::Sense, &mut times);
+
+        // control: the user's commands, as unicycle commands.
+        let obs = Observation {
+            step: self.step,
+            time_s: r.time_s,
+            dt_s: dt,
+            ids: &self.ids,
+            poses: &r.observed_poses,
+            arena: &self.scene.arena,
+        };
+        let commands = self.controller.command(&obs);
+        r.nominal_kind = Some(commands.kind);
+        r.raw_commands = commands.values;
+        r.raw_commands.resize(n, [f64::NAN, f64::NAN]);
+        r.nominal.clear();
+        let d = self.scene.safety.projection_distance_m;
+        for (u, pose) in r.raw_commands.iter().zip(&r.observed_poses) {
+            r.nominal.push(match commands.kind {
+                CommandKind::Unicycle => *u,
+                CommandKind::SingleIntegrator => si_to_uni(*u, *pose, d),
+            });
+        }
+        lap(Stage::Control, &mut times);
+
+        // safety: the barrier certificates.
+        r.modified.resize(n, false);
+        r.deviation_mps.resize(n, 0.0);
+        r.braked.resize(n, false);
+        let status = self.safety.filter(
+            &r.observed_poses,
+            &r.nominal,
+            &mut r.safe,
+            &mut r.modified,
+            &mut r.deviation_mps,
+            &mut r.braked,
+        );
+        r.safety_status = status.as_str().to_string();
+        lap(Stage::Safety, &mut times);
+
+        // actuate: wheel limits, the gap and the motors.
+        r.applied.clear();
+        r.actuator_exceeded.clear();
+        let mut targets = Vec::with_capacity(n);
+        let vel_std = self.scene.noise.velocity_std_frac;
+        for (i, u) in r.safe.iter().enumerate() {
+            r.actuator_exceeded
+                .push(self.model.exceeds_wheel_limits(*u));
+            let a = self.model.clip_to_wheel_limits(*u);
+            r.applied.push(a);
+            let rng = &mut self.dynamics_rng;
+            let achieved = [
+                a[0] * (1.0 + gaussian(rng, vel_std[0])),
+                a[1] * (1.0 + gaussian(rng, vel_std[1])),
+            ];
+            targets.push(
+                self.model
+                    .rates(r.true_poses[i][2], achieved, self.model.gap),
+            );
+        }
+        self.world.drive(&targets);
+        lap(Stage::Actuate, &mut times);
+
+        // physics.
+        self.world.step();
+        lap(Stage::Physics, &mut times);
+
+        // score: contacts, damage, checks.
+        r.contacts.clear();
+        r.contacts.extend_from_slice(self.world.contacts());
+        r.in_contact.clear();
+        r.in_contact
+            .extend((0..n).map(|i| self.world.in_contact(i)));
+        let speeds: Vec<f64> = (0..n)
+            .map(|i| {
+                let v = self.world.velocity(i);
+                v[0].hypot(v[1])
+            })
+            .collect();
+        self.damage.update(&speeds, &r.in_contact);
+        r.damage_increment_j.clear();
+        r.damage_increment_j
+            .extend_from_slice(self.damage.increments_j());
+        r.damage_j.clear();
+        r.damage_j.extend_from_slice(self.damage.damage_j());
+        r.poses_after.clear();
+        r.poses_after.extend((0..n).map(|i| self.world.pose(i)));
+        r.violations = self
+            .checker
+            .check_step(&r.poses_after, &r.actuator_exceeded);
+        let centres: Vec<[f64; 2]> = r.poses_after.iter().map(|p| [p[0], p[1]]).collect();
+        r.min_pair_distance_m = self.sweep.closest_pair(&centres).map(|c| c.0);
+        lap(Stage::Score, &mut times);
+
+        r.stage_time_s = times;
+        let t = &mut self.totals;
+        t.stage_time_s.add(&times);
+        for i in 0..n {
+            t.modified_steps[i] += u64::from(r.modified[i]);
+            t.braked_steps[i] += u64::from(r.braked[i]);
+            t.deviation_sum_mps[i] += r.deviation_mps[i];
+            t.deviation_max_mps[i] = t.deviation_max_mps[i].max(r.deviation_mps[i]);
+        }
+        if let Some(m) = r.min_pair_distance_m {
+            t.min_pair_distance_m = Some(t.min_pair_distance_m.map_or(m, |b: f64| b.min(m)));
+        }
+        *t.status_counts.entry(r.safety_status.clone()).or_default() += 1;
+        self.step += 1;
+        self.wall_time_s = started.elapsed().as_secs_f64();
+        &self.record
+    }
+
+    /// Runs to the end of the scene's duration, handing every step to
+    /// `on_step`, and returns the summary.
+    pub fn run(&mut self, mut on_step: impl FnMut(&StepRecord)) -> RunSummary {
+        while !self.is_finished() {
+            let record = self.step();
+            on_step(record);
+        }
+        self.summary()
+    }
+
+    /// The summary of the run so far.
+    #[must_use]
+    pub fn summary(&self) -> RunSummary {
+        let scene = &self.scene;
+        let scores = self.damage.scores(&scene.damage);
+        let steps = self.step;
+        let t = &self.totals;
+        let poses = self.poses();
+        let robots = scene
+            .robots
+            .iter()
+            .enumerate()
+            .map(|(i, spec)| RobotSummary {
+                id: spec.id,
+                kind: spec.kind,
+                damage_j: self.damage.damage_j()[i],
+                safety_score: scores.robot_scores[i],
+                modified_steps: t.modified_steps[i],
+                braked_steps: t.braked_steps[i],
+                mean_deviation_mps: if steps > 0 {
+                    t.deviation_sum_mps[i] / steps as f64
+                } else {
+                    0.0
+                },
+                max_deviation_mps: t.deviation_max_mps[i],
+                final_pose: poses[i],
+            })
+            .collect();
+        let checks = self.checker.counts();
+        let sim_time_s = steps as f64 * scene.dt_s;
+        RunSummary {
+            scene: scene.name.clone(),
+            scene_file: scene.file.display().to_string(),
+            scene_hash: scene.content_hash(),
+            seed: self.seed,
+            steps,
+            sim_time_s,
+            wall_time_s: self.wall_time_s,
+            real_time_factor: if self.wall_time_s > 0.0 {
+                sim_time_s / self.wall_time_s
+            } else {
+                f64::INFINITY
+            },
+            damage_j: scores.damage_j,
+            safety_score: scores.safety_score,
+            may_run_without_barriers: scores.may_run_without_barriers,
+            robots,
+            min_pair_distance_m: t.min_pair_distance_m,
+            verdict: checks.verdict(),
+            checks,
+            safety: SafetySummary {
+                enabled: scene.safety.enabled,
+                profile: scene.safety.profile,
+                mode: scene.safety.mode,
+                status_steps: t.status_counts.clone(),
+            },
+            stage_time_s: t.stage_time_s,
+        }
+    }
+}

@@ -1,0 +1,209 @@
+//! The resolved scene: every default applied, every cross-field check done.
+
+use std::ops::Range;
+use std::path::PathBuf;
+
+use serde::Serialize;
+use sha2::{Digest, Sha256};
+
+use super::raw::{BarrierMode, BarrierProfile, RobotKind};
+use crate::model::RobotModel;
+
+/// Everything a run needs to know, validated.
+#[derive(Debug, Clone, Serialize)]
+pub struct Scene {
+    /// Where the scene came from (`<string>` for in-memory scenes).
+    pub file: PathBuf,
+    /// The scene file's text, byte for byte (recorded with every run).
+    #[serde(skip)]
+    pub source: String,
+    pub name: String,
+    pub description: String,
+    pub duration_s: f64,
+    pub dt_s: f64,
+    pub seed: u64,
+    pub arena: Arena,
+    pub obstacles: Vec<Obstacle>,
+    /// Positions of the wireless chargers in the floor (m).
+    pub chargers: Vec<[f64; 2]>,
+    pub model: RobotModel,
+    pub robots: Vec<RobotSpec>,
+    pub controller: ControllerSpec,
+    pub safety: SafetySettings,
+    pub noise: NoiseModel,
+    pub damage: DamageThresholds,
+}
+
+/// The arena: a rectangle `[x_min, x_max, y_min, y_max]` (m), optionally
+/// walled.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Arena {
+    pub boundary: [f64; 4],
+    /// Whether static walls stand on the boundary (robots bounce off them).
+    pub walls: bool,
+}
+
+impl Arena {
+    /// Whether a point lies inside the boundary (inclusive).
+    #[must_use]
+    pub fn contains(&self, p: [f64; 2]) -> bool {
+        let b = self.boundary;
+        p[0] >= b[0] && p[0] <= b[1] && p[1] >= b[2] && p[1] <= b[3]
+    }
+}
+
+/// A static obstacle (m).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Obstacle {
+    /// A thin wall from `a` to `b`.
+    Segment { a: [f64; 2], b: [f64; 2] },
+    /// A closed polygon outline (its edges are walls).
+    Polygon { points: Vec<[f64; 2]> },
+    /// A post of radius `radius_m`.
+    Point { p: [f64; 2], radius_m: f64 },
+}
+
+impl Obstacle {
+    /// The obstacle's edges as segments (a post has none).
+    #[must_use]
+    pub fn edges(&self) -> Vec<[[f64; 2]; 2]> {
+        match self {
+            Obstacle::Segment { a, b } => vec![[*a, *b]],
+            Obstacle::Polygon { points } => (0..points.len())
+                .map(|i| [points[i], points[(i + 1) % points.len()]])
+                .collect(),
+            Obstacle::Point { .. } => Vec::new(),
+        }
+    }
+
+    /// Distance (m) from `p` to the obstacle's surface.
+    #[must_use]
+    pub fn distance_m(&self, p: [f64; 2]) -> f64 {
+        match self {
+            Obstacle::Point { p: c, radius_m } => (dist(p, *c) - radius_m).max(0.0),
+            _ => self
+                .edges()
+                .iter()
+                .map(|e| segment_distance(p, e[0], e[1]))
+                .fold(f64::INFINITY, f64::min),
+        }
+    }
+}
+
+pub(crate) fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
+}
+
+/// Distance from `p` to the segment `a`-`b`.
+pub(crate) fn segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+    let ab = [b[0] - a[0], b[1] - a[1]];
+    let len2 = ab[0] * ab[0] + ab[1] * ab[1];
+    let t = if len2 > 0.0 {
+        (((p[0] - a[0]) * ab[0] + (p[1] - a[1]) * ab[1]) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    dist(p, [a[0] + t * ab[0], a[1] + t * ab[1]])
+}
+
+/// One robot of the scene.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RobotSpec {
+    pub id: u32,
+    pub kind: RobotKind,
+    /// Initial pose `[x_m, y_m, theta_rad]`.
+    pub pose: [f64; 3],
+    /// ArUco marker id on its top plate.
+    pub marker: u32,
+}
+
+/// Which controller runs, and where its parameters are in the file.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ControllerSpec {
+    pub name: String,
+    /// Byte range of the `[controller.<name>]` table in the source.
+    #[serde(skip)]
+    pub span: Range<usize>,
+}
+
+/// The `safety` section; unset numbers take the barrier profile's defaults.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SafetySettings {
+    /// Barrier certificates on (the default) or bypassed.
+    pub enabled: bool,
+    pub profile: BarrierProfile,
+    pub mode: BarrierMode,
+    pub safety_distance_m: Option<f64>,
+    pub gain: Option<f64>,
+    pub speed_limit_mps: Option<f64>,
+    /// Distance of the projection point ahead of the axle (m); also used to
+    /// map single-integrator commands to unicycle ones.
+    pub projection_distance_m: f64,
+    pub neighbour_radius_m: Option<f64>,
+    /// The boundary the barriers keep robots in `[x_min, x_max, y_min, y_max]`.
+    pub boundary: [f64; 4],
+}
+
+/// Gaussian noise on the run (all standard deviations; zero means none).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct NoiseModel {
+    /// Camera observation noise on `[x_m, y_m, theta_rad]`.
+    pub observation_std: [f64; 3],
+    /// Relative noise on the achieved `[v, omega]`, drawn every step: the
+    /// robot achieves `v (1 + e)` with `e ~ N(0, std^2)` (wheel slip and
+    /// stepper errors grow with speed; a stopped robot stays put).
+    pub velocity_std_frac: [f64; 2],
+    /// Per-run noise on the gap coefficients `alpha_1..3`.
+    pub gap_std: [f64; 3],
+    /// Noise on the initial positions (m).
+    pub initial_position_std_m: f64,
+    /// Noise on the initial headings (rad).
+    pub initial_heading_std_rad: f64,
+}
+
+impl NoiseModel {
+    /// The defaults stated in the README: a webcam tracker's millimetre
+    /// errors, a few percent of speed noise, a few percent of gap variation.
+    pub const DEFAULT: NoiseModel = NoiseModel {
+        observation_std: [0.002, 0.002, 0.01],
+        velocity_std_frac: [0.03, 0.03],
+        gap_std: [0.02, 0.02, 0.02],
+        initial_position_std_m: 0.005,
+        initial_heading_std_rad: 0.02,
+    };
+
+    /// No noise at all.
+    pub const NONE: NoiseModel = NoiseModel {
+        observation_std: [0.0; 3],
+        velocity_std_frac: [0.0; 2],
+        gap_std: [0.0; 3],
+        initial_position_std_m: 0.0,
+        initial_heading_std_rad: 0.0,
+    };
+}
+
+/// Damage thresholds of the safety scores.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DamageThresholds {
+    /// `D_max` (J): the experiment's score is `S = 1 - D / D_max`.
+    pub d_max_j: f64,
+    /// `d_i,max` (J) per robot, in scene order: `s_i = 1 - D_i / d_i,max`.
+    pub robot_d_max_j: Vec<f64>,
+}
+
+impl Scene {
+    /// Number of steps the run takes: `duration_s / dt_s`, rounded.
+    #[must_use]
+    pub fn steps(&self) -> u64 {
+        (self.duration_s / self.dt_s).round().max(1.0) as u64
+    }
+
+    /// SHA-256 of the scene file's bytes, in hex: binds results (such as a
+    /// verification) to the exact scene content.
+    #[must_use]
+    pub fn content_hash(&self) -> String {
+        let digest = Sha256::digest(self.source.as_bytes());
+        digest.iter().map(|b| format!("{b:02x}")).collect()
+    }
+}
