@@ -1,0 +1,80 @@
+//! # twin-render: offscreen pictures and videos of twin runs
+//!
+//! A wgpu renderer with no window and no surface. It draws the Robotarium arena from
+//! straight above ([`View::Top`]) or through the overhead camera's calibrated, distorted
+//! lens ([`View::Camera`]): floor, boundary walls, obstacles, chargers, an optional image
+//! projected on the floor, reference markers, and GRITSBots with heading, LEDs and a real
+//! DICT_4X4_50/100 ArUco marker on top, plus switchable overlays (trails, safety radius,
+//! barrier-active halo, contact flashes, ids, time). Frames come back as RGBA8 and go to an
+//! H.264 MP4 (an `ffmpeg` subprocess), a folder of PNGs, or memory. It runs on any Vulkan
+//! or GL adapter, a real GPU or Mesa's lavapipe, with no code change.
+//!
+//! ```no_run
+//! use twin_render::*;
+//! let scene = SceneStatic::robotarium();
+//! let options = RenderOptions::new(1280, 720, View::top());
+//! let mut renderer = Renderer::new(&scene, &options)?;          // RenderError::NoAdapter if no GPU/lavapipe
+//! let frames = demo::circling_robots(20, 90, 1.0 / 30.0);      // or the lead's log conversion
+//! renderer.render(&frames[0])?.save_png("frame.png".as_ref())?;
+//! let mut video = VideoEncoder::create("run.mp4".as_ref(), VideoSettings::h264(1280, 720, 30.0))?;
+//! renderer.render_sequence(&frames, &mut video, &mut |done| eprint!("\r{done}"))?;
+//! let summary = video.finish()?;                                // frames, duration_s
+//! # Ok::<(), RenderError>(())
+//! ```
+//!
+//! ## Layout
+//! - [`scene`]: the input types, [`SceneStatic`] (once per run) and [`FrameState`] (per frame).
+//! - [`options`]: [`RenderOptions`], [`View`], [`TopView`], [`Overlays`].
+//! - [`camera`]: [`CameraModel`], the pinhole + plumb-bob model and its conventions.
+//! - [`aruco`]: DICT_4X4_100 / DICT_4X4_50 bit patterns from `data/aruco_4x4_100.txt`.
+//! - `view`: view -> clip matrices, the camera's pinhole intermediate and undistortion table.
+//! - `draw`: scene and frame -> shape lists in painter's order; `shapes`: the instanced
+//!   shape vocabulary; `font`: the glyph atlas; `shaders/`: WGSL.
+//! - `gpu` ([`GpuContext`]), `pipelines`, `renderer` ([`Renderer`], [`FrameImage`]),
+//!   `sequence` (pipelined [`Renderer::render_sequence`]).
+//! - [`video`]: [`FrameSink`], [`VideoEncoder`], [`PngSequence`], [`CollectFrames`].
+//! - [`timing`]: which logged state each video frame shows; [`trails`]: trail history;
+//!   [`demo`]: synthetic runs.
+//!
+//! ## Conventions
+//! - World (arena) frame: metres, x right along the 3.2 m side, y along the 2 m side, z up
+//!   from the floor; robot frame x forward, y left; angles in radians, counter-clockwise.
+//! - Pixels: OpenCV's, `(u, v) = (0, 0)` is the centre of the top-left pixel, v down; frame
+//!   buffers are sRGB RGBA8, row 0 first, `width * 4` bytes a row.
+//! - The top view is a view from above, not a mirror image: world +x right, +y up.
+//! - The camera model, its pose and the distortion direction are stated in [`camera`];
+//!   the marker orientation on a robot (top edge = heading) in [`aruco`].
+//! - Antialiasing is analytic (signed distances in the fragment shader, markers 4x4
+//!   supersampled); the camera view renders an undistorted image at 2x and resamples it
+//!   through the lens model.
+
+pub mod aruco;
+pub mod camera;
+pub mod demo;
+mod draw;
+mod error;
+mod font;
+mod gpu;
+pub mod options;
+mod pipelines;
+mod renderer;
+pub mod scene;
+mod sequence;
+mod shapes;
+pub mod timing;
+pub mod trails;
+pub mod video;
+mod view;
+
+pub use camera::{CameraModel, CameraPose, Distortion, Intrinsics};
+pub use draw::{Skipped, palette};
+pub use error::{RenderError, Result};
+pub use gpu::GpuContext;
+pub use options::{Overlays, RenderOptions, TopView, View};
+pub use renderer::{FrameImage, Renderer};
+pub use scene::{
+    Charger, Color, FloorImage, FloorMarker, FrameState, Obstacle, Pose2, RectM, RobotKind,
+    RobotState, SceneStatic, Wall,
+};
+pub use sequence::SequenceStats;
+pub use video::{CollectFrames, FrameSink, PngSequence, VideoEncoder, VideoSettings, VideoSummary};
