@@ -1,1 +1,70 @@
-fn main() {}
+//! `twin`: the digital twin's command line.
+//!
+//! Thin: parses arguments and calls the subcommands in their own modules.
+
+mod check;
+mod report;
+mod run;
+mod scenes;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// A physics-based digital twin of the Robotarium swarm-robotics testbed.
+#[derive(Parser)]
+#[command(name = "twin", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scene and print a summary (steps, damage, safety, checks, timing).
+    Run(run::RunArgs),
+    /// Check a scene file without running it.
+    Check(check::CheckArgs),
+    /// List the bundled scenes.
+    Scenes(scenes::ScenesArgs),
+}
+
+/// An error for the user: printed once, with the exit code it deserves.
+pub struct Failure {
+    pub code: u8,
+    pub message: String,
+}
+
+impl Failure {
+    /// Bad input (scene, arguments, files): exit code 2.
+    pub fn input(message: impl std::fmt::Display) -> Self {
+        Self {
+            code: 2,
+            message: message.to_string(),
+        }
+    }
+
+    /// Something failed while running: exit code 1.
+    pub fn run(message: impl std::fmt::Display) -> Self {
+        Self {
+            code: 1,
+            message: message.to_string(),
+        }
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run(args) => run::run(&args),
+        Command::Check(args) => check::check(&args),
+        Command::Scenes(args) => scenes::scenes(&args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(f) => {
+            eprintln!("error: {}", f.message);
+            ExitCode::from(f.code)
+        }
+    }
+}

@@ -144,10 +144,11 @@ impl RobotModel {
         ]
     }
 
-    /// Whether a command asks a wheel for more than its maximum speed.
+    /// Whether a command asks a wheel for more than its maximum speed
+    /// (beyond rounding: one part in 10^9).
     #[must_use]
     pub fn exceeds_wheel_limits(&self, command: [f64; 2]) -> bool {
-        let max = self.max_wheel_speed_radps;
+        let max = self.max_wheel_speed_radps * (1.0 + 1e-9);
         self.wheel_speeds(command).iter().any(|w| w.abs() > max)
     }
 
@@ -158,6 +159,20 @@ impl RobotModel {
         let max = self.max_wheel_speed_radps;
         let w = self.wheel_speeds(command);
         self.command_from_wheels([w[0].clamp(-max, max), w[1].clamp(-max, max)])
+    }
+
+    /// The command scaled down, `v` and `omega` together, until no wheel
+    /// exceeds its maximum speed (the path's curvature is kept).
+    #[must_use]
+    pub fn scale_to_wheel_limits(&self, command: [f64; 2]) -> [f64; 2] {
+        let w = self.wheel_speeds(command);
+        let worst = w[0].abs().max(w[1].abs());
+        if worst > self.max_wheel_speed_radps {
+            let k = self.max_wheel_speed_radps / worst;
+            [command[0] * k, command[1] * k]
+        } else {
+            command
+        }
     }
 
     /// World-frame rates `[x', y', theta']` with the gap `alpha` applied.
@@ -213,6 +228,15 @@ mod tests {
         let ok = [0.05, 0.3];
         let c = m.clip_to_wheel_limits(ok);
         assert!((c[0] - ok[0]).abs() < 1e-15 && (c[1] - ok[1]).abs() < 1e-15);
+    }
+
+    #[test]
+    fn scaling_keeps_curvature() {
+        let m = x();
+        let c = m.scale_to_wheel_limits([0.2, 1.0]);
+        assert!((c[1] / c[0] - 5.0).abs() < 1e-12);
+        assert!((m.wheel_speeds(c)[1] - 12.5).abs() < 1e-9);
+        assert!(!m.exceeds_wheel_limits(c));
     }
 
     #[test]

@@ -177,12 +177,12 @@ impl Resolver<'_> {
             }
         };
 
-        // Default thresholds: a robot may absorb the energy of five stops
-        // from top speed, the experiment ten.
+        // Default thresholds: a robot may absorb the kinetic energy of one
+        // stop from top speed, the whole experiment that of two.
         let stop_j = model.kinetic_energy_j(model.max_speed_mps);
-        let robot_default = raw.damage.robot_d_max_j.map_or(5.0 * stop_j, f64::from);
+        let robot_default = raw.damage.robot_d_max_j.map_or(stop_j, f64::from);
         let damage = DamageThresholds {
-            d_max_j: raw.damage.d_max_j.map_or(10.0 * stop_j, f64::from),
+            d_max_j: raw.damage.d_max_j.map_or(2.0 * stop_j, f64::from),
             robot_d_max_j: raw
                 .robots
                 .get_ref()
@@ -265,7 +265,13 @@ impl Resolver<'_> {
             if out.iter().any(|o| o.id == id) {
                 return self.err(r.id.span(), format!("robot id {id} is used twice"));
             }
-            let marker = r.marker.as_ref().map_or(id, |m| *m.get_ref());
+            // Default marker: the id, skipping the reference markers.
+            let default_marker = if id < *REFERENCE_MARKERS.start() {
+                id
+            } else {
+                id.saturating_add(4)
+            };
+            let marker = r.marker.as_ref().map_or(default_marker, |m| *m.get_ref());
             let marker_span = r.marker.as_ref().map_or(r.id.span(), Spanned::span);
             if REFERENCE_MARKERS.contains(&marker) {
                 return self.err(

@@ -114,7 +114,8 @@ pub struct RobotSpec {
     pub kind: RobotKind,
     /// Initial pose `[x_m, y_m, theta_rad]`.
     pub pose: [f64; 3],
-    /// ArUco marker id on its top plate.
+    /// ArUco marker id on its top plate (default: the robot id, or the id
+    /// plus 4 from id 47 on, since 47-50 mark the arena).
     pub marker: u32,
 }
 

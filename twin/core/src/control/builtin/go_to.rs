@@ -11,11 +11,14 @@
 //!
 //! The testbed simulator's CLF unicycle position controller:
 //! `v = k_v |e| cos(phi)`, `omega = k_w |e| sin(phi)` with `e` the position
-//! error and `phi` its bearing relative to the heading.
+//! error and `phi` its bearing relative to the heading. Commands that would
+//! ask a wheel for more than its maximum speed are scaled down, `v` and
+//! `omega` together, so the robot keeps its path instead of saturating.
 
 use serde::Deserialize;
 
 use crate::control::{Commands, Controller, ControllerParams, Observation};
+use crate::model::RobotModel;
 use crate::scene::SceneError;
 use twin_control::unicycle::clf_position;
 
@@ -30,6 +33,7 @@ struct Params {
 }
 
 struct GoTo {
+    model: RobotModel,
     goals: Vec<[f64; 2]>,
     linear_gain: f64,
     angular_gain: f64,
@@ -65,6 +69,7 @@ pub(super) fn build(params: &ControllerParams<'_>) -> Result<Box<dyn Controller>
         }
     }
     Ok(Box::new(GoTo {
+        model: scene.model.clone(),
         goals: p.goals,
         linear_gain: p.linear_gain.unwrap_or(0.8),
         angular_gain: p.angular_gain.unwrap_or(3.0),
@@ -85,7 +90,8 @@ impl Controller for GoTo {
                     return [0.0, 0.0];
                 }
                 let [v, w] = clf_position(*pose, *goal, self.linear_gain, self.angular_gain);
-                [v.clamp(-self.max_speed_mps, self.max_speed_mps), w]
+                self.model
+                    .scale_to_wheel_limits([v.clamp(-self.max_speed_mps, self.max_speed_mps), w])
             })
             .collect();
         Commands::unicycle(values)
