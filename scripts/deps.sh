@@ -8,11 +8,10 @@ APT_PACKAGES=(
     libopencv-dev libopencv-contrib-dev    # ArUco tracking (OpenCV 4.6, contrib aruco)
     mesa-vulkan-drivers                    # lavapipe: software Vulkan for the offscreen renderer
     ffmpeg                                 # video encoding and ffprobe
-    python3-venv
 )
 # Independent readers used by the tests: the MCAP Python reader and rerun's own CLI,
 # at the same version as the rerun crate.
-PIP_PACKAGES=(mcap==1.2.2 rerun-sdk==0.36.3)
+PIP_PACKAGES=(mcap==1.6.0 rerun-sdk==0.36.3)
 
 missing=()
 for p in "${APT_PACKAGES[@]}"; do
@@ -33,7 +32,7 @@ fi
 need_pip=0
 for p in "${PIP_PACKAGES[@]}"; do
     name="${p%%==*}"; want="${p##*==}"
-    have=$("$VENV/bin/python" -m pip show "$name" 2>/dev/null | sed -n 's/^Version: //p')
+    have=$("$VENV/bin/python" -m pip show "$name" 2>/dev/null | sed -n "s/^Version: //p" || true)
     [ "$have" = "$want" ] || need_pip=1
 done
 if [ $need_pip -eq 1 ]; then

@@ -1,1 +1,73 @@
-//! Helpers shared by the end-to-end tests.
+//! Helpers shared by the end-to-end tests: where the workspace, the `twin`
+//! binary and the independent readers (Python venv) are.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::OnceLock;
+
+/// The workspace root.
+#[must_use]
+pub fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("tests/ is in the workspace").to_path_buf()
+}
+
+/// The `twin` binary of this build profile, built on first use if
+/// `cargo test` was run without it (e.g. `-p twin-tests` alone).
+#[must_use]
+pub fn twin_bin() -> PathBuf {
+    static BIN: OnceLock<PathBuf> = OnceLock::new();
+    BIN.get_or_init(|| {
+        // current_exe is <target>/<profile>/deps/<test>-<hash>
+        let exe = std::env::current_exe().expect("test executable path");
+        let profile_dir = exe.parent().and_then(Path::parent).expect("target layout").to_path_buf();
+        let bin = profile_dir.join("twin");
+        let release = profile_dir.file_name().is_some_and(|n| n == "release");
+        let status = Command::new(env!("CARGO"))
+            .current_dir(root())
+            .args(["build", "-q", "-p", "twin"])
+            .args(if release { &["--release"][..] } else { &[][..] })
+            .status()
+            .expect("run cargo build");
+        assert!(status.success(), "cargo build -p twin failed");
+        assert!(bin.exists(), "no twin binary at {}", bin.display());
+        bin
+    })
+    .clone()
+}
+
+/// Runs `twin` with `args` from the workspace root.
+#[must_use]
+pub fn twin(args: &[&str]) -> Output {
+    Command::new(twin_bin()).current_dir(root()).args(args).output().expect("run twin")
+}
+
+/// Runs `twin` and returns its stdout, failing the test on a non-zero exit.
+#[must_use]
+pub fn twin_ok(args: &[&str]) -> String {
+    let out = twin(args);
+    assert!(
+        out.status.success(),
+        "twin {args:?} failed ({}):\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).expect("utf-8 output")
+}
+
+/// The Python of the venv with the independent readers (`scripts/deps.sh`
+/// installs it): `$TWIN_PYTHON`, else `target/pyenv/bin/python`.
+#[must_use]
+pub fn python() -> PathBuf {
+    std::env::var_os("TWIN_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| root().join("target/pyenv/bin/python"))
+}
+
+/// A fresh temporary folder under the target dir, named after the test.
+#[must_use]
+pub fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("twin-tests-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("create scratch dir");
+    dir
+}

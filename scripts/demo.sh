@@ -1,0 +1,11 @@
+#!/usr/bin/env bash
+# The main job, end to end: installs what is needed, builds the twin and
+# runs the demo scene (eight robots crossing a circle under the barrier
+# certificates). Output goes to recordings/demo/.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/deps.sh
+export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$(mktemp -d)}"
+chmod 700 "$XDG_RUNTIME_DIR" 2>/dev/null || true
+cargo build --release -p twin
+exec target/release/twin run scenes/demo.toml --out recordings/demo "$@"
