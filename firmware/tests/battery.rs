@@ -69,6 +69,26 @@ fn charger_states_become_status_messages() {
 }
 
 #[test]
+fn battery_state_before_registration_is_reported_on_registration() {
+    let mut bot = Bot::new();
+    bot.robot.peripherals_mut().battery.reading.charger = ChargerStatus::Charging;
+    bot.robot.peripherals_mut().battery.reading.v_bat_volts = 3.45;
+    bot.run_ms(100, 10);
+    bot.server_sends(&host_ip());
+    bot.poll();
+    let texts: Vec<_> = bot
+        .sent_of(90)
+        .iter()
+        .map(|s| s["msg"].as_str().unwrap().to_string())
+        .collect();
+    assert_eq!(texts, ["charging", "battery warning"]);
+    // Re-registering repeats the report (the server may have restarted).
+    bot.server_sends(&host_ip());
+    bot.poll();
+    assert_eq!(bot.sent_of(90).len(), 2);
+}
+
+#[test]
 fn deep_sleep_stops_everything_then_reboots() {
     let mut bot = Bot::registered();
     bot.server_sends(r#"{"msgType":7,"r":10,"g":20,"b":30}"#);

@@ -66,6 +66,14 @@ impl BatteryMonitor {
         self.last.v_bat_volts < BATT_EMPTY_VOLTS
     }
 
+    /// Forgets what was already reported, so that the next reading reports the
+    /// charger's state and a low voltage again: called on registration, because
+    /// status messages before it had nowhere to go.
+    pub fn report_again(&mut self) {
+        self.last_charger = ChargerStatus::Unplugged;
+        self.warning_armed = true;
+    }
+
     /// Takes a new reading; returns what changed (at most one charger event and one
     /// warning).
     pub fn update(&mut self, reading: BatteryReading) -> heapless::Vec<BatteryEvent, 2> {

@@ -69,6 +69,7 @@ impl<B: Board> Robot<B> {
             bump(&mut self.counters.send_failures);
         }
         self.s.server = Some(config);
+        self.s.battery.report_again();
         bump(&mut self.counters.registrations);
         self.s.next_heartbeat_at = now;
         self.s.window_start_at = now;

@@ -1,0 +1,197 @@
+//! The emulator in real time: a thread that steps the [`Fleet`] at `tick_hz` against
+//! the wall clock, publishes ground truth over UDP at `truth_rate_hz`, and keeps the
+//! latest truth and counters for in-process readers.
+
+use std::net::{SocketAddr, SocketAddrV4, UdpSocket};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex, PoisonError};
+use std::thread::JoinHandle;
+
+use firmware::Counters;
+use firmware::time::Duration;
+
+use crate::config::EmulatorConfig;
+use crate::fleet::{EmuError, Fleet, RobotInfo};
+use crate::truth::TruthFrame;
+
+/// Most robots per ground-truth datagram; larger fleets send several datagrams per
+/// frame, each a valid partial map with the same `t`.
+pub const TRUTH_ROBOTS_PER_DATAGRAM: usize = 200;
+/// Behind the wall clock by more than this many steps, the emulator stops catching up
+/// step by step and integrates the remaining time in one step.
+const MAX_CATCH_UP_STEPS: u64 = 200;
+
+#[derive(Default)]
+struct Snapshot {
+    truth: TruthFrame,
+    counters: Vec<Counters>,
+    truth_frames_sent: u64,
+    long_steps: u64,
+}
+
+struct Shared {
+    stop: AtomicBool,
+    snapshot: Mutex<Snapshot>,
+}
+
+/// A running emulator. Dropping it stops the thread.
+pub struct Emulator {
+    shared: Arc<Shared>,
+    thread: Option<JoinHandle<()>>,
+    robots: Vec<RobotInfo>,
+    truth_from: Option<SocketAddr>,
+}
+
+impl Emulator {
+    /// Validates the config, binds every socket (errors come back here, not from the
+    /// thread), boots the robots and starts stepping them in real time.
+    pub fn spawn(config: EmulatorConfig) -> Result<Emulator, EmuError> {
+        let truth = match config.truth_to {
+            Some(to) => {
+                let socket = UdpSocket::bind(SocketAddrV4::new(config.bind_ip, 0))
+                    .map_err(EmuError::Truth)?;
+                Some((socket, to))
+            }
+            None => None,
+        };
+        let fleet = Fleet::new(config)?;
+        let robots = fleet.robots();
+        let truth_from = truth.as_ref().and_then(|(s, _)| s.local_addr().ok());
+        let shared = Arc::new(Shared {
+            stop: AtomicBool::new(false),
+            snapshot: Mutex::new(Snapshot {
+                truth: fleet.truth(),
+                counters: fleet.counters(),
+                ..Snapshot::default()
+            }),
+        });
+        let thread_shared = Arc::clone(&shared);
+        let thread = std::thread::Builder::new()
+            .name("gritsbot-emu".into())
+            .spawn(move || run(fleet, truth, &thread_shared))
+            .map_err(EmuError::Truth)?;
+        Ok(Emulator {
+            shared,
+            thread: Some(thread),
+            robots,
+            truth_from,
+        })
+    }
+
+    /// Every robot's id, MAC and socket address, by id.
+    pub fn robots(&self) -> &[RobotInfo] {
+        &self.robots
+    }
+
+    /// Where the ground-truth datagrams come from, if a stream was configured.
+    pub fn truth_source(&self) -> Option<SocketAddr> {
+        self.truth_from
+    }
+
+    /// The latest ground truth (updated every simulation step).
+    pub fn truth(&self) -> TruthFrame {
+        self.lock().truth.clone()
+    }
+
+    /// Every robot's firmware counters, by id (updated every step).
+    pub fn counters(&self) -> Vec<Counters> {
+        self.lock().counters.clone()
+    }
+
+    /// Ground-truth frames sent over UDP so far.
+    pub fn truth_frames_sent(&self) -> u64 {
+        self.lock().truth_frames_sent
+    }
+
+    /// Times the thread fell so far behind the wall clock that it integrated the
+    /// backlog in one long step (a sign the machine is overloaded).
+    pub fn long_steps(&self) -> u64 {
+        self.lock().long_steps
+    }
+
+    /// Stops the robots' thread and waits for it.
+    pub fn shutdown(mut self) {
+        self.stop();
+    }
+
+    fn stop(&mut self) {
+        self.shared.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, Snapshot> {
+        // The thread never panics while holding the lock; if it did, the data is
+        // still a consistent snapshot.
+        self.shared
+            .snapshot
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+    }
+}
+
+impl Drop for Emulator {
+    fn drop(&mut self) {
+        self.stop();
+    }
+}
+
+fn send_truth(frame: &TruthFrame, socket: &UdpSocket, to: SocketAddr) {
+    for chunk in frame.robots.chunks(TRUTH_ROBOTS_PER_DATAGRAM) {
+        let part = TruthFrame {
+            t_secs: frame.t_secs,
+            robots: chunk.to_vec(),
+        };
+        // Nobody listening is fine: ground truth is fire-and-forget like a tracker's.
+        let _ = socket.send_to(part.to_json().as_bytes(), to);
+    }
+}
+
+fn run(mut fleet: Fleet, truth: Option<(UdpSocket, SocketAddr)>, shared: &Shared) {
+    let tick_micros = (1e6 / fleet.config().tick_hz).round().max(1.0) as u64;
+    let dt = Duration::from_micros(tick_micros);
+    let truth_period_secs = 1.0 / fleet.config().truth_rate_hz;
+    let mut next_truth_secs = 0.0;
+    let start = std::time::Instant::now();
+    let mut steps: u64 = 0;
+    while !shared.stop.load(Ordering::Relaxed) {
+        let due = start.elapsed().as_micros() as u64 / tick_micros;
+        let mut long_step = false;
+        if due > steps + MAX_CATCH_UP_STEPS {
+            fleet.step(Duration::from_micros((due - steps) * tick_micros));
+            steps = due;
+            long_step = true;
+        }
+        while steps < due {
+            fleet.step(dt);
+            steps += 1;
+        }
+        let frame = fleet.truth();
+        let mut sent = false;
+        if let Some((socket, to)) = &truth
+            && frame.t_secs >= next_truth_secs
+        {
+            send_truth(&frame, socket, *to);
+            next_truth_secs += truth_period_secs;
+            if next_truth_secs <= frame.t_secs {
+                next_truth_secs = frame.t_secs + truth_period_secs;
+            }
+            sent = true;
+        }
+        {
+            let mut snap = shared
+                .snapshot
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner);
+            snap.truth = frame;
+            snap.counters = fleet.counters();
+            snap.truth_frames_sent += sent as u64;
+            snap.long_steps += long_step as u64;
+        }
+        let next = std::time::Duration::from_micros((steps + 1) * tick_micros);
+        if let Some(wait) = next.checked_sub(start.elapsed()) {
+            std::thread::sleep(wait);
+        }
+    }
+}

@@ -1,0 +1,205 @@
+//! N emulated robots stepped together in simulated time.
+//!
+//! One [`Fleet::step`] runs, for every robot: **plant** (move the body for `dt` at the
+//! wheel speeds the steppers ran), **power** (battery and motor temperatures over
+//! `dt`, brown-out or power-up), then advances the clock and runs **firmware** (one
+//! poll of the real state machine, which reads the radio and commands the motors).
+//! The fleet never reads the wall clock: [`Emulator`](crate::Emulator) calls it at
+//! real-time pace, tests may call it as fast as they like.
+
+use std::net::SocketAddr;
+
+use firmware::battery::{LipoModel, load};
+use firmware::hal::{ChargerStatus, Motors, Peripherals};
+use firmware::motor::WheelRps;
+use firmware::time::{Duration, Instant};
+use firmware::{Config, Counters, MacAddress, Robot};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use crate::board::{EmuBattery, EmuBoard, EmuClock, EmuLeds, EmuMotors, UdpRadio};
+use crate::config::{ConfigError, EmulatorConfig, mac_for_index};
+use crate::plant::Plant;
+use crate::truth::{TruthFrame, TruthSample};
+
+/// Why the emulator could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum EmuError {
+    /// A setting is invalid.
+    #[error("invalid emulator config: {0}")]
+    Config(#[from] ConfigError),
+    /// A socket could not be bound or configured.
+    #[error("robot {robot}: cannot bind a UDP socket on {ip}: {source}")]
+    Bind {
+        /// Which robot.
+        robot: usize,
+        /// The IP it tried.
+        ip: std::net::Ipv4Addr,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The ground-truth socket could not be bound.
+    #[error("cannot bind the ground-truth socket: {0}")]
+    Truth(std::io::Error),
+}
+
+/// Who a robot is and where it listens.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RobotInfo {
+    /// Index: the ground truth's key.
+    pub id: usize,
+    /// Its MAC address.
+    pub mac: MacAddress,
+    /// Its socket: where its datagrams come from and where commands go.
+    pub addr: SocketAddr,
+}
+
+struct EmuRobot {
+    info: RobotInfo,
+    firmware: Robot<EmuBoard>,
+    plant: Plant,
+    powered: bool,
+}
+
+/// The robots, their bodies and the simulated clock.
+pub struct Fleet {
+    robots: Vec<EmuRobot>,
+    config: EmulatorConfig,
+    now: Instant,
+}
+
+impl Fleet {
+    /// Validates `config`, binds one socket per robot and boots every robot.
+    pub fn new(config: EmulatorConfig) -> Result<Fleet, EmuError> {
+        config.validate()?;
+        let mut robots = Vec::with_capacity(config.robots);
+        for id in 0..config.robots {
+            let mac = mac_for_index(id);
+            let bind_err = |source| EmuError::Bind {
+                robot: id,
+                ip: config.bind_ip,
+                source,
+            };
+            let radio = UdpRadio::bind(config.bind_ip, mac, config.server).map_err(bind_err)?;
+            let addr = radio.local_addr().map_err(bind_err)?;
+            let io = Peripherals {
+                radio,
+                motors: EmuMotors::new(!config.plant.whole_steps),
+                battery: EmuBattery {
+                    model: LipoModel::new(config.initial_soc as f32),
+                    load_amps: 0.0,
+                },
+                leds: EmuLeds::default(),
+                clock: EmuClock::default(),
+            };
+            let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+            rng.set_stream(id as u64);
+            robots.push(EmuRobot {
+                info: RobotInfo { id, mac, addr },
+                firmware: Robot::new(io, Config::default()),
+                plant: Plant::new(config.initial_pose(id), config.plant, rng),
+                powered: config.initial_soc > 0.0,
+            });
+        }
+        Ok(Fleet {
+            robots,
+            config,
+            now: Instant::ZERO,
+        })
+    }
+
+    /// The settings it runs with.
+    pub fn config(&self) -> &EmulatorConfig {
+        &self.config
+    }
+
+    /// Simulated time since start.
+    pub fn now(&self) -> Instant {
+        self.now
+    }
+
+    /// Every robot's id, MAC and address, by id.
+    pub fn robots(&self) -> Vec<RobotInfo> {
+        self.robots.iter().map(|r| r.info).collect()
+    }
+
+    /// Every robot's firmware counters, by id.
+    pub fn counters(&self) -> Vec<Counters> {
+        self.robots.iter().map(|r| *r.firmware.counters()).collect()
+    }
+
+    /// Robot `id`'s firmware, to inspect its state.
+    pub fn firmware(&self, id: usize) -> Option<&Robot<EmuBoard>> {
+        self.robots.get(id).map(|r| &r.firmware)
+    }
+
+    /// Where every robot really is, now.
+    pub fn truth(&self) -> TruthFrame {
+        TruthFrame {
+            t_secs: self.now.as_secs_f64(),
+            robots: self
+                .robots
+                .iter()
+                .map(|r| {
+                    let p = r.plant.pose();
+                    let model = &r.firmware.peripherals().battery.model;
+                    TruthSample {
+                        id: r.info.id,
+                        mac: r.info.mac,
+                        x_m: p.x_m,
+                        y_m: p.y_m,
+                        theta_rad: p.theta_rad,
+                        power_data_volts: model.terminal_volts() as f64,
+                        charging: model.charger() == ChargerStatus::Charging,
+                    }
+                })
+                .collect(),
+        }
+    }
+
+    /// Advances every robot by `dt`: plant, power, then firmware.
+    pub fn step(&mut self, dt: Duration) {
+        let chargers = &self.config.chargers;
+        self.now += dt;
+        for r in &mut self.robots {
+            let io = r.firmware.peripherals_mut();
+            let running = if r.powered {
+                io.motors.running()
+            } else {
+                WheelRps::STOP
+            };
+            // plant
+            r.plant.step(dt, running);
+            // power
+            io.motors.step_thermal(dt);
+            let p = r.plant.pose();
+            let on_pad = chargers
+                .iter()
+                .any(|c| (p.x_m - c.x_m).hypot(p.y_m - c.y_m) <= c.radius_m);
+            let asleep = r.firmware.is_asleep();
+            let io = r.firmware.peripherals_mut();
+            let load_amps = if r.powered {
+                load::robot_load_amps(running, asleep)
+            } else {
+                0.0
+            };
+            io.battery.model.step(dt, load_amps, on_pad);
+            io.battery.load_amps = load_amps;
+            io.clock.now = self.now;
+            let depleted = io.battery.model.is_depleted();
+            if r.powered && depleted {
+                r.powered = false;
+                io.motors.set_wheel_rps(WheelRps::STOP);
+            } else if !r.powered && !depleted {
+                r.powered = true;
+                r.firmware.reboot();
+            }
+            // firmware
+            if r.powered {
+                r.firmware.poll();
+            } else {
+                r.firmware.peripherals_mut().radio.drain();
+            }
+        }
+    }
+}

@@ -1,0 +1,207 @@
+//! End to end over real UDP on loopback: 20 emulated robots register with the
+//! reference server, follow velocity commands at 30 Hz, report heartbeats, and stop
+//! when the server goes silent. About 4 seconds of wall time.
+
+use std::net::UdpSocket;
+use std::time::{Duration, Instant};
+
+use firmware::Command;
+use gritsbot_emu::{Emulator, EmulatorConfig, RefServer, TruthFrame};
+
+const ROBOTS: usize = 20;
+const COMMAND_HZ: f64 = 30.0;
+const COMMAND_SECS: f64 = 2.0;
+
+fn command_for(i: usize) -> (f32, f32) {
+    let v_mps = 0.03 + 0.002 * i as f32;
+    let w_radps = if i.is_multiple_of(2) { 0.0 } else { 0.6 };
+    (v_mps, w_radps)
+}
+
+/// Where the paper's gap model puts a robot after driving (v, w) for `t` seconds.
+fn expected(p0: (f64, f64, f64), v: f64, w: f64, t: f64) -> (f64, f64, f64) {
+    let [a1, a2, a3] = gritsbot_emu::config::PAPER_GAP;
+    let (x0, y0, th0) = p0;
+    if w == 0.0 {
+        return (
+            x0 + a1 * v * th0.cos() * t,
+            y0 + a2 * v * th0.sin() * t,
+            th0,
+        );
+    }
+    let th = th0 + a3 * w * t;
+    let k = v / (a3 * w);
+    (
+        x0 + a1 * k * (th.sin() - th0.sin()),
+        y0 - a2 * k * (th.cos() - th0.cos()),
+        th,
+    )
+}
+
+#[test]
+fn twenty_robots_register_follow_30_hz_commands_and_stop_when_the_server_goes_silent() {
+    let mut server = RefServer::bind("127.0.0.1:0").unwrap();
+    let truth_rx = UdpSocket::bind("127.0.0.1:0").unwrap();
+    truth_rx.set_nonblocking(true).unwrap();
+    let emu = Emulator::spawn(EmulatorConfig {
+        robots: ROBOTS,
+        server: server.local_addr().unwrap(),
+        truth_to: Some(truth_rx.local_addr().unwrap()),
+        seed: 42,
+        ..EmulatorConfig::default()
+    })
+    .unwrap();
+    let macs: Vec<_> = emu.robots().iter().map(|r| r.mac).collect();
+    server.allow_only(macs.clone());
+    let start = Instant::now();
+    let p0 = emu.truth();
+
+    // Registration: every robot broadcasts right after boot.
+    while server.registered().len() < ROBOTS {
+        assert!(
+            start.elapsed() < Duration::from_secs(3),
+            "registered only {:?}",
+            server.registered()
+        );
+        server.poll(Duration::from_millis(10)).unwrap();
+    }
+    let registered_after = start.elapsed();
+
+    // Commands at 30 Hz for 2 s.
+    let mut truth_frames: Vec<TruthFrame> = Vec::new();
+    let mut buf = vec![0u8; 65_536];
+    let mut drain_truth = |frames: &mut Vec<TruthFrame>| {
+        while let Ok(n) = truth_rx.recv(&mut buf) {
+            frames.push(TruthFrame::parse(&buf[..n]).expect("ground truth parses"));
+        }
+    };
+    let first_send = Instant::now();
+    let mut last_send = first_send;
+    let mut sends = 0u32;
+    while first_send.elapsed().as_secs_f64() < COMMAND_SECS {
+        for (i, mac) in macs.iter().enumerate() {
+            let (v_mps, w_radps) = command_for(i);
+            server
+                .send(mac, &Command::SetVelocities { v_mps, w_radps })
+                .unwrap();
+        }
+        last_send = Instant::now();
+        sends += 1;
+        let next = first_send + Duration::from_secs_f64(sends as f64 / COMMAND_HZ);
+        server
+            .poll(next.saturating_duration_since(Instant::now()))
+            .unwrap();
+        drain_truth(&mut truth_frames);
+    }
+    let silent_at = Instant::now();
+
+    // Silence: the robots must stop 500 ms after the last command.
+    server.poll(Duration::from_millis(800)).unwrap();
+    let p1 = emu.truth();
+    server.poll(Duration::from_millis(500)).unwrap();
+    let p2 = emu.truth();
+    drain_truth(&mut truth_frames);
+
+    let moving_secs = (last_send - first_send).as_secs_f64() + 0.5;
+    let mut worst_rel_err: f64 = 0.0;
+    for (i, mac) in macs.iter().enumerate() {
+        let (a, b, c) = (p0.get(i).unwrap(), p1.get(i).unwrap(), p2.get(i).unwrap());
+        assert_eq!(
+            (b.x_m, b.y_m, b.theta_rad),
+            (c.x_m, c.y_m, c.theta_rad),
+            "robot {i} still moving after silence"
+        );
+        let (v, w) = command_for(i);
+        let want = expected((a.x_m, a.y_m, a.theta_rad), v as f64, w as f64, moving_secs);
+        let dist_want = ((want.0 - a.x_m).powi(2) + (want.1 - a.y_m).powi(2)).sqrt();
+        let err = ((b.x_m - want.0).powi(2) + (b.y_m - want.1).powi(2)).sqrt();
+        worst_rel_err = worst_rel_err.max(err / dist_want);
+        assert!(
+            err < 0.05 * dist_want,
+            "robot {i}: at ({:.4}, {:.4}), model says ({:.4}, {:.4})",
+            b.x_m,
+            b.y_m,
+            want.0,
+            want.1
+        );
+        // Heading: 5 % plus 0.02 rad for slip and for the wheels' partial steps (one
+        // step of difference between the wheels is 0.015 rad before the gap).
+        let theta_tol = 0.05 * (want.2 - a.theta_rad).abs() + 0.02;
+        assert!(
+            (b.theta_rad - want.2).abs() < theta_tol,
+            "robot {i}: theta {} want {}",
+            b.theta_rad,
+            want.2
+        );
+
+        // Heartbeats: one per second, all fields; while commanded, ~30 messages/s and
+        // turning wheels; after the silence, stopped wheels.
+        let rec = server.robot(mac).unwrap();
+        assert!(
+            rec.heartbeat_count >= 3,
+            "robot {i}: {} heartbeats",
+            rec.heartbeat_count
+        );
+        let during: Vec<_> = rec
+            .heartbeats
+            .iter()
+            .filter(|(t, _)| {
+                *t > first_send + Duration::from_millis(900)
+                    && *t < last_send + Duration::from_millis(400)
+            })
+            .collect();
+        assert!(
+            !during.is_empty(),
+            "robot {i}: no heartbeat while commanded"
+        );
+        for (_, h) in &during {
+            assert!(
+                (20.0..=40.0).contains(&h.msg_rec_rate_hz),
+                "robot {i}: msgRecRate {}",
+                h.msg_rec_rate_hz
+            );
+            assert!(h.rps_l > 0.0 && h.rps_r > 0.0, "robot {i}: {h:?}");
+            assert!(
+                h.v_bat_volts > 3.9 && h.v_boost_volts > 4.5 && !h.charging,
+                "robot {i}: {h:?}"
+            );
+        }
+        let (t_last, last) = rec.heartbeats.back().unwrap();
+        assert!(
+            *t_last > silent_at + Duration::from_millis(600),
+            "robot {i}: no heartbeat after the silence"
+        );
+        assert_eq!((last.rps_l, last.rps_r), (0.0, 0.0), "robot {i}: {last:?}");
+        assert!(rec.radio.is_some(), "robot {i}: no radio report");
+        assert!(rec.errors.is_empty(), "robot {i}: {:?}", rec.errors);
+    }
+    for (i, c) in emu.counters().iter().enumerate() {
+        assert_eq!(c.rejected(), 0, "robot {i}: {c:?}");
+        assert_eq!(c.watchdog_stops, 1, "robot {i}: {c:?}");
+        assert!(
+            c.accepted as f64 >= 0.9 * sends as f64,
+            "robot {i}: {c:?}, {sends} sent"
+        );
+    }
+    assert_eq!(server.rejected, 0);
+
+    // The ground-truth stream: ~30 frames/s, every robot in every frame.
+    let stream_secs = (Instant::now() - first_send).as_secs_f64();
+    assert!(
+        truth_frames.len() as f64 > 0.8 * 30.0 * stream_secs,
+        "{} frames in {stream_secs:.2} s",
+        truth_frames.len()
+    );
+    for f in &truth_frames {
+        assert_eq!(f.robots.len(), ROBOTS);
+        for (s, mac) in f.robots.iter().zip(&macs) {
+            assert_eq!(s.mac, *mac);
+        }
+    }
+    eprintln!(
+        "registered after {registered_after:?}; {sends} command rounds; worst position error {:.2} % of path; {} truth frames; {} long steps",
+        100.0 * worst_rel_err,
+        truth_frames.len(),
+        emu.long_steps()
+    );
+}
