@@ -5,7 +5,13 @@ use twin_tests::{scratch, twin, twin_ok};
 #[test]
 fn run_json_has_the_documented_fields() {
     let out = scratch("run-json");
-    let stdout = twin_ok(&["run", "scenes/demo.toml", "--json", "--out", out.to_str().unwrap()]);
+    let stdout = twin_ok(&[
+        "run",
+        "scenes/demo.toml",
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     let v: serde_json::Value = serde_json::from_str(&stdout).expect("one JSON object");
     assert_eq!(v["steps"], 750);
     assert!((v["sim_time_s"].as_f64().unwrap() - 25.0).abs() < 1e-9);
@@ -13,16 +19,30 @@ fn run_json_has_the_documented_fields() {
     let robots = v["robots"].as_array().unwrap();
     assert_eq!(robots.len(), 8);
     for r in robots {
-        for k in ["id", "damage_j", "safety_score", "modified_steps", "mean_deviation_mps", "max_deviation_mps"] {
+        for k in [
+            "id",
+            "damage_j",
+            "safety_score",
+            "modified_steps",
+            "mean_deviation_mps",
+            "max_deviation_mps",
+        ] {
             assert!(!r[k].is_null(), "robot lacks {k}: {r}");
         }
     }
     assert!(v["min_pair_distance_m"].is_number());
-    for k in ["outside_boundaries_steps", "too_close_steps", "actuator_limit_steps"] {
+    for k in [
+        "outside_boundaries_steps",
+        "too_close_steps",
+        "actuator_limit_steps",
+    ] {
         assert!(v["checks"][k].is_u64(), "checks lack {k}");
     }
     for k in ["sense", "control", "safety", "actuate", "physics", "score"] {
-        assert!(v["stage_time_s"][k].as_f64().unwrap() >= 0.0, "stage_time_s lacks {k}");
+        assert!(
+            v["stage_time_s"][k].as_f64().unwrap() >= 0.0,
+            "stage_time_s lacks {k}"
+        );
     }
     // The same summary is written to the output folder.
     let file: serde_json::Value =
@@ -34,7 +54,14 @@ fn run_json_has_the_documented_fields() {
 fn run_text_summary_reads_well() {
     let out = scratch("run-text");
     let stdout = twin_ok(&["run", "scenes/demo.toml", "--out", out.to_str().unwrap()]);
-    for words in ["750 steps", "damage D =", "safety score S =", "end-of-run checks", "time per stage", "physics"] {
+    for words in [
+        "750 steps",
+        "damage D =",
+        "safety score S =",
+        "end-of-run checks",
+        "time per stage",
+        "physics",
+    ] {
         assert!(stdout.contains(words), "summary lacks {words:?}:\n{stdout}");
     }
 }
@@ -44,7 +71,16 @@ fn same_seed_same_result_other_seed_other_result() {
     let out = scratch("seeds");
     let o = out.to_str().unwrap();
     let run = |seed: &str| -> serde_json::Value {
-        serde_json::from_str(&twin_ok(&["run", "scenes/demo.toml", "--json", "--seed", seed, "--out", o])).unwrap()
+        serde_json::from_str(&twin_ok(&[
+            "run",
+            "scenes/demo.toml",
+            "--json",
+            "--seed",
+            seed,
+            "--out",
+            o,
+        ]))
+        .unwrap()
     };
     let (a, b, c) = (run("5"), run("5"), run("6"));
     assert_eq!(a["robots"], b["robots"]);
@@ -63,7 +99,11 @@ fn check_accepts_every_bundled_scene() {
     let mut args = vec!["check"];
     args.extend(scenes.iter().map(String::as_str));
     let stdout = twin_ok(&args);
-    assert_eq!(stdout.lines().filter(|l| l.contains(": ok")).count(), scenes.len(), "{stdout}");
+    assert_eq!(
+        stdout.lines().filter(|l| l.contains(": ok")).count(),
+        scenes.len(),
+        "{stdout}"
+    );
 }
 
 #[test]
@@ -75,7 +115,10 @@ fn bad_scene_is_exit_code_2_with_location() {
         let out = twin(&[cmd, path.to_str().unwrap()]);
         assert_eq!(out.status.code(), Some(2), "{cmd}");
         let err = String::from_utf8_lossy(&out.stderr);
-        assert!(err.contains("bad.toml:5:1: field `robots[0].speed`: unknown field `speed`"), "{cmd}: {err}");
+        assert!(
+            err.contains("bad.toml:5:1: field `robots[0].speed`: unknown field `speed`"),
+            "{cmd}: {err}"
+        );
     }
 }
 

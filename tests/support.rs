@@ -8,7 +8,10 @@ use std::sync::OnceLock;
 /// The workspace root.
 #[must_use]
 pub fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("tests/ is in the workspace").to_path_buf()
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("tests/ is in the workspace")
+        .to_path_buf()
 }
 
 /// The `twin` binary of this build profile, built on first use if
@@ -19,7 +22,11 @@ pub fn twin_bin() -> PathBuf {
     BIN.get_or_init(|| {
         // current_exe is <target>/<profile>/deps/<test>-<hash>
         let exe = std::env::current_exe().expect("test executable path");
-        let profile_dir = exe.parent().and_then(Path::parent).expect("target layout").to_path_buf();
+        let profile_dir = exe
+            .parent()
+            .and_then(Path::parent)
+            .expect("target layout")
+            .to_path_buf();
         let bin = profile_dir.join("twin");
         let release = profile_dir.file_name().is_some_and(|n| n == "release");
         let status = Command::new(env!("CARGO"))
@@ -38,7 +45,22 @@ pub fn twin_bin() -> PathBuf {
 /// Runs `twin` with `args` from the workspace root.
 #[must_use]
 pub fn twin(args: &[&str]) -> Output {
-    Command::new(twin_bin()).current_dir(root()).args(args).output().expect("run twin")
+    Command::new(twin_bin())
+        .current_dir(root())
+        .args(args)
+        .output()
+        .expect("run twin")
+}
+
+/// Runs `twin` with `args` and extra environment variables.
+#[must_use]
+pub fn twin_env(args: &[&str], env: &[(&str, &std::ffi::OsStr)]) -> Output {
+    let mut cmd = Command::new(twin_bin());
+    cmd.current_dir(root()).args(args);
+    for (k, v) in env {
+        cmd.env(k, v);
+    }
+    cmd.output().expect("run twin")
 }
 
 /// Runs `twin` and returns its stdout, failing the test on a non-zero exit.

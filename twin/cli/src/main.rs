@@ -6,6 +6,7 @@ mod check;
 mod report;
 mod run;
 mod scenes;
+mod verify;
 
 use std::process::ExitCode;
 
@@ -27,6 +28,9 @@ enum Command {
     Check(check::CheckArgs),
     /// List the bundled scenes.
     Scenes(scenes::ScenesArgs),
+    /// Monte Carlo verification: expected damage and safety, and whether the
+    /// scene may run without online barriers.
+    Verify(verify::VerifyArgs),
 }
 
 /// An error for the user: printed once, with the exit code it deserves.
@@ -59,6 +63,7 @@ fn main() -> ExitCode {
         Command::Run(args) => run::run(&args),
         Command::Check(args) => check::check(&args),
         Command::Scenes(args) => scenes::scenes(&args),
+        Command::Verify(args) => verify::verify(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

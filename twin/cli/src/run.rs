@@ -24,10 +24,17 @@ pub struct RunArgs {
     /// Print the summary as one JSON object.
     #[arg(long)]
     json: bool,
+    /// A verification to accept for a scene that runs without barriers
+    /// (default: the certificate `twin verify` stored for its content).
+    #[arg(long)]
+    verification: Option<PathBuf>,
 }
 
 pub fn run(args: &RunArgs) -> Result<(), Failure> {
     let scene = Scene::load(&args.scene).map_err(Failure::input)?;
+    if !scene.safety.enabled {
+        crate::verify::bypass_allowed(&scene, args.verification.as_deref())?;
+    }
     let seed = args.seed.unwrap_or(scene.seed);
     let mut twin =
         Twin::new(&scene, &ControllerRegistry::builtin(), seed).map_err(Failure::input)?;

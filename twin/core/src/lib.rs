@@ -25,6 +25,7 @@
 //! - [`proximity`]: closest pairs without all-pairs loops.
 //! - [`noise`]: seeded random streams.
 //! - [`digest`]: bit-exact digests of runs, for determinism tests.
+//! - [`verify`]: Monte Carlo verification: expected damage and safety.
 
 pub mod checks;
 pub mod control;
@@ -35,4 +36,5 @@ pub mod pipeline;
 pub mod proximity;
 pub mod scene;
 pub mod score;
+pub mod verify;
 pub mod world;

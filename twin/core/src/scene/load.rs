@@ -22,6 +22,10 @@ pub const DEFAULT_BOUNDARY: [f64; 4] = [-1.6, 1.6, -1.0, 1.0];
 /// Default time step: the tracker's 30 Hz.
 pub const DEFAULT_DT_S: f64 = 1.0 / 30.0;
 
+/// The GRITSBot's top speed in the paper's damage footnote (m/s): the
+/// default damage thresholds are the kinetic energy of a stop from it.
+pub const PAPER_TOP_SPEED_MPS: f64 = 0.1;
+
 /// Default projection distance (m), as the testbed's simulator.
 pub const DEFAULT_PROJECTION_DISTANCE_M: f64 = 0.05;
 
@@ -177,9 +181,10 @@ impl Resolver<'_> {
             }
         };
 
-        // Default thresholds: a robot may absorb the kinetic energy of one
-        // stop from top speed, the whole experiment that of two.
-        let stop_j = model.kinetic_energy_j(model.max_speed_mps);
+        // Default thresholds: a robot may absorb the kinetic energy of a
+        // GRITSBot stopping from the paper's top speed of 0.1 m/s (0.3 mJ),
+        // the whole experiment twice that.
+        let stop_j = model.kinetic_energy_j(PAPER_TOP_SPEED_MPS);
         let robot_default = raw.damage.robot_d_max_j.map_or(stop_j, f64::from);
         let damage = DamageThresholds {
             d_max_j: raw.damage.d_max_j.map_or(2.0 * stop_j, f64::from),

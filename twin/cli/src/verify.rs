@@ -1,0 +1,232 @@
+//! `twin verify <scene>`: Monte Carlo verification, and the certificate that
+//! lets a scene run without online barriers.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use twin_core::control::ControllerRegistry;
+use twin_core::scene::Scene;
+use twin_core::verify::{Stats, Verification, VerifyOptions, verify as run_verification};
+
+use crate::Failure;
+
+/// Runs a verification must have to let a scene bypass the barriers (the
+/// testbed's policy).
+pub const MIN_RUNS_FOR_BYPASS: usize = 50;
+
+#[derive(Args)]
+pub struct VerifyArgs {
+    /// The scene file.
+    scene: PathBuf,
+    /// Number of Monte Carlo runs.
+    #[arg(long, default_value_t = 50)]
+    runs: usize,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Verify with the barrier certificates on (default: off, since the
+    /// point is to decide whether they may be bypassed).
+    #[arg(long)]
+    barriers: bool,
+    /// Output folder (default: recordings/<scene name>); the result is
+    /// written there as verification.json.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Print the result as one JSON object.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Where certificates are kept, by scene hash: `$TWIN_CACHE_DIR`, else
+/// `$XDG_CACHE_HOME/twin`, else `~/.cache/twin`.
+pub fn cache_dir() -> PathBuf {
+    if let Some(d) = std::env::var_os("TWIN_CACHE_DIR") {
+        return PathBuf::from(d);
+    }
+    if let Some(d) = std::env::var_os("XDG_CACHE_HOME") {
+        return PathBuf::from(d).join("twin");
+    }
+    std::env::var_os("HOME").map_or_else(
+        || PathBuf::from(".twin-cache"),
+        |h| PathBuf::from(h).join(".cache/twin"),
+    )
+}
+
+/// The certificate path of a scene content hash.
+pub fn certificate_path(scene_hash: &str) -> PathBuf {
+    cache_dir()
+        .join("verifications")
+        .join(format!("{scene_hash}.json"))
+}
+
+pub fn verify(args: &VerifyArgs) -> Result<(), Failure> {
+    let scene = Scene::load(&args.scene).map_err(Failure::input)?;
+    let jobs = args
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+        .max(1);
+    let options = VerifyOptions {
+        runs: args.runs.max(1),
+        jobs,
+        barriers: args.barriers,
+    };
+    let bar = if std::io::stderr().is_terminal() {
+        let b = ProgressBar::new(options.runs as u64);
+        b.set_style(
+            ProgressStyle::with_template(
+                "{spinner} verifying {bar:40} {pos}/{len} runs  eta {eta}",
+            )
+            .expect("template"),
+        );
+        b
+    } else {
+        ProgressBar::hidden()
+    };
+    let result = run_verification(&scene, &ControllerRegistry::builtin(), &options, &|done| {
+        bar.set_position(done as u64)
+    })
+    .map_err(Failure::input)?;
+    bar.finish_and_clear();
+
+    let json = serde_json::to_string_pretty(&result).expect("verifications serialize");
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("recordings").join(&scene.name));
+    write(&out.join("verification.json"), &json)?;
+    if !result.barriers {
+        write(&certificate_path(&result.scene_hash), &json)?;
+    }
+    if args.json {
+        println!("{json}");
+    } else {
+        print!("{}", text(&result, &args.scene));
+    }
+    Ok(())
+}
+
+fn write(path: &Path, text: &str) -> Result<(), Failure> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| Failure::run(format!("cannot create {}: {e}", dir.display())))?;
+    }
+    std::fs::write(path, text)
+        .map_err(|e| Failure::run(format!("cannot write {}: {e}", path.display())))
+}
+
+fn row(name: &str, s: &Stats, digits: usize) -> String {
+    format!(
+        "  {name:<16} {:>12.d$} {:>12.d$} {:>12.d$} {:>12.d$}   [{:.d$}, {:.d$}]\n",
+        s.mean,
+        s.std,
+        s.min,
+        s.max,
+        s.ci95[0],
+        s.ci95[1],
+        d = digits
+    )
+}
+
+fn text(v: &Verification, path: &Path) -> String {
+    let mut o = format!(
+        "twin verify: {} ({}), {} runs, barriers {}\n\n  {:<16} {:>12} {:>12} {:>12} {:>12}   95 % interval of the mean\n",
+        v.scene,
+        path.display(),
+        v.runs,
+        if v.barriers { "on" } else { "off" },
+        "",
+        "mean",
+        "std",
+        "min",
+        "max"
+    );
+    o += &row("damage D (J)", &v.damage_j, 6);
+    o += &row("S", &v.safety_score, 3);
+    for r in &v.robots {
+        o += &row(&format!("robot {} D_i (J)", r.id), &r.damage_j, 6);
+        o += &row(&format!("robot {} s_i", r.id), &r.safety_score, 3);
+    }
+    o += &format!(
+        "\n  runs with damage: {} of {}; closest approach {}\n",
+        v.runs_with_damage,
+        v.runs,
+        v.min_pair_distance_m
+            .map_or("-".to_string(), |d| format!("{d:.4} m"))
+    );
+    let c = &v.checks;
+    o += &format!(
+        "  end-of-run checks over all runs: {} steps outside boundaries, {} too close, {} over actuator limits ({} steps)\n",
+        c.outside_boundaries_steps, c.too_close_steps, c.actuator_limit_steps, c.steps
+    );
+    o += &format!(
+        "\n  verdict: {}\n",
+        if v.may_run_without_barriers {
+            "MAY run without online barriers"
+        } else {
+            "may NOT run without online barriers"
+        }
+    );
+    for r in &v.reasons {
+        o += &format!("    {r}\n");
+    }
+    if v.may_run_without_barriers && v.runs < MIN_RUNS_FOR_BYPASS {
+        o += &format!(
+            "    (but `twin run` accepts a bypass only after at least {MIN_RUNS_FOR_BYPASS} runs)\n"
+        );
+    }
+    o
+}
+
+/// Whether `scene` may run with its barriers off: a certificate for its exact
+/// content (`explicit`, or the cache's) that passed with enough runs.
+pub fn bypass_allowed(scene: &Scene, explicit: Option<&Path>) -> Result<(), Failure> {
+    let hash = scene.content_hash();
+    let path = explicit.map_or_else(|| certificate_path(&hash), Path::to_path_buf);
+    let how = format!(
+        "run `twin verify {}` first (it must pass)",
+        scene.file.display()
+    );
+    let text = std::fs::read_to_string(&path).map_err(|_| {
+        Failure::input(format!(
+            "{} asks to run without online barriers (safety.enabled = false) but has no verification for its current content; {how}",
+            scene.file.display()
+        ))
+    })?;
+    let v: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| Failure::input(format!("{} is not a verification: {e}", path.display())))?;
+    if v["scene_hash"].as_str() != Some(hash.as_str()) {
+        return Err(Failure::input(format!(
+            "the verification {} is for other content of the scene (it was edited since); {how}",
+            path.display()
+        )));
+    }
+    if v["barriers"].as_bool() != Some(false) {
+        return Err(Failure::input(format!(
+            "the verification {} ran with barriers on; {how}",
+            path.display()
+        )));
+    }
+    if v["runs"].as_u64().unwrap_or(0) < MIN_RUNS_FOR_BYPASS as u64 {
+        return Err(Failure::input(format!(
+            "the verification {} has fewer than {MIN_RUNS_FOR_BYPASS} runs; {how}",
+            path.display()
+        )));
+    }
+    if v["may_run_without_barriers"].as_bool() != Some(true) {
+        return Err(Failure::input(format!(
+            "{} failed verification, so it may not run without online barriers: {}",
+            scene.file.display(),
+            v["reasons"]
+                .as_array()
+                .map(|r| r
+                    .iter()
+                    .filter_map(|x| x.as_str())
+                    .collect::<Vec<_>>()
+                    .join("; "))
+                .unwrap_or_default()
+        )));
+    }
+    Ok(())
+}
