@@ -5,6 +5,7 @@
 mod command;
 mod fields;
 pub mod json;
+mod json_str;
 mod msg_type;
 mod report;
 mod wire;

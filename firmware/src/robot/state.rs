@@ -320,3 +320,16 @@ impl<B: Board> Robot<B> {
         &mut self.io
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn state_fits_a_small_ram_budget() {
+        // The ESP8266 has about 80 KiB of data RAM; the state machine's own state
+        // (everything but the peripherals) stays well under 1 KiB.
+        let bytes = core::mem::size_of::<State>() + core::mem::size_of::<Counters>();
+        assert!(bytes < 1024, "{bytes} bytes");
+    }
+}
