@@ -26,10 +26,12 @@
 //! - [`noise`]: seeded random streams.
 //! - [`digest`]: bit-exact digests of runs, for determinism tests.
 //! - [`verify`]: Monte Carlo verification: expected damage and safety.
+//! - [`gap`]: calibration of the gap coefficients, trajectory error.
 
 pub mod checks;
 pub mod control;
 pub mod digest;
+pub mod gap;
 pub mod model;
 pub mod noise;
 pub mod pipeline;
