@@ -116,8 +116,10 @@ fn twenty_robots_register_follow_30_hz_commands_and_stop_when_the_server_goes_si
         let dist_want = ((want.0 - a.x_m).powi(2) + (want.1 - a.y_m).powi(2)).sqrt();
         let err = ((b.x_m - want.0).powi(2) + (b.y_m - want.1).powi(2)).sqrt();
         worst_rel_err = worst_rel_err.max(err / dist_want);
+        // 7 %: start and stop are timed by two threads on a shared machine (a few
+        // tens of ms over 2.5 s); a missing gap (13.5 %) or watchdog delay (20 %) fails.
         assert!(
-            err < 0.05 * dist_want,
+            err < 0.07 * dist_want,
             "robot {i}: at ({:.4}, {:.4}), model says ({:.4}, {:.4})",
             b.x_m,
             b.y_m,
