@@ -69,7 +69,7 @@ impl Emulator {
         let thread = std::thread::Builder::new()
             .name("gritsbot-emu".into())
             .spawn(move || run(fleet, truth, &thread_shared))
-            .map_err(EmuError::Truth)?;
+            .map_err(EmuError::Thread)?;
         Ok(Emulator {
             shared,
             thread: Some(thread),

@@ -41,6 +41,9 @@ pub enum EmuError {
     /// The ground-truth socket could not be bound.
     #[error("cannot bind the ground-truth socket: {0}")]
     Truth(std::io::Error),
+    /// The robots' thread could not be started.
+    #[error("cannot start the emulator thread: {0}")]
+    Thread(std::io::Error),
 }
 
 /// Who a robot is and where it listens.
