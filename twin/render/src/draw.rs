@@ -6,7 +6,7 @@ use crate::aruco::marker_code;
 use crate::error::Result;
 use crate::font::FontAtlas;
 use crate::options::Overlays;
-use crate::scene::{Color, FrameState, Obstacle, RobotKind, RobotState, SceneStatic};
+use crate::scene::{Color, FrameState, Obstacle, RobotState, SceneStatic};
 use crate::shapes::{MeshVertex, ShapeList, fill_polygon};
 use crate::view::Projection;
 
@@ -49,6 +49,8 @@ pub fn font_sizes_px(height_px: u32) -> [f32; 2] {
 /// The static part of the world layer.
 #[derive(Debug, Default, Clone)]
 pub struct StaticLayer {
+    /// The floor rectangle, as plain triangles (the cheapest way to cover most pixels).
+    pub floor: Vec<MeshVertex>,
     pub under: ShapeList,
     pub fills: Vec<MeshVertex>,
     pub over: ShapeList,
@@ -70,14 +72,14 @@ pub fn static_layer(scene: &SceneStatic, proj: &Projection) -> Result<StaticLaye
     let px = proj.m_per_px;
     let mut layer = StaticLayer::default();
     let a = &scene.arena;
+    let corners = [
+        [a.x_min_m, a.y_min_m],
+        [a.x_max_m, a.y_min_m],
+        [a.x_max_m, a.y_max_m],
+        [a.x_min_m, a.y_max_m],
+    ];
+    fill_polygon(&mut layer.floor, &corners, 0.0, palette::FLOOR);
     let u = &mut layer.under;
-    u.rect(
-        a.centre_m(),
-        0.0,
-        [0.5 * a.width_m(), 0.5 * a.height_m()],
-        0.0,
-        palette::FLOOR,
-    );
     if let Some(img) = &scene.floor_image {
         let r = &img.world_rect;
         u.image(r.centre_m(), [0.5 * r.width_m(), 0.5 * r.height_m()]);
@@ -227,47 +229,52 @@ pub fn frame_layers(
             );
         }
     }
-    for r in &robots {
-        if let Err(()) = robot(world, r, scene, px) {
-            skipped.markers += 1;
-        }
-    }
+    skipped.markers += crate::robots::draw_robots(world, &robots, scene, px);
     if overlays.contacts {
-        for r in robots.iter().filter(|r| r.in_contact) {
-            world.ring(
-                [r.pose.x_m, r.pose.y_m],
-                radius + 2.0 * px,
-                2.5 * px,
-                palette::CONTACT,
-                0,
-                0.0,
-            );
-            for p in r.contact_points_m.iter().filter(|p| finite2(**p)) {
-                world.glow(*p, 14.0 * px, palette::CONTACT);
-                world.disc(*p, 2.5 * px, palette::CONTACT);
-            }
+        let touching: Vec<&&RobotState> = robots.iter().filter(|r| r.in_contact).collect();
+        for r in &touching {
+            let c = [r.pose.x_m, r.pose.y_m];
+            world.ring(c, radius + 2.0 * px, 2.5 * px, palette::CONTACT, 0, 0.0);
+        }
+        let points = || {
+            touching
+                .iter()
+                .flat_map(|r| r.contact_points_m.iter())
+                .filter(|p| finite2(**p))
+        };
+        for p in points() {
+            world.glow(*p, 14.0 * px, palette::CONTACT);
+        }
+        for p in points() {
+            world.disc(*p, 2.5 * px, palette::CONTACT);
         }
     }
     world.z_m = 0.0;
     if overlays.ids {
+        // Backdrops first, then all glyphs: two draws however many robots.
+        let mut labels = Vec::with_capacity(robots.len());
         for r in &robots {
             let Some(uv) = proj.world_to_pixel([r.pose.x_m, r.pose.y_m, scene.robot_height_m])
             else {
                 continue;
             };
             let text = r.id.to_string();
-            let face = &font.faces[FACE_LABEL];
-            let (w, h) = (font.text_width_px(FACE_LABEL, &text), face.line_height_px);
+            let h = font.faces[FACE_LABEL].line_height_px;
+            let w = font.text_width_px(FACE_LABEL, &text);
             let r_px = radius / px;
             let tl = [uv[0] + 0.7 * r_px, uv[1] - 0.7 * r_px - h];
+            let centre = [tl[0] + 0.5 * w, tl[1] + 0.5 * h];
             screen.rect(
-                [tl[0] + 0.5 * w, tl[1] + 0.5 * h],
+                centre,
                 0.0,
                 [0.5 * w + 3.0, 0.5 * h],
                 3.0,
                 palette::LABEL_BACK,
             );
-            font.push_text(screen, FACE_LABEL, tl, &text, palette::LABEL_TEXT);
+            labels.push((tl, text));
+        }
+        for (tl, text) in &labels {
+            font.push_text(screen, FACE_LABEL, *tl, text, palette::LABEL_TEXT);
         }
     }
     if overlays.time && frame.time_s.is_finite() {
@@ -285,58 +292,4 @@ pub fn frame_layers(
         font.push_text(screen, FACE_TIME, tl, &text, palette::LABEL_TEXT);
     }
     skipped
-}
-
-/// One GRITSBot: wheels, body, heading, LEDs, marker. `Err` when its marker id is unknown.
-fn robot(out: &mut ShapeList, r: &RobotState, scene: &SceneStatic, px: f64) -> Result<(), ()> {
-    let pose = &r.pose;
-    let radius = 0.5 * scene.robot_diameter_m;
-    let th = pose.theta_rad;
-    let c = [pose.x_m, pose.y_m];
-    let virt = r.kind == RobotKind::Virtual;
-    let alpha = if virt { 0.45 } else { 1.0 };
-    let at = |x: f64, y: f64| pose.world_from_robot([x * radius, y * radius]);
-    out.disc(c, radius, palette::OUTLINE.fade(alpha));
-    out.disc(c, radius - 1.5 * px, r.color.fade(alpha));
-    for side in [-1.0, 1.0] {
-        out.rect(
-            at(0.0, side * 0.8),
-            th,
-            [0.29 * radius, 0.09 * radius],
-            0.04 * radius,
-            palette::WHEEL.fade(alpha),
-        );
-    }
-    if virt {
-        out.ring(
-            c,
-            radius + 1.5 * px,
-            2.0 * px,
-            palette::VIRTUAL_EDGE,
-            12,
-            0.0,
-        );
-    }
-    out.triangle(
-        at(0.79, 0.0),
-        th,
-        [0.16 * radius, 0.2 * radius],
-        palette::OUTLINE.fade(alpha),
-    );
-    for (led, y) in r.leds.iter().zip([0.56, -0.56]) {
-        let p = at(0.62, y);
-        if led.a == 0 {
-            out.disc(p, 0.14 * radius, palette::LED_OFF.fade(alpha));
-        } else {
-            out.glow(p, 0.4 * radius, led.fade(0.8 * alpha));
-            out.disc(p, 0.14 * radius, led.fade(alpha));
-        }
-    }
-    let Some(id) = r.marker_id else { return Ok(()) };
-    let code = marker_code(id).map_err(|_| ())?;
-    let side = scene.marker_side_m;
-    let q = side * 4.0 / 6.0;
-    out.rect(c, th, [q, q], 0.1 * q, Color::WHITE.fade(alpha));
-    out.marker(c, th, side, code, if virt { 0.6 } else { 1.0 });
-    Ok(())
 }

@@ -30,8 +30,10 @@
 //! - `view`: view -> clip matrices, the camera's pinhole intermediate and undistortion table.
 //! - `draw`: scene and frame -> shape lists in painter's order; `shapes`: the instanced
 //!   shape vocabulary; `font`: the glyph atlas; `shaders/`: WGSL.
-//! - `gpu` ([`GpuContext`]), `pipelines`, `renderer` ([`Renderer`], [`FrameImage`]),
-//!   `sequence` (pipelined [`Renderer::render_sequence`]).
+//! - `gpu` ([`GpuContext`]), `pipelines` (one per shape kind), `setup` (textures, bind
+//!   groups, the background drawn once), `renderer` ([`Renderer`], [`FrameImage`]),
+//!   `encode` (one frame's passes), `readback` (staging buffers), `sequence` (pipelined
+//!   [`Renderer::render_sequence`]); `robots` draws the GRITSBots.
 //! - [`video`]: [`FrameSink`], [`VideoEncoder`], [`PngSequence`], [`CollectFrames`].
 //! - [`timing`]: which logged state each video frame shows; [`trails`]: trail history;
 //!   [`demo`]: synthetic runs.
@@ -45,21 +47,28 @@
 //! - The camera model, its pose and the distortion direction are stated in [`camera`];
 //!   the marker orientation on a robot (top edge = heading) in [`aruco`].
 //! - Antialiasing is analytic (signed distances in the fragment shader, markers 4x4
-//!   supersampled); the camera view renders an undistorted image at 2x and resamples it
-//!   through the lens model.
+//!   supersampled). The static layer is drawn once into a background texture that every
+//!   frame starts from; in the camera view that background is rendered undistorted at 2x and
+//!   warped through the lens model per pixel, and the per-frame shapes (robots, overlays)
+//!   are distorted per vertex (exact at the vertices; a 4 cm robot is 40 px, across which
+//!   the lens model is affine to well under 0.1 px).
 
 pub mod aruco;
 pub mod camera;
 pub mod demo;
 mod draw;
+mod encode;
 mod error;
 mod font;
 mod gpu;
 pub mod options;
 mod pipelines;
+mod readback;
 mod renderer;
+mod robots;
 pub mod scene;
 mod sequence;
+mod setup;
 mod shapes;
 pub mod timing;
 pub mod trails;

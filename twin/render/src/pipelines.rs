@@ -1,6 +1,6 @@
 //! Pipelines, bind group layouts and textures (created once per renderer).
 
-use crate::shapes::{MeshVertex, Shape};
+use crate::shapes::{Kind, MeshVertex, Shape};
 
 /// Colour format of every target: sRGB-encoded bytes, blending in linear light.
 pub const TARGET_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
@@ -8,13 +8,19 @@ pub const TARGET_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSr
 const SHAPES_WGSL: &str = include_str!("shaders/shapes.wgsl");
 const WARP_WGSL: &str = include_str!("shaders/warp.wgsl");
 
-/// Uniform of the shapes shader (80 bytes).
+/// Uniform of the shapes shader (192 bytes); see `ViewUniform` in `shaders/shapes.wgsl`.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+#[derive(Debug, Clone, Copy, Default, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct ViewUniform {
     pub clip_from_layer: [[f32; 4]; 4],
+    pub camera_from_world: [[f32; 4]; 4],
+    pub intrinsics: [f32; 4],
+    pub dist: [f32; 4],
+    pub extra: [f32; 4],
     pub px_size: f32,
-    pub _pad: [f32; 3],
+    pub mode: u32,
+    pub r2_max: f32,
+    pub _pad: f32,
 }
 
 /// Uniform of the warp shader (32 bytes).
@@ -27,7 +33,8 @@ pub struct WarpUniform {
 }
 
 pub struct Pipelines {
-    pub shapes: wgpu::RenderPipeline,
+    /// One per [`Kind`], indexed by its discriminant.
+    pub shapes: Vec<wgpu::RenderPipeline>,
     pub mesh: wgpu::RenderPipeline,
     pub warp: wgpu::RenderPipeline,
     pub layout: wgpu::BindGroupLayout,
@@ -135,19 +142,24 @@ impl Pipelines {
             0 => Float32x2, 1 => Float32x2, 2 => Float32x2, 3 => Float32,
             4 => Uint32, 5 => Float32x4, 6 => Float32x4
         ];
-        let shapes = make(
-            "shapes",
-            &shapes_module,
-            &shapes_layout,
-            "vs_shape",
-            "fs_shape",
-            &[Some(wgpu::VertexBufferLayout {
-                array_stride: std::mem::size_of::<Shape>() as u64,
-                step_mode: wgpu::VertexStepMode::Instance,
-                attributes: &shape_attrs,
-            })],
-            blend,
-        );
+        let shapes = Kind::ALL
+            .iter()
+            .map(|kind| {
+                make(
+                    kind.fragment_entry(),
+                    &shapes_module,
+                    &shapes_layout,
+                    "vs_shape",
+                    kind.fragment_entry(),
+                    &[Some(wgpu::VertexBufferLayout {
+                        array_stride: std::mem::size_of::<Shape>() as u64,
+                        step_mode: wgpu::VertexStepMode::Instance,
+                        attributes: &shape_attrs,
+                    })],
+                    blend,
+                )
+            })
+            .collect();
         let mesh_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x4];
         let mut mesh_attrs = mesh_attrs;
         mesh_attrs[1].offset = 16;

@@ -21,6 +21,52 @@ pub enum Kind {
     Glow = 8,
 }
 
+impl Kind {
+    /// Every kind, in discriminant order.
+    pub const ALL: [Kind; 9] = [
+        Kind::Disc,
+        Kind::Ring,
+        Kind::Box,
+        Kind::Capsule,
+        Kind::Triangle,
+        Kind::Marker,
+        Kind::Glyph,
+        Kind::Image,
+        Kind::Glow,
+    ];
+
+    /// The kind's fragment entry point in `shaders/shapes.wgsl`.
+    #[must_use]
+    pub fn fragment_entry(self) -> &'static str {
+        match self {
+            Kind::Disc => "fs_disc",
+            Kind::Ring => "fs_ring",
+            Kind::Box => "fs_box",
+            Kind::Capsule => "fs_capsule",
+            Kind::Triangle => "fs_triangle",
+            Kind::Marker => "fs_marker",
+            Kind::Glyph => "fs_glyph",
+            Kind::Image => "fs_image",
+            Kind::Glow => "fs_glow",
+        }
+    }
+}
+
+/// Maximal runs of consecutive shapes of one kind, as (kind index, instance range): each
+/// run is one draw with that kind's pipeline, so painter's order is kept exactly.
+pub fn kind_runs(shapes: &[Shape]) -> Vec<(usize, std::ops::Range<u32>)> {
+    let mut runs: Vec<(usize, std::ops::Range<u32>)> = Vec::new();
+    for (i, s) in shapes.iter().enumerate() {
+        let k = (s.kind & 0xff) as usize;
+        let i = i as u32;
+        match runs.last_mut() {
+            Some((last, r)) if *last == k => r.end = i + 1,
+            _ => runs.push((k, i..i + 1)),
+        }
+    }
+    runs
+}
+
 /// One shape instance (64 bytes). Local frame: `axis` is the unit local x direction in the
 /// layer's frame (world metres, or pixels in the screen layer), local y is `axis` turned
 /// by +90 degrees.

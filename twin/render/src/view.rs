@@ -1,9 +1,10 @@
-//! From a [`View`] to what the GPU needs: the clip-from-world matrix of the world layer,
-//! its target size, the camera's undistortion lookup table, and world -> output pixel for
-//! labels.
+//! From a [`View`] to what the GPU needs: the uniforms of the background (static layer),
+//! world (per frame) and screen layers, the camera's pinhole intermediate and undistortion
+//! lookup table, and world -> output pixel for labels.
 
 use crate::camera::CameraModel;
 use crate::options::{RenderOptions, View};
+use crate::pipelines::ViewUniform;
 
 /// Supersampling of the camera view's undistorted intermediate image (per axis).
 pub const CAMERA_SUPERSAMPLE: f64 = 2.0;
@@ -15,6 +16,16 @@ pub type Mat4 = [[f32; 4]; 4];
 
 fn columns(rows: [[f64; 4]; 4]) -> Mat4 {
     std::array::from_fn(|c| std::array::from_fn(|r| rows[r][c] as f32))
+}
+
+/// The screen layer's uniform: OpenCV pixel coordinates of a `w x h` target.
+#[must_use]
+pub fn screen_uniform(width_px: u32, height_px: u32) -> ViewUniform {
+    ViewUniform {
+        clip_from_layer: clip_from_pixel(width_px, height_px),
+        px_size: 1.0,
+        ..ViewUniform::default()
+    }
 }
 
 /// `clip_from_pixel` for a screen layer in OpenCV pixel coordinates of a `w x h` target.
@@ -29,7 +40,8 @@ pub fn clip_from_pixel(width_px: u32, height_px: u32) -> Mat4 {
     ])
 }
 
-/// The undistorted pinhole image the camera view's world layer is drawn into.
+/// The undistorted pinhole image the camera view's static background is drawn into
+/// (then warped through the lens model once).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Pinhole {
     pub width_px: u32,
@@ -38,18 +50,21 @@ pub struct Pinhole {
     pub fy_px: f64,
     pub cx_px: f64,
     pub cy_px: f64,
+    /// Largest squared normalized radius seen by the output image.
+    pub r2_max: f64,
 }
 
 /// Everything derived from the options once.
 #[derive(Debug, Clone)]
 pub struct Projection {
-    /// World layer target size (the output for the top view, the pinhole for the camera).
+    /// Background target size (the output for the top view, the pinhole for the camera).
     pub world_width_px: u32,
     pub world_height_px: u32,
+    /// The background's clip-from-world (orthographic, or the undistorted pinhole).
     pub clip_from_world: Mat4,
     /// Metres per output pixel on the floor near the image centre (for stroke widths).
     pub m_per_px: f64,
-    /// Metres per world-layer pixel (for the antialiasing margin).
+    /// Metres per background pixel (for the antialiasing margin).
     pub m_per_world_px: f64,
     /// The camera scaled to the output size, and its pinhole intermediate.
     pub camera: Option<(CameraModel, Pinhole)>,
@@ -142,6 +157,57 @@ impl Projection {
         }
     }
 
+    /// The per-frame world layer, drawn straight into the output: the top view's matrix, or
+    /// the camera with distortion applied per vertex.
+    #[must_use]
+    pub fn world_uniform(&self) -> ViewUniform {
+        let Some((cam, pin)) = &self.camera else {
+            return ViewUniform {
+                clip_from_layer: self.clip_from_world,
+                px_size: self.m_per_px as f32,
+                ..ViewUniform::default()
+            };
+        };
+        let r = cam.pose.camera_from_world;
+        let c = cam.pose.position_m;
+        let t: [f64; 3] =
+            std::array::from_fn(|i| -(r[i][0] * c[0] + r[i][1] * c[1] + r[i][2] * c[2]));
+        let i = &cam.intrinsics;
+        let d = &cam.distortion;
+        ViewUniform {
+            camera_from_world: columns([
+                [r[0][0], r[0][1], r[0][2], t[0]],
+                [r[1][0], r[1][1], r[1][2], t[1]],
+                [r[2][0], r[2][1], r[2][2], t[2]],
+                [0.0, 0.0, 0.0, 1.0],
+            ]),
+            intrinsics: [i.fx_px, i.fy_px, i.cx_px, i.cy_px].map(|v| v as f32),
+            dist: [d.k1, d.k2, d.p1, d.p2].map(|v| v as f32),
+            extra: [
+                d.k3,
+                f64::from(self.width_px),
+                f64::from(self.height_px),
+                NEAR_M,
+            ]
+            .map(|v| v as f32),
+            px_size: self.m_per_px as f32,
+            mode: 1,
+            r2_max: (2.25 * pin.r2_max) as f32,
+            ..ViewUniform::default()
+        }
+    }
+
+    /// The static layer's target: the output for the top view, the supersampled pinhole image
+    /// for the camera.
+    #[must_use]
+    pub fn background_uniform(&self) -> ViewUniform {
+        ViewUniform {
+            clip_from_layer: self.clip_from_world,
+            px_size: self.m_per_world_px as f32,
+            ..ViewUniform::default()
+        }
+    }
+
     /// World point -> output pixel (OpenCV convention); `None` if not visible.
     #[must_use]
     pub fn world_to_pixel(&self, p_m: [f64; 3]) -> Option<[f64; 2]> {
@@ -184,6 +250,7 @@ fn pinhole_for(cam: &CameraModel) -> Pinhole {
     let (w, h) = (f64::from(i.width_px), f64::from(i.height_px));
     let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     let steps = 64;
+    let mut r2_max = 0.0f64;
     for k in 0..=steps {
         let t = f64::from(k) / f64::from(steps);
         for (u, v) in [
@@ -194,6 +261,7 @@ fn pinhole_for(cam: &CameraModel) -> Pinhole {
         ] {
             let xd = [(u - i.cx_px) / i.fx_px, (v - i.cy_px) / i.fy_px];
             let [x, y] = cam.distortion.undistort(xd).unwrap_or(xd);
+            r2_max = r2_max.max(x * x + y * y);
             x0 = x0.min(x);
             x1 = x1.max(x);
             y0 = y0.min(y);
@@ -216,6 +284,7 @@ fn pinhole_for(cam: &CameraModel) -> Pinhole {
         fy_px: fy,
         cx_px: margin_px - x0 * fx - 0.5,
         cy_px: margin_px - y0 * fy - 0.5,
+        r2_max,
     }
 }
 

@@ -1,5 +1,5 @@
-// Lens distortion: each output pixel looks up where its ray lands in the undistorted
-// (pinhole) intermediate image and averages 4 bilinear taps over its footprint.
+// Lens distortion for the camera view's static background: each output pixel looks up
+// where its ray lands in the undistorted (pinhole) image and filters it there.
 
 struct WarpUniform {
     // Half an output pixel in intermediate texture coordinates, x and y.
@@ -25,6 +25,8 @@ fn fs_warp(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
     if (uv.x < 0.0 || uv.y < 0.0 || uv.x > 1.0 || uv.y > 1.0) {
         return warp.background;
     }
+    // Four bilinear taps a quarter pixel around the centre: a smooth one-pixel filter over
+    // the 2x supersampled pinhole image (this runs once per renderer, for the background).
     let t = 0.5 * warp.tap;
     var c = textureSampleLevel(pinhole, samp, uv + vec2(-t.x, -t.y), 0.0);
     c += textureSampleLevel(pinhole, samp, uv + vec2(t.x, -t.y), 0.0);
