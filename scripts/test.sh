@@ -19,6 +19,9 @@ cargo test --release --workspace "$@"
 # The firmware really is no_std: build it for a bare-metal target.
 if rustup target list --installed 2>/dev/null | grep -q '^thumbv7em-none-eabihf$'; then
     cargo build --release -p firmware --no-default-features --target thumbv7em-none-eabihf
+    # The workspace build turns on firmware/std through the emulator: lint
+    # the no_std configuration on its own.
+    cargo clippy --release -p firmware --no-default-features --target thumbv7em-none-eabihf -- -D warnings
 else
     echo "test.sh: thumbv7em-none-eabihf not installed; skipping the bare-metal firmware build" >&2
 fi
