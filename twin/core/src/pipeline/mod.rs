@@ -1,11 +1,13 @@
 //! The step pipeline: sense -> control -> safety -> actuate -> physics ->
 //! score, each stage timed.
 
+mod fleet;
 mod record;
 mod safety;
 mod summary;
 mod twin;
 
+pub use fleet::{Fleet, FleetRobot, Lost, TrackedPose};
 pub use record::{Stage, StageTimes, StepRecord};
 pub use safety::{SafetyStage, SafetyStatus};
 pub use summary::{RobotSummary, RunSummary, SafetySummary};
