@@ -143,6 +143,9 @@ impl ContactWorld {
                         .can_sleep(false)
                         .user_data(i as u128),
                     ColliderBuilder::ball(model.radius_m() as f32)
+                        // Physical robots are kinematic: see their contacts
+                        // with walls and each other too.
+                        .active_collision_types(ActiveCollisionTypes::all())
                         .mass(model.mass_kg as f32)
                         .friction(model.friction as f32)
                         .restitution(model.restitution as f32)
@@ -190,12 +193,40 @@ impl ContactWorld {
         [v.x as f64, v.y as f64, b.angvel() as f64]
     }
 
+    /// Makes robot `i` a kinematic body: it no longer obeys its motors but
+    /// follows the poses given to [`follow`](Self::follow) (a physical robot
+    /// seen by its tracker). Contacts push the others, never it.
+    pub fn make_kinematic(&mut self, i: usize) {
+        let b = &mut self.world.bodies[self.bodies[i]];
+        b.set_body_type(RigidBodyType::KinematicPositionBased, true);
+    }
+
+    /// Whether robot `i` is kinematic.
+    #[must_use]
+    pub fn is_kinematic(&self, i: usize) -> bool {
+        self.world.bodies[self.bodies[i]].is_kinematic()
+    }
+
+    /// Kinematic robot `i` moves to `pose` (`[x_m, y_m, theta_rad]`) during
+    /// the next step, with the velocity that takes it there.
+    pub fn follow(&mut self, i: usize, pose: [f64; 3]) {
+        let b = &mut self.world.bodies[self.bodies[i]];
+        b.set_next_kinematic_position(Pose::new(
+            Vector::new(pose[0] as f32, pose[1] as f32),
+            pose[2] as f32,
+        ));
+    }
+
     /// The motors: moves each robot's velocity towards `targets[i]`
     /// (`[vx_mps, vy_mps, omega_radps]`, world frame) by at most the change
-    /// the bounded drive force (and torque) can make in one step.
+    /// the bounded drive force (and torque) can make in one step. Kinematic
+    /// robots are left alone.
     pub fn drive(&mut self, targets: &[[f64; 3]]) {
         for (h, t) in self.bodies.iter().zip(targets) {
             let b = &mut self.world.bodies[*h];
+            if b.is_kinematic() {
+                continue;
+            }
             let v = b.linvel();
             let (dx, dy) = (t[0] - v.x as f64, t[1] - v.y as f64);
             let dv = dx.hypot(dy);
@@ -225,11 +256,24 @@ impl ContactWorld {
         self.in_contact.iter_mut().for_each(|c| *c = false);
         for pair in self.world.narrow_phase.contact_pairs() {
             let impulse = pair.total_impulse_magnitude();
-            if !(impulse > 0.0) {
-                continue;
-            }
             let c1 = &self.world.colliders[pair.collider1];
             let c2 = &self.world.colliders[pair.collider2];
+            // Between two non-dynamic bodies (a tracked physical robot and a
+            // wall, say) the solver applies no impulse: they are in contact
+            // when their shapes touch.
+            let dynamic = |c: &Collider| {
+                c.parent()
+                    .is_some_and(|h| self.world.bodies[h].is_dynamic())
+            };
+            let touching = || {
+                pair.manifolds()
+                    .iter()
+                    .flat_map(|m| &m.points)
+                    .any(|p| p.dist <= 0.0)
+            };
+            if !(impulse > 0.0 || (!dynamic(c1) && !dynamic(c2) && touching())) {
+                continue;
+            }
             let (a, b) = (Body::from_tag(c1.user_data), Body::from_tag(c2.user_data));
             let mut deepest: Option<(f32, Vector, Vector)> = None;
             for m in pair.manifolds() {

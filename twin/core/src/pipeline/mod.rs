@@ -2,6 +2,7 @@
 //! score, each stage timed.
 
 mod fleet;
+mod mixed;
 mod record;
 mod safety;
 mod summary;

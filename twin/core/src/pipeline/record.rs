@@ -117,6 +117,9 @@ pub struct StepRecord {
     pub modified: Vec<bool>,
     /// `|u* - u_hat|` of the robot's projection-point velocity (m/s).
     pub deviation_mps: Vec<f64>,
+    /// Whether a physical robot is lost (stale pose, link down): held at its
+    /// last pose and commanded to stop. Always false for virtual robots.
+    pub lost: Vec<bool>,
     /// Whether the robot was braked to zero (non-finite command or a failed
     /// filter).
     pub braked: Vec<bool>,

@@ -21,6 +21,8 @@ pub struct RobotSummary {
     pub modified_steps: u64,
     /// Steps in which it was braked (non-finite command, failed filter).
     pub braked_steps: u64,
+    /// Steps in which a physical robot was lost (stale pose, link down).
+    pub lost_steps: u64,
     /// Mean over all steps of `|u* - u_hat|` (m/s, projection point).
     pub mean_deviation_mps: f64,
     /// Largest `|u* - u_hat|` (m/s).

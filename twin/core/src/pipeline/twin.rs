@@ -4,6 +4,8 @@ use std::time::Instant;
 
 use rand_chacha::ChaCha8Rng;
 
+use super::fleet::Fleet;
+use super::mixed::Mixed;
 use super::record::{Stage, StageTimes, StepRecord};
 use super::safety::SafetyStage;
 use super::summary::{RobotSummary, RunSummary, SafetySummary};
@@ -41,6 +43,8 @@ pub struct Twin {
     observation_rng: ChaCha8Rng,
     dynamics_rng: ChaCha8Rng,
     ids: Vec<u32>,
+    /// The physical robots, when a fleet is attached.
+    mixed: Option<Mixed>,
     record: StepRecord,
     step: u64,
     totals: Totals,
@@ -99,6 +103,7 @@ impl Twin {
         record.true_poses = poses.clone();
         record.velocities = vec![[0.0; 3]; n];
         record.damage_j = vec![0.0; n];
+        record.lost = vec![false; n];
         Ok(Self {
             model,
             seed,
@@ -111,6 +116,7 @@ impl Twin {
             observation_rng: stream(seed, Stream::Observation),
             dynamics_rng: stream(seed, Stream::Dynamics),
             ids: scene.robots.iter().map(|r| r.id).collect(),
+            mixed: None,
             record,
             step: 0,
             totals: Totals {
@@ -124,6 +130,39 @@ impl Twin {
             wall_time_s: 0.0,
             scene: scene.clone(),
         })
+    }
+
+    /// Attaches the physical robots of a mixed experiment: the scene's
+    /// robots of kind `physical`, in scene order, are followed through
+    /// `fleet` as kinematic bodies instead of being simulated. Without a
+    /// fleet, physical robots are simulated like virtual ones.
+    #[must_use]
+    pub fn with_fleet(mut self, fleet: Box<dyn Fleet>) -> Self {
+        let physical: Vec<usize> = self
+            .scene
+            .robots
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| r.kind == crate::scene::RobotKind::Physical)
+            .map(|(i, _)| i)
+            .collect();
+        self.mixed = Some(Mixed::new(fleet, physical, &mut self.world));
+        self
+    }
+
+    /// Scene indices of the robots followed through a fleet (empty without
+    /// one).
+    #[must_use]
+    pub fn physical_robots(&self) -> &[usize] {
+        self.mixed.as_ref().map_or(&[], |m| m.physical())
+    }
+
+    /// Ends the run: an attached fleet stops every robot. [`run`](Self::run)
+    /// calls it; call it yourself when stepping by hand.
+    pub fn finish(&mut self) {
+        if let Some(m) = &mut self.mixed {
+            m.finish();
+        }
     }
 
     /// The scene being run.
@@ -188,6 +227,16 @@ impl Twin {
                 p[2] + gaussian(rng, obs_std[2]),
             ]);
         }
+        if let Some(m) = &mut self.mixed {
+            m.sense(
+                self.step,
+                r.time_s,
+                &mut self.world,
+                &mut r.true_poses,
+                &mut r.observed_poses,
+                &mut r.lost,
+            );
+        }
         lap(Stage::Sense, &mut times);
 
         // control: the user's commands, as unicycle commands.
@@ -210,6 +259,12 @@ impl Twin {
                 CommandKind::Unicycle => *u,
                 CommandKind::SingleIntegrator => si_to_uni(*u, *pose, d),
             });
+        }
+        // A lost physical robot stands still: the filter sees it so.
+        for (u, lost) in r.nominal.iter_mut().zip(&r.lost) {
+            if *lost {
+                *u = [0.0, 0.0];
+            }
         }
         lap(Stage::Control, &mut times);
 
@@ -249,6 +304,9 @@ impl Twin {
             );
         }
         self.world.drive(&targets);
+        if let Some(m) = &mut self.mixed {
+            m.actuate(self.step, r.time_s, &r.safe, &r.lost);
+        }
         lap(Stage::Actuate, &mut times);
 
         // physics.
@@ -307,6 +365,7 @@ impl Twin {
             let record = self.step();
             on_step(record);
         }
+        self.finish();
         self.summary()
     }
 
@@ -329,6 +388,16 @@ impl Twin {
                 safety_score: scores.robot_scores[i],
                 modified_steps: t.modified_steps[i],
                 braked_steps: t.braked_steps[i],
+                lost_steps: self
+                    .mixed
+                    .as_ref()
+                    .and_then(|m| {
+                        m.physical()
+                            .iter()
+                            .position(|&p| p == i)
+                            .map(|k| m.lost_steps[k])
+                    })
+                    .unwrap_or(0),
                 mean_deviation_mps: if steps > 0 {
                     t.deviation_sum_mps[i] / steps as f64
                 } else {
