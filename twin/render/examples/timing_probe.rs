@@ -18,6 +18,9 @@ fn time(name: &str, scene: &SceneStatic, opts: &RenderOptions, frames: &[FrameSt
 }
 
 fn main() {
+    if std::env::args().nth(1).as_deref() == Some("dump") {
+        return dump_raw();
+    }
     let log = demo::circling_robots(20, 60, 1.0 / 30.0);
     let empty: Vec<FrameState> = (0..60).map(|_| FrameState::default()).collect();
     let scene = SceneStatic::robotarium();
@@ -44,4 +47,16 @@ fn main() {
     let cam = RenderOptions::new(1280, 720, View::camera()).with_overlays(Overlays::none());
     time("camera: empty", &scene, &cam, &empty);
     time("camera: 20 robots", &scene, &cam, &log);
+}
+
+/// Writes 150 raw RGBA frames of the default top view to /tmp/twin_raw.rgba (encoder tests).
+#[allow(dead_code)]
+pub fn dump_raw() {
+    use std::io::Write;
+    let log = demo::circling_robots(20, 150, 1.0 / 30.0);
+    let mut r = Renderer::new(&SceneStatic::robotarium(), &RenderOptions::default()).unwrap();
+    let mut f = std::fs::File::create("/tmp/twin_raw.rgba").unwrap();
+    for s in &log {
+        f.write_all(&r.render(s).unwrap().rgba).unwrap();
+    }
 }

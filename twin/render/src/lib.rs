@@ -33,7 +33,8 @@
 //! - `gpu` ([`GpuContext`]), `pipelines` (one per shape kind), `setup` (textures, bind
 //!   groups, the background drawn once), `renderer` ([`Renderer`], [`FrameImage`]),
 //!   `encode` (one frame's passes), `readback` (staging buffers), `sequence` (pipelined
-//!   [`Renderer::render_sequence`]); `robots` draws the GRITSBots.
+//!   [`Renderer::render_sequence`]), `yuv` (NV12 for the encoder, on the GPU); `robots`
+//!   draws the GRITSBots.
 //! - [`video`]: [`FrameSink`], [`VideoEncoder`], [`PngSequence`], [`CollectFrames`].
 //! - [`timing`]: which logged state each video frame shows; [`trails`]: trail history;
 //!   [`demo`]: synthetic runs.
@@ -50,7 +51,7 @@
 //!   supersampled). The static layer is drawn once into a background texture that every
 //!   frame starts from; in the camera view that background is rendered undistorted at 2x and
 //!   warped through the lens model per pixel, and the per-frame shapes (robots, overlays)
-//!   are distorted per vertex (exact at the vertices; a 4 cm robot is 40 px, across which
+//!   are distorted per vertex (exact at the vertices; an 11 cm robot is about 37 px, across which
 //!   the lens model is affine to well under 0.1 px).
 
 pub mod aruco;
@@ -74,6 +75,7 @@ pub mod timing;
 pub mod trails;
 pub mod video;
 mod view;
+mod yuv;
 
 pub use camera::{CameraModel, CameraPose, Distortion, Intrinsics};
 pub use draw::{Skipped, palette};
@@ -86,4 +88,6 @@ pub use scene::{
     RobotState, SceneStatic, Wall,
 };
 pub use sequence::SequenceStats;
-pub use video::{CollectFrames, FrameSink, PngSequence, VideoEncoder, VideoSettings, VideoSummary};
+pub use video::{
+    CollectFrames, FrameSink, PixelFormat, PngSequence, VideoEncoder, VideoSettings, VideoSummary,
+};

@@ -12,7 +12,9 @@ use crate::readback::{Staging, make_staging};
 use crate::scene::{FrameState, SceneStatic};
 use crate::setup::{self, Shared};
 use crate::shapes::ShapeList;
+use crate::video::PixelFormat;
 use crate::view::{Projection, screen_uniform};
+use crate::yuv::Nv12;
 
 /// One rendered frame: sRGB RGBA8, rows top first, tightly packed (`width_px * 4` bytes).
 #[derive(Debug, Clone, PartialEq)]
@@ -62,12 +64,13 @@ pub struct Renderer {
     pub(crate) output_view: wgpu::TextureView,
     /// The static layer at the output size, drawn once; each frame starts as a copy of it.
     pub(crate) background: wgpu::Texture,
+    /// NV12 planes for video (even sizes only).
+    pub(crate) nv12: Option<Nv12>,
     pub(crate) dyn_world: GrowBuffer,
     pub(crate) dyn_screen: GrowBuffer,
     pub(crate) world_shapes: ShapeList,
     pub(crate) screen_shapes: ShapeList,
     pub(crate) staging: Vec<Staging>,
-    pub(crate) padded_row_bytes: u32,
     pub(crate) last_skipped: Skipped,
 }
 
@@ -173,14 +176,8 @@ impl Renderer {
         let output =
             pipelines::texture(&gpu.device, "output", size.0, size.1, TARGET_FORMAT, usage);
         let output_view = output.create_view(&Default::default());
-        let padded_row_bytes = (options.width_px * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
-            * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
-        let staging = make_staging(
-            &gpu.device,
-            padded_row_bytes,
-            options.height_px,
-            STAGING_BUFFERS,
-        );
+        let nv12 = Nv12::new(&gpu, &output);
+        let staging = make_staging(&gpu.device, size.0, size.1, STAGING_BUFFERS);
         Ok(Renderer {
             gpu,
             options: *options,
@@ -193,12 +190,12 @@ impl Renderer {
             output,
             output_view,
             background,
+            nv12,
             dyn_world: GrowBuffer::default(),
             dyn_screen: GrowBuffer::default(),
             world_shapes: ShapeList::default(),
             screen_shapes: ShapeList::default(),
             staging,
-            padded_row_bytes,
             last_skipped: Skipped::default(),
         })
     }
@@ -221,18 +218,24 @@ impl Renderer {
 
     /// Renders `frame` and returns its pixels.
     pub fn render(&mut self, frame: &FrameState) -> Result<FrameImage> {
-        let mut encoder = self.encode(frame);
-        self.copy_to_staging(&mut encoder, 0);
-        let idx = self.gpu.queue.submit([encoder.finish()]);
-        self.map_staging(0, idx);
-        let mut rgba = Vec::new();
-        self.take_staging(0, &mut rgba)?;
+        let rgba = self.render_as(frame, PixelFormat::Rgba8)?;
         Ok(FrameImage {
             width_px: self.options.width_px,
             height_px: self.options.height_px,
             rgba,
             skipped_items: self.last_skipped,
         })
+    }
+
+    /// Renders `frame` and returns its pixels in `format` (e.g. NV12 for a video encoder).
+    pub fn render_as(&mut self, frame: &FrameState, format: PixelFormat) -> Result<Vec<u8>> {
+        let mut encoder = self.encode(frame);
+        self.copy_to_staging(&mut encoder, 0, format)?;
+        let idx = self.gpu.queue.submit([encoder.finish()]);
+        self.map_staging(0, idx);
+        let mut out = Vec::new();
+        self.take_staging(0, &mut out)?;
+        Ok(out)
     }
 
     /// Renders `frame` into the GPU texture only and waits for it (no readback), for timing.

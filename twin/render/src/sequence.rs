@@ -44,13 +44,14 @@ impl Renderer {
         // Frames submitted but not yet read back, oldest first, by slot.
         let mut in_flight = std::collections::VecDeque::with_capacity(slots);
         let mut next_slot = 0usize;
+        let format = sink.pixel_format();
         for frame in frames {
             if in_flight.len() == slots {
                 self.drain_one(&mut in_flight, sink, &mut stats, progress)?;
             }
             let mut encoder = self.encode(frame);
             add_skipped(&mut stats.skipped_items, self.last_skipped);
-            self.copy_to_staging(&mut encoder, next_slot);
+            self.copy_to_staging(&mut encoder, next_slot, format)?;
             let idx = self.gpu.queue.submit([encoder.finish()]);
             self.map_staging(next_slot, idx);
             in_flight.push_back(next_slot);

@@ -9,10 +9,45 @@ use std::thread::JoinHandle;
 
 use crate::error::{RenderError, Result};
 
-/// Receives rendered frames in order: sRGB RGBA8, rows top first, tightly packed.
+/// How a frame's pixels are laid out in its buffer (rows top first, tightly packed).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PixelFormat {
+    /// sRGB RGBA8, 4 bytes a pixel.
+    #[default]
+    Rgba8,
+    /// NV12: a Y plane (w x h bytes) then interleaved Cb, Cr at half resolution
+    /// (w x h / 2 bytes); BT.709 limited range from the sRGB-encoded colour. Even sides only.
+    Nv12,
+}
+
+impl PixelFormat {
+    /// Bytes of one `w x h` frame.
+    #[must_use]
+    pub fn frame_bytes(self, width_px: u32, height_px: u32) -> usize {
+        let n = width_px as usize * height_px as usize;
+        match self {
+            PixelFormat::Rgba8 => 4 * n,
+            PixelFormat::Nv12 => n + n / 2,
+        }
+    }
+
+    fn ffmpeg_name(self) -> &'static str {
+        match self {
+            PixelFormat::Rgba8 => "rgba",
+            PixelFormat::Nv12 => "nv12",
+        }
+    }
+}
+
+/// Receives rendered frames in order, in the sink's [`FrameSink::pixel_format`].
 pub trait FrameSink {
     /// Takes one frame; may block while the sink is behind.
-    fn push_frame(&mut self, rgba: Vec<u8>) -> Result<()>;
+    fn push_frame(&mut self, frame: Vec<u8>) -> Result<()>;
+
+    /// The layout this sink wants (the renderer converts on the GPU).
+    fn pixel_format(&self) -> PixelFormat {
+        PixelFormat::Rgba8
+    }
 
     /// A used frame buffer to render the next frame into, if the sink has one spare.
     fn spare_buffer(&mut self) -> Option<Vec<u8>> {
@@ -98,6 +133,9 @@ pub struct VideoSettings {
     pub preset: String,
     /// x264 constant rate factor (0-51, lower is better; 23 is x264's default).
     pub crf: u8,
+    /// What frames arrive as: NV12 (the renderer converts on the GPU; the default) or RGBA
+    /// (ffmpeg converts).
+    pub input: PixelFormat,
 }
 
 impl VideoSettings {
@@ -111,6 +149,7 @@ impl VideoSettings {
             ffmpeg: PathBuf::from("ffmpeg"),
             preset: "veryfast".into(),
             crf: 23,
+            input: PixelFormat::Nv12,
         }
     }
 
@@ -153,7 +192,8 @@ pub struct VideoSummary {
     pub duration_s: f64,
 }
 
-/// Pipes raw RGBA frames into `ffmpeg -f rawvideo ... -c:v libx264 -pix_fmt yuv420p out.mp4`.
+/// Pipes raw frames into `ffmpeg -f rawvideo -pix_fmt nv12 ... -c:v libx264 out.mp4` (H.264,
+/// 4:2:0), tagged BT.709 limited range (the colour the NV12 conversion makes).
 pub struct VideoEncoder {
     settings: VideoSettings,
     path: PathBuf,
@@ -170,31 +210,23 @@ impl VideoEncoder {
         let size = format!("{}x{}", settings.width_px, settings.height_px);
         let fps = format!("{}", settings.fps);
         let crf = settings.crf.to_string();
-        let mut child = Command::new(&settings.ffmpeg)
-            .args(["-hide_banner", "-loglevel", "error", "-nostdin", "-y"])
-            .args([
-                "-f",
-                "rawvideo",
-                "-pix_fmt",
-                "rgba",
-                "-s",
-                &size,
-                "-framerate",
-                &fps,
-                "-i",
-                "pipe:0",
-            ])
+        let mut cmd = Command::new(&settings.ffmpeg);
+        cmd.args(["-hide_banner", "-loglevel", "error", "-nostdin", "-y"])
+            .args(["-f", "rawvideo", "-pix_fmt", settings.input.ffmpeg_name()])
+            .args(["-s", &size, "-framerate", &fps, "-i", "pipe:0"]);
+        if settings.input == PixelFormat::Rgba8 {
+            // Convert with the matrix the tags below declare.
+            cmd.args([
+                "-vf",
+                "scale=out_color_matrix=bt709:out_range=tv,format=yuv420p",
+            ]);
+        }
+        // NV12 goes to x264 as it is (4:2:0; ffprobe reports the stream as yuv420p).
+        let mut child = cmd
             .args(["-c:v", "libx264", "-preset", &settings.preset, "-crf", &crf])
-            .args([
-                "-pix_fmt",
-                "yuv420p",
-                "-r",
-                &fps,
-                "-movflags",
-                "+faststart",
-                "-f",
-                "mp4",
-            ])
+            .args(["-colorspace", "bt709", "-color_primaries", "bt709"])
+            .args(["-color_trc", "bt709", "-color_range", "tv"])
+            .args(["-r", &fps, "-movflags", "+faststart", "-f", "mp4"])
             .arg(path)
             .stdin(Stdio::piped())
             .stdout(Stdio::null())
@@ -228,7 +260,9 @@ impl VideoEncoder {
             stdin.write_all(frame).map_err(|e| e.to_string())
         })?;
         Ok(VideoEncoder {
-            frame_bytes: settings.width_px as usize * settings.height_px as usize * 4,
+            frame_bytes: settings
+                .input
+                .frame_bytes(settings.width_px, settings.height_px),
             settings,
             path: path.to_path_buf(),
             child,
@@ -264,6 +298,10 @@ impl VideoEncoder {
 }
 
 impl FrameSink for VideoEncoder {
+    fn pixel_format(&self) -> PixelFormat {
+        self.settings.input
+    }
+
     fn push_frame(&mut self, rgba: Vec<u8>) -> Result<()> {
         if rgba.len() != self.frame_bytes {
             return Err(RenderError::FrameSize {

@@ -4,8 +4,8 @@
 use std::process::Command;
 
 use twin_render::{
-    CollectFrames, Overlays, PngSequence, RenderError, RenderOptions, Renderer, SceneStatic,
-    VideoEncoder, VideoSettings, View, demo, timing,
+    CollectFrames, Overlays, PixelFormat, PngSequence, RenderError, RenderOptions, Renderer,
+    SceneStatic, VideoEncoder, VideoSettings, View, demo, timing,
 };
 
 fn ffprobe(path: &std::path::Path) -> serde_like::Probe {
@@ -167,4 +167,151 @@ fn encoder_errors_are_typed() {
     let err = bad.finish().unwrap_err();
     assert!(matches!(err, RenderError::Encode { .. }), "{err}");
     drop(enc.finish());
+}
+
+/// BT.709 limited range from 8-bit sRGB, the reference for the GPU's NV12.
+fn nv12_reference(rgba: &[u8], w: usize, h: usize) -> Vec<u8> {
+    let px = |x: usize, y: usize| {
+        let i = (y * w + x) * 4;
+        [0, 1, 2].map(|k| f64::from(rgba[i + k]) / 255.0)
+    };
+    let mut out = Vec::with_capacity(w * h * 3 / 2);
+    for y in 0..h {
+        for x in 0..w {
+            let [r, g, b] = px(x, y);
+            out.push((16.0 + 219.0 * (0.2126 * r + 0.7152 * g + 0.0722 * b)).round() as u8);
+        }
+    }
+    for y in (0..h).step_by(2) {
+        for x in (0..w).step_by(2) {
+            let mut c = [0.0; 3];
+            for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                let p = px(x + dx, y + dy);
+                (0..3).for_each(|k| c[k] += 0.25 * p[k]);
+            }
+            let [r, g, b] = c;
+            out.push((128.0 + 224.0 * (-0.114572 * r - 0.385428 * g + 0.5 * b)).round() as u8);
+            out.push((128.0 + 224.0 * (0.5 * r - 0.454153 * g - 0.045847 * b)).round() as u8);
+        }
+    }
+    out
+}
+
+#[test]
+fn gpu_nv12_matches_the_bt709_formula() {
+    let log = demo::circling_robots(20, 3, 1.0 / 30.0);
+    let (w, h) = (320u32, 180u32);
+    let mut r = Renderer::new(
+        &SceneStatic::robotarium(),
+        &RenderOptions::new(w, h, View::top()),
+    )
+    .unwrap();
+    let rgba = r.render(&log[2]).unwrap().rgba;
+    let nv12 = r.render_as(&log[2], PixelFormat::Nv12).unwrap();
+    let want = nv12_reference(&rgba, w as usize, h as usize);
+    assert_eq!(nv12.len(), want.len());
+    let worst = nv12
+        .iter()
+        .zip(&want)
+        .map(|(a, b)| a.abs_diff(*b))
+        .max()
+        .unwrap();
+    assert!(
+        worst <= 2,
+        "NV12 differs from the BT.709 reference by up to {worst}"
+    );
+    // Odd sizes cannot be NV12.
+    let mut odd = Renderer::new(
+        &SceneStatic::robotarium(),
+        &RenderOptions::new(321, 180, View::top()),
+    )
+    .unwrap();
+    assert!(matches!(
+        odd.render_as(&log[0], PixelFormat::Nv12),
+        Err(RenderError::InvalidOption { .. })
+    ));
+}
+
+/// Decodes frame `k` of a video to RGB24 with ffmpeg.
+fn decode_frame(path: &std::path::Path, k: u32) -> Vec<u8> {
+    let out = Command::new("ffmpeg")
+        .args(["-v", "error", "-i"])
+        .arg(path)
+        .args([
+            "-vf",
+            &format!("select=eq(n\\,{k}),scale=in_color_matrix=bt709:in_range=tv"),
+        ])
+        .args([
+            "-frames:v",
+            "1",
+            "-f",
+            "rawvideo",
+            "-pix_fmt",
+            "rgb24",
+            "pipe:1",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out.stdout
+}
+
+/// The arena covered by saturated colour bars, so a wrong YUV matrix shows: decoded as
+/// BT.709 (right) the mean channel error is about 4.7 here, as BT.601 about 6.9.
+fn colour_bars() -> SceneStatic {
+    let mut scene = SceneStatic::robotarium();
+    let bars: [[u8; 4]; 8] = [
+        [255, 255, 255, 255],
+        [255, 255, 0, 255],
+        [0, 255, 255, 255],
+        [0, 255, 0, 255],
+        [255, 0, 255, 255],
+        [255, 0, 0, 255],
+        [0, 0, 255, 255],
+        [0, 0, 0, 255],
+    ];
+    scene.floor_image = Some(twin_render::FloorImage {
+        width_px: 8,
+        height_px: 1,
+        rgba: bars.concat(),
+        world_rect: twin_render::RectM::ROBOTARIUM,
+    });
+    scene
+}
+
+#[test]
+fn decoded_video_looks_like_the_rendered_frames() {
+    let log = demo::circling_robots(20, 10, 1.0 / 30.0);
+    let (w, h) = (320u32, 180u32);
+    let mut r = Renderer::new(&colour_bars(), &RenderOptions::new(w, h, View::top())).unwrap();
+    for input in [PixelFormat::Nv12, PixelFormat::Rgba8] {
+        let path = out_dir().join(format!("colour_{input:?}.mp4"));
+        let settings = VideoSettings {
+            crf: 12,
+            input,
+            ..VideoSettings::h264(w, h, 30.0)
+        };
+        let mut enc = VideoEncoder::create(&path, settings).unwrap();
+        r.render_sequence(&log, &mut enc, &mut |_| {}).unwrap();
+        enc.finish().unwrap();
+        for k in [0u32, 9] {
+            let rendered = r.render(&log[k as usize]).unwrap().rgba;
+            let decoded = decode_frame(&path, k);
+            assert_eq!(decoded.len(), (w * h * 3) as usize);
+            let sum: u64 = rendered
+                .chunks_exact(4)
+                .zip(decoded.chunks_exact(3))
+                .map(|(a, b)| (0..3).map(|c| u64::from(a[c].abs_diff(b[c]))).sum::<u64>())
+                .sum();
+            let mean = sum as f64 / f64::from(w * h * 3);
+            assert!(
+                mean < 6.0,
+                "{input:?} frame {k}: mean channel error {mean:.2}"
+            );
+        }
+    }
 }
