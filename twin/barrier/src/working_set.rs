@@ -1,0 +1,214 @@
+//! Centralized stage "solve": the clusters whose nominal command violates a
+//! row, solved lazily over a working set of rows with clarabel.
+//!
+//! The QP over all violated clusters is solved over a working set `W`:
+//! first the rows `u_hat` violates or nearly meets, plus the rows active in
+//! the previous call, over only the robots they touch (the others keep
+//! `u_hat`). If that relaxed optimum satisfies every kept row it is the
+//! optimum (the relaxation's feasible set contains the true one, and the
+//! point lies in it); otherwise the rows it violates join `W` and it is
+//! solved again. `W` only grows, so this ends. Independent clusters are
+//! stacked into one block-diagonal clarabel problem, since a solve costs
+//! tens of microseconds however small it is; if that problem fails, each
+//! cluster is solved on its own so a failure brakes only its cluster.
+
+use std::ops::Range;
+
+use crate::config::BarrierConfig;
+use crate::filter::Workspace;
+use crate::qp::QpOutcome;
+use crate::rows::{LimitRows, Row, dot};
+
+/// Rows whose slack at `u_hat` is below this (m/s) start in the working
+/// set. Any value is exact; this one trades re-solves against QP size.
+const NEAR_ACTIVE_MPS: f64 = 0.01;
+
+pub(crate) fn solve(cfg: &BarrierConfig, ws: &mut Workspace, count: usize) {
+    ws.in_w.clear();
+    ws.in_w.resize(ws.rows.len(), false);
+    ws.limit_mask.resize(ws.n, 0);
+    let mut batch = std::mem::take(&mut ws.batch);
+    batch.clear();
+    for c in 0..count {
+        if start_working_set(cfg, ws, c) {
+            ws.stats.clusters_solved += 1;
+            let single = ws.clusters.start[c + 1] - ws.clusters.start[c] == 1;
+            if single && cfg.pruning && cfg.planar_singletons {
+                solve_clusters(cfg, ws, &[c], true);
+            } else {
+                batch.push(c);
+            }
+        }
+    }
+    if batch.len() == 1 || (batch.len() > 1 && !solve_clusters(cfg, ws, &batch, false)) {
+        for &c in &batch {
+            solve_clusters(cfg, ws, &[c], true);
+        }
+    }
+    ws.batch = batch;
+}
+
+fn rows_of(ws: &Workspace, c: usize) -> Range<usize> {
+    ws.row_start[c]..ws.row_start[c + 1]
+}
+
+fn members_of(ws: &Workspace, c: usize) -> Range<usize> {
+    ws.clusters.start[c]..ws.clusters.start[c + 1]
+}
+
+/// Put cluster `c`'s near-active rows in `W`; returns whether `u_hat`
+/// violates any of its rows (without pruning: `W` is every row, and `true`).
+fn start_working_set(cfg: &BarrierConfig, ws: &mut Workspace, c: usize) -> bool {
+    let was_active = |ws: &Workspace, kind| ws.prev_active.binary_search(&kind).is_ok();
+    let mut violated = !cfg.pruning;
+    let guess = ws.prev_u.len() == ws.n;
+    for idx in rows_of(ws, c) {
+        let k = ws.row_order[idx];
+        let row = &ws.rows[k];
+        let excess = row.excess(&ws.u_hat);
+        violated |= excess > 0.0;
+        ws.in_w[k] = !cfg.pruning
+            || excess > -NEAR_ACTIVE_MPS
+            || was_active(ws, row.kind)
+            || (guess && row.excess(&ws.prev_u) > -NEAR_ACTIVE_MPS);
+    }
+    for idx in members_of(ws, c) {
+        let i = ws.clusters.members[idx];
+        let lim = LimitRows::new(cfg, ws.poses[i][2]);
+        let speed = crate::output::ConstraintKind::Speed { robot: i };
+        let drive = crate::output::ConstraintKind::Drive { robot: i };
+        let (speed, drive) = (was_active(ws, speed), was_active(ws, drive));
+        let mut mask = 0u16;
+        for (l, &(a, b, is_drive)) in lim.rows().iter().enumerate() {
+            let excess = dot(a, ws.u_hat[i]) - b;
+            violated |= excess > 0.0;
+            let before = if is_drive { drive } else { speed };
+            if !cfg.pruning || excess > -NEAR_ACTIVE_MPS || before {
+                mask |= 1 << l;
+            }
+        }
+        ws.limit_mask[i] = mask;
+    }
+    violated
+}
+
+/// Solve the QP of `clusters` over the working set until no kept row is
+/// violated. With `last`, the result (or the braking) is applied whatever
+/// happens; without, a failure leaves `u` at `u_hat` and returns `false`.
+fn solve_clusters(cfg: &BarrierConfig, ws: &mut Workspace, clusters: &[usize], last: bool) -> bool {
+    let mut everything = !cfg.pruning;
+    loop {
+        localize(cfg, ws, clusters);
+        let planar = cfg.pruning && cfg.planar_singletons;
+        let outcome = ws.solve_local(planar);
+        if outcome == QpOutcome::Solved && !everything {
+            for (k, &i) in ws.local_members.iter().enumerate() {
+                ws.u[i] = ws.local_u[k];
+            }
+            if grow(cfg, ws, clusters) {
+                continue;
+            }
+        }
+        if outcome != QpOutcome::Solved {
+            for &c in clusters {
+                for idx in members_of(ws, c) {
+                    let i = ws.clusters.members[idx];
+                    ws.u[i] = ws.u_hat[i];
+                }
+            }
+            if !last {
+                return false;
+            }
+            if !everything {
+                // A relaxation is infeasible only if the cluster is, but a
+                // solver failure may be local to it: retry with every row.
+                everything = true;
+                for &c in clusters {
+                    for idx in rows_of(ws, c) {
+                        let k = ws.row_order[idx];
+                        ws.in_w[k] = true;
+                    }
+                    for idx in members_of(ws, c) {
+                        ws.limit_mask[ws.clusters.members[idx]] = u16::MAX;
+                    }
+                }
+                continue;
+            }
+        }
+        ws.apply_local(outcome);
+        return outcome == QpOutcome::Solved;
+    }
+}
+
+/// Add every row of `clusters` that the current `u` violates to `W`;
+/// returns whether any was added.
+fn grow(cfg: &BarrierConfig, ws: &mut Workspace, clusters: &[usize]) -> bool {
+    let mut grown = false;
+    for &c in clusters {
+        for idx in rows_of(ws, c) {
+            let k = ws.row_order[idx];
+            if !ws.in_w[k] && ws.rows[k].excess(&ws.u) > 0.0 {
+                ws.in_w[k] = true;
+                grown = true;
+            }
+        }
+        for idx in members_of(ws, c) {
+            let i = ws.clusters.members[idx];
+            let lim = LimitRows::new(cfg, ws.poses[i][2]);
+            for (l, &(a, b, _)) in lim.rows().iter().enumerate() {
+                if ws.limit_mask[i] & (1 << l) == 0 && dot(a, ws.u[i]) > b {
+                    ws.limit_mask[i] |= 1 << l;
+                    grown = true;
+                }
+            }
+        }
+    }
+    grown
+}
+
+/// The working set's QP in local indices, over the robots it touches.
+fn localize(cfg: &BarrierConfig, ws: &mut Workspace, clusters: &[usize]) {
+    const NONE: usize = usize::MAX;
+    const TOUCHED: usize = usize::MAX - 1;
+    ws.local_of.resize(ws.n, NONE);
+    for &c in clusters {
+        for idx in rows_of(ws, c) {
+            let k = ws.row_order[idx];
+            if ws.in_w[k] {
+                let r = ws.rows[k];
+                for i in std::iter::once(r.i).chain(r.j) {
+                    ws.local_of[i] = TOUCHED;
+                }
+            }
+        }
+    }
+    ws.local_members.clear();
+    ws.local_u_hat.clear();
+    ws.local_limits.clear();
+    for &c in clusters {
+        for idx in members_of(ws, c) {
+            let i = ws.clusters.members[idx];
+            if ws.local_of[i] == TOUCHED || ws.limit_mask[i] != 0 {
+                ws.local_of[i] = ws.local_members.len();
+                ws.local_members.push(i);
+                ws.local_u_hat.push(ws.u_hat[i]);
+                let lim = LimitRows::new(cfg, ws.poses[i][2]);
+                ws.local_limits.push(lim.masked(ws.limit_mask[i]));
+            }
+        }
+    }
+    ws.local_rows.clear();
+    for &c in clusters {
+        for idx in rows_of(ws, c) {
+            let k = ws.row_order[idx];
+            if ws.in_w[k] {
+                let r = ws.rows[k];
+                let (i, j) = (ws.local_of[r.i], r.j.map(|j| ws.local_of[j]));
+                ws.local_rows.push(Row { i, j, ..r });
+            }
+        }
+    }
+    for &i in &ws.local_members {
+        ws.local_of[i] = NONE;
+    }
+}
