@@ -9,6 +9,8 @@ pub struct GpuContext {
     pub device: wgpu::Device,
     pub queue: wgpu::Queue,
     pub adapter_info: wgpu::AdapterInfo,
+    /// What the adapter can do beyond WebGL2-level GL (e.g. texture view formats).
+    pub downlevel: wgpu::DownlevelCapabilities,
 }
 
 impl GpuContext {
@@ -46,6 +48,7 @@ impl GpuContext {
             })?,
         };
         let adapter_info = adapter.get_info();
+        let downlevel = adapter.get_downlevel_capabilities();
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("twin-render"),
             required_features: wgpu::Features::empty(),
@@ -60,6 +63,7 @@ impl GpuContext {
             device,
             queue,
             adapter_info,
+            downlevel,
         })
     }
 
@@ -70,6 +74,14 @@ impl GpuContext {
             "{} on {:?} ({:?})",
             self.adapter_info.name, self.adapter_info.backend, self.adapter_info.device_type
         )
+    }
+
+    /// Whether an sRGB texture can be viewed as plain unorm (not on GL).
+    #[must_use]
+    pub fn has_view_formats(&self) -> bool {
+        self.downlevel
+            .flags
+            .contains(wgpu::DownlevelFlags::VIEW_FORMATS)
     }
 
     /// Largest 2D texture side this device accepts.

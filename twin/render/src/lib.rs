@@ -35,7 +35,8 @@
 //!   `encode` (one frame's passes), `readback` (staging buffers), `sequence` (pipelined
 //!   [`Renderer::render_sequence`]), `yuv` (NV12 for the encoder, on the GPU); `robots`
 //!   draws the GRITSBots.
-//! - [`video`]: [`FrameSink`], [`VideoEncoder`], [`PngSequence`], [`CollectFrames`].
+//! - [`frames`]: [`FrameSink`], [`PixelFormat`], [`PngSequence`], [`CollectFrames`];
+//!   [`video`]: [`VideoEncoder`] (ffmpeg, H.264 MP4).
 //! - [`timing`]: which logged state each video frame shows; [`trails`]: trail history;
 //!   [`demo`]: synthetic runs.
 //!
@@ -61,6 +62,7 @@ mod draw;
 mod encode;
 mod error;
 mod font;
+pub mod frames;
 mod gpu;
 pub mod options;
 mod pipelines;
@@ -80,6 +82,7 @@ mod yuv;
 pub use camera::{CameraModel, CameraPose, Distortion, Intrinsics};
 pub use draw::{Skipped, palette};
 pub use error::{RenderError, Result};
+pub use frames::{CollectFrames, FrameSink, PixelFormat, PngSequence};
 pub use gpu::GpuContext;
 pub use options::{Overlays, RenderOptions, TopView, View};
 pub use renderer::{FrameImage, Renderer};
@@ -88,6 +91,4 @@ pub use scene::{
     RobotState, SceneStatic, Wall,
 };
 pub use sequence::SequenceStats;
-pub use video::{
-    CollectFrames, FrameSink, PixelFormat, PngSequence, VideoEncoder, VideoSettings, VideoSummary,
-};
+pub use video::{VideoEncoder, VideoSettings, VideoSummary};

@@ -204,6 +204,18 @@ pub fn texture(
     format: wgpu::TextureFormat,
     usage: wgpu::TextureUsages,
 ) -> wgpu::Texture {
+    texture_with_views(device, label, (width_px, height_px), format, usage, &[])
+}
+
+/// A 2D texture with one mip level that may also be viewed as `view_formats`.
+pub fn texture_with_views(
+    device: &wgpu::Device,
+    label: &str,
+    (width_px, height_px): (u32, u32),
+    format: wgpu::TextureFormat,
+    usage: wgpu::TextureUsages,
+    view_formats: &[wgpu::TextureFormat],
+) -> wgpu::Texture {
     device.create_texture(&wgpu::TextureDescriptor {
         label: Some(label),
         size: wgpu::Extent3d {
@@ -216,7 +228,7 @@ pub fn texture(
         dimension: wgpu::TextureDimension::D2,
         format,
         usage,
-        view_formats: &[],
+        view_formats,
     })
 }
 

@@ -6,8 +6,8 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicU8, Ordering};
 
 use crate::error::{RenderError, Result};
+use crate::frames::PixelFormat;
 use crate::renderer::Renderer;
-use crate::video::PixelFormat;
 
 const MAP_IDLE: u8 = 0;
 const MAP_PENDING: u8 = 1;

@@ -5,6 +5,7 @@ use crate::draw::{self, Skipped, font_sizes_px};
 use crate::encode::GrowBuffer;
 use crate::error::{RenderError, Result};
 use crate::font::FontAtlas;
+use crate::frames::PixelFormat;
 use crate::gpu::GpuContext;
 use crate::options::RenderOptions;
 use crate::pipelines::{self, Pipelines, TARGET_FORMAT};
@@ -12,7 +13,6 @@ use crate::readback::{Staging, make_staging};
 use crate::scene::{FrameState, SceneStatic};
 use crate::setup::{self, Shared};
 use crate::shapes::ShapeList;
-use crate::video::PixelFormat;
 use crate::view::{Projection, screen_uniform};
 use crate::yuv::Nv12;
 
@@ -43,7 +43,7 @@ impl FrameImage {
 
     /// Writes the frame as a PNG.
     pub fn save_png(&self, path: &std::path::Path) -> Result<()> {
-        crate::video::write_png(path, &self.rgba, self.width_px, self.height_px)
+        crate::frames::write_png(path, &self.rgba, self.width_px, self.height_px)
     }
 }
 
@@ -173,8 +173,20 @@ impl Renderer {
             | wgpu::TextureUsages::COPY_SRC
             | wgpu::TextureUsages::COPY_DST
             | wgpu::TextureUsages::TEXTURE_BINDING;
-        let output =
-            pipelines::texture(&gpu.device, "output", size.0, size.1, TARGET_FORMAT, usage);
+        // Viewed as plain unorm, the NV12 pass reads the encoded bytes (no pow per pixel).
+        let raw_view: &[wgpu::TextureFormat] = if gpu.has_view_formats() {
+            &[wgpu::TextureFormat::Rgba8Unorm]
+        } else {
+            &[]
+        };
+        let output = pipelines::texture_with_views(
+            &gpu.device,
+            "output",
+            size,
+            TARGET_FORMAT,
+            usage,
+            raw_view,
+        );
         let output_view = output.create_view(&Default::default());
         let nv12 = Nv12::new(&gpu, &output);
         let staging = make_staging(&gpu.device, size.0, size.1, STAGING_BUFFERS);

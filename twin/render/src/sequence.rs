@@ -6,9 +6,9 @@ use std::time::{Duration, Instant};
 
 use crate::draw::Skipped;
 use crate::error::Result;
+use crate::frames::FrameSink;
 use crate::renderer::Renderer;
 use crate::scene::FrameState;
-use crate::video::FrameSink;
 
 /// Totals of one [`Renderer::render_sequence`] call.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]

@@ -16,7 +16,8 @@ pub(crate) struct Nv12 {
 }
 
 impl Nv12 {
-    /// `None` for odd sizes (NV12 needs even ones).
+    /// `None` for odd sizes (NV12 needs even ones). `output` must have been made with an
+    /// `Rgba8Unorm` view format when [`GpuContext::has_view_formats`].
     pub fn new(gpu: &GpuContext, output: &wgpu::Texture) -> Option<Nv12> {
         let size = output.size();
         if size.width % 2 == 1 || size.height % 2 == 1 {
@@ -36,7 +37,17 @@ impl Nv12 {
                 count: None,
             }],
         });
-        let view = output.create_view(&Default::default());
+        // Read the sRGB bytes as they are where the device can view them as unorm; else
+        // the shader encodes the decoded values again.
+        let raw = gpu.has_view_formats();
+        let view = output.create_view(&wgpu::TextureViewDescriptor {
+            format: Some(if raw {
+                wgpu::TextureFormat::Rgba8Unorm
+            } else {
+                output.format()
+            }),
+            ..Default::default()
+        });
         let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("nv12"),
             layout: &layout,
@@ -83,6 +94,18 @@ impl Nv12 {
         };
         let usage = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC;
         let (w, h) = (size.width, size.height);
+        // Packed: RGBA8 targets a quarter as wide whose bytes are the planes' bytes (the fast
+        // path on a software rasterizer); needs the raw view and a width divisible by 4.
+        if raw && w % 4 == 0 {
+            let rgba = wgpu::TextureFormat::Rgba8Unorm;
+            return Some(Nv12 {
+                y: pipelines::texture(device, "nv12 y", w / 4, h, rgba, usage),
+                uv: pipelines::texture(device, "nv12 uv", w / 4, h / 2, rgba, usage),
+                y_pipeline: pipeline("fs_y_packed", rgba),
+                uv_pipeline: pipeline("fs_uv_packed", rgba),
+                bind,
+            });
+        }
         Some(Nv12 {
             y: pipelines::texture(device, "nv12 y", w, h, wgpu::TextureFormat::R8Unorm, usage),
             uv: pipelines::texture(
@@ -93,8 +116,14 @@ impl Nv12 {
                 wgpu::TextureFormat::Rg8Unorm,
                 usage,
             ),
-            y_pipeline: pipeline("fs_y", wgpu::TextureFormat::R8Unorm),
-            uv_pipeline: pipeline("fs_uv", wgpu::TextureFormat::Rg8Unorm),
+            y_pipeline: pipeline(
+                if raw { "fs_y_raw" } else { "fs_y" },
+                wgpu::TextureFormat::R8Unorm,
+            ),
+            uv_pipeline: pipeline(
+                if raw { "fs_uv_raw" } else { "fs_uv" },
+                wgpu::TextureFormat::Rg8Unorm,
+            ),
             bind,
         })
     }

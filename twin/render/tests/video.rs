@@ -200,26 +200,28 @@ fn nv12_reference(rgba: &[u8], w: usize, h: usize) -> Vec<u8> {
 #[test]
 fn gpu_nv12_matches_the_bt709_formula() {
     let log = demo::circling_robots(20, 3, 1.0 / 30.0);
-    let (w, h) = (320u32, 180u32);
-    let mut r = Renderer::new(
-        &SceneStatic::robotarium(),
-        &RenderOptions::new(w, h, View::top()),
-    )
-    .unwrap();
-    let rgba = r.render(&log[2]).unwrap().rgba;
-    let nv12 = r.render_as(&log[2], PixelFormat::Nv12).unwrap();
-    let want = nv12_reference(&rgba, w as usize, h as usize);
-    assert_eq!(nv12.len(), want.len());
-    let worst = nv12
-        .iter()
-        .zip(&want)
-        .map(|(a, b)| a.abs_diff(*b))
-        .max()
+    // 320 wide takes the packed path (RGBA8 targets a quarter wide), 322 the planar one.
+    for (w, h) in [(320u32, 180u32), (322, 180)] {
+        let mut r = Renderer::new(
+            &SceneStatic::robotarium(),
+            &RenderOptions::new(w, h, View::top()),
+        )
         .unwrap();
-    assert!(
-        worst <= 2,
-        "NV12 differs from the BT.709 reference by up to {worst}"
-    );
+        let rgba = r.render(&log[2]).unwrap().rgba;
+        let nv12 = r.render_as(&log[2], PixelFormat::Nv12).unwrap();
+        let want = nv12_reference(&rgba, w as usize, h as usize);
+        assert_eq!(nv12.len(), want.len());
+        let worst = nv12
+            .iter()
+            .zip(&want)
+            .map(|(a, b)| a.abs_diff(*b))
+            .max()
+            .unwrap();
+        assert!(
+            worst <= 2,
+            "{w}x{h}: NV12 differs from the BT.709 reference by up to {worst}"
+        );
+    }
     // Odd sizes cannot be NV12.
     let mut odd = Renderer::new(
         &SceneStatic::robotarium(),

@@ -160,7 +160,7 @@ pub fn check_golden(name: &str, img: &FrameImage) {
     let frac = bad as f64 / n as f64;
     if frac > MAX_DIFF_FRACTION {
         img.save_png(&actual_path).unwrap();
-        twin_render::video::write_png(&diff_path, &diff, img.width_px, img.height_px).unwrap();
+        twin_render::frames::write_png(&diff_path, &diff, img.width_px, img.height_px).unwrap();
         panic!(
             "{name}: {bad} of {n} pixels ({:.3} %) differ by more than {PIXEL_TOLERANCE} (allowed {:.3} %, worst {worst}).\n  actual: {}\n  diff:   {}\n  (re-bless with {BLESS_VAR}=1 if the change is intended)",
             100.0 * frac,
