@@ -6,6 +6,7 @@
 use std::ops::Range;
 
 use crate::draw::{self, palette};
+use crate::error::{RenderError, Result};
 use crate::gpu::GpuContext;
 use crate::pipelines::Pipelines;
 use crate::renderer::Renderer;
@@ -99,7 +100,8 @@ pub(crate) fn begin_pass<'e>(
 
 impl Renderer {
     /// Builds the frame's shapes, uploads them and records its render passes.
-    pub(crate) fn encode(&mut self, frame: &FrameState) -> wgpu::CommandEncoder {
+    /// Errors (before touching the GPU) when the frame has more shapes than one buffer holds.
+    pub(crate) fn encode(&mut self, frame: &FrameState) -> Result<wgpu::CommandEncoder> {
         self.last_skipped = draw::frame_layers(
             &self.scene,
             frame,
@@ -109,6 +111,20 @@ impl Renderer {
             &mut self.world_shapes,
             &mut self.screen_shapes,
         );
+        let max_bytes = self.gpu.device.limits().max_buffer_size;
+        for list in [&self.world_shapes, &self.screen_shapes] {
+            let bytes = list.shapes.len() as u64 * SHAPE_BYTES;
+            if bytes > max_bytes {
+                return Err(RenderError::InvalidScene {
+                    field: "frame".into(),
+                    reason: format!(
+                        "{} shapes ({bytes} bytes) exceed the device's {max_bytes}-byte buffers; \
+                         shorten the trails or draw fewer robots",
+                        list.shapes.len()
+                    ),
+                });
+            }
+        }
         self.dyn_world
             .write(&self.gpu, bytemuck::cast_slice(&self.world_shapes.shapes));
         self.dyn_screen
@@ -138,6 +154,6 @@ impl Renderer {
                 draw_runs(&mut pass, pipes, buf, &screen_runs);
             }
         }
-        encoder
+        Ok(encoder)
     }
 }

@@ -241,7 +241,7 @@ impl Renderer {
 
     /// Renders `frame` and returns its pixels in `format` (e.g. NV12 for a video encoder).
     pub fn render_as(&mut self, frame: &FrameState, format: PixelFormat) -> Result<Vec<u8>> {
-        let mut encoder = self.encode(frame);
+        let mut encoder = self.encode(frame)?;
         self.copy_to_staging(&mut encoder, 0, format)?;
         let idx = self.gpu.queue.submit([encoder.finish()]);
         self.map_staging(0, idx);
@@ -252,7 +252,7 @@ impl Renderer {
 
     /// Renders `frame` into the GPU texture only and waits for it (no readback), for timing.
     pub fn render_to_texture(&mut self, frame: &FrameState) -> Result<()> {
-        let encoder = self.encode(frame);
+        let encoder = self.encode(frame)?;
         self.gpu.queue.submit([encoder.finish()]);
         self.gpu.wait_idle()
     }

@@ -49,7 +49,7 @@ impl Renderer {
             if in_flight.len() == slots {
                 self.drain_one(&mut in_flight, sink, &mut stats, progress)?;
             }
-            let mut encoder = self.encode(frame);
+            let mut encoder = self.encode(frame)?;
             add_skipped(&mut stats.skipped_items, self.last_skipped);
             self.copy_to_staging(&mut encoder, next_slot, format)?;
             let idx = self.gpu.queue.submit([encoder.finish()]);

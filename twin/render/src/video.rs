@@ -85,7 +85,8 @@ pub struct VideoSummary {
 pub struct VideoEncoder {
     settings: VideoSettings,
     path: PathBuf,
-    child: Child,
+    /// `None` once finished.
+    child: Option<Child>,
     worker: Worker,
     stderr: Option<JoinHandle<String>>,
     frame_bytes: usize,
@@ -153,7 +154,7 @@ impl VideoEncoder {
                 .frame_bytes(settings.width_px, settings.height_px),
             settings,
             path: path.to_path_buf(),
-            child,
+            child: Some(child),
             worker,
             stderr,
         })
@@ -162,7 +163,10 @@ impl VideoEncoder {
     /// Closes the pipe, waits for ffmpeg and reports what it wrote.
     pub fn finish(mut self) -> Result<VideoSummary> {
         let written = self.worker.finish();
-        let status = self.child.wait();
+        let status = match self.child.take() {
+            Some(mut c) => c.wait(),
+            None => Err(std::io::Error::other("already finished")),
+        };
         let stderr = self
             .stderr
             .take()
@@ -181,6 +185,17 @@ impl VideoEncoder {
             }),
             Ok(s) => Err(fail(format!("exit status {s}"))),
             Err(e) => Err(fail(format!("waiting for ffmpeg: {e}"))),
+        }
+    }
+}
+
+impl Drop for VideoEncoder {
+    /// Dropped without [`VideoEncoder::finish`]: the video is abandoned (ffmpeg is stopped).
+    fn drop(&mut self) {
+        if let Some(mut child) = self.child.take() {
+            let _ = child.kill();
+            let _ = self.worker.finish();
+            let _ = child.wait();
         }
     }
 }

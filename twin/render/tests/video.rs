@@ -166,6 +166,14 @@ fn encoder_errors_are_typed() {
     .unwrap();
     let err = bad.finish().unwrap_err();
     assert!(matches!(err, RenderError::Encode { .. }), "{err}");
+    // Dropped unfinished: ffmpeg is stopped, nothing hangs.
+    let mut abandoned = VideoEncoder::create(
+        &out_dir().join("abandoned.mp4"),
+        VideoSettings::h264(64, 64, 30.0),
+    )
+    .unwrap();
+    abandoned.push_frame(vec![0; 64 * 64 * 3 / 2]).unwrap();
+    drop(abandoned);
     drop(enc.finish());
 }
 
