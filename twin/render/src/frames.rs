@@ -1,6 +1,6 @@
 //! Frame buffers and where they go: the [`PixelFormat`]s, the [`FrameSink`] trait, frames
 //! in memory ([`CollectFrames`]) and a folder of PNGs ([`PngSequence`]). Sinks that write
-//! files work on their own thread (a [`Worker`]) so rendering goes on meanwhile.
+//! files work on their own thread (a `Worker`) so rendering goes on meanwhile.
 
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
