@@ -40,15 +40,24 @@ fn nominal(pos: &[[f64; 2]], goals: &[[f64; 2]], speed_mps: f64) -> Vec<[f64; 2]
 
 fn record(profile: Profile, n: usize, seed: u64) -> Recording {
     let defaults = BarrierConfig::builder(profile).build().unwrap();
-    let (ds, speed_mps) = (defaults.safety_distance_m(), 0.75 * defaults.speed_limit_mps());
+    let (ds, speed_mps) = (
+        defaults.safety_distance_m(),
+        0.75 * defaults.speed_limit_mps(),
+    );
     let area = n as f64 * 3.2 * 2.0 / 50.0;
     let (w, h) = ((area * 1.6).sqrt(), (area / 1.6).sqrt());
     let boundary = Boundary::from_array([-w / 2.0, w / 2.0, -h / 2.0, h / 2.0]);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut pos: Vec<[f64; 2]> = Vec::new();
     while pos.len() < n {
-        let p = [rng.random_range(-w / 2.0 + ds..w / 2.0 - ds), rng.random_range(-h / 2.0 + ds..h / 2.0 - ds)];
-        if pos.iter().all(|q| (p[0] - q[0]).hypot(p[1] - q[1]) >= 1.1 * ds) {
+        let p = [
+            rng.random_range(-w / 2.0 + ds..w / 2.0 - ds),
+            rng.random_range(-h / 2.0 + ds..h / 2.0 - ds),
+        ];
+        if pos
+            .iter()
+            .all(|q| (p[0] - q[0]).hypot(p[1] - q[1]) >= 1.1 * ds)
+        {
             pos.push(p);
         }
     }
@@ -57,9 +66,16 @@ fn record(profile: Profile, n: usize, seed: u64) -> Recording {
         idx.swap(k, rng.random_range(0..=k));
     }
     let goals: Vec<[f64; 2]> = idx.iter().map(|&k| pos[k]).collect();
-    let cfg = BarrierConfig::builder(profile).boundary(boundary).build().unwrap();
+    let cfg = BarrierConfig::builder(profile)
+        .boundary(boundary)
+        .build()
+        .unwrap();
     let mut filter = SafetyFilter::new(cfg);
-    let mut rec = Recording { states: Vec::new(), commands: Vec::new(), boundary };
+    let mut rec = Recording {
+        states: Vec::new(),
+        commands: Vec::new(),
+        boundary,
+    };
     for step in 0..90 {
         let u_hat = nominal(&pos, &goals, speed_mps);
         if step >= 30 {
@@ -78,15 +94,24 @@ fn record(profile: Profile, n: usize, seed: u64) -> Recording {
 /// CPU time of this thread (s): on a shared machine it leaves out the time
 /// other processes held the core.
 fn thread_cpu_s() -> Option<f64> {
-    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
     // SAFETY: `ts` is a valid, writable timespec.
     let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-    (rc == 0).then(|| ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9)
+    (rc == 0).then_some(ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9)
 }
 
 /// Mean ms per call over the first `calls` recorded steps, and mean
 /// (rows kept, clusters solved).
-fn time(profile: Profile, rec: &Recording, mode: Mode, pruning: bool, calls: usize) -> (f64, f64, f64, f64) {
+fn time(
+    profile: Profile,
+    rec: &Recording,
+    mode: Mode,
+    pruning: bool,
+    calls: usize,
+) -> (f64, f64, f64, f64) {
     let cfg = BarrierConfig::builder(profile)
         .boundary(rec.boundary)
         .mode(mode)
@@ -95,14 +120,18 @@ fn time(profile: Profile, rec: &Recording, mode: Mode, pruning: bool, calls: usi
         .unwrap();
     let mut filter = SafetyFilter::new(cfg);
     // One untimed call to size the buffers.
-    filter.filter_positions(&rec.states[0], &rec.commands[0]).unwrap();
+    filter
+        .filter_positions(&rec.states[0], &rec.commands[0])
+        .unwrap();
     let (mut rows, mut solved, mut qps) = (0.0, 0.0, 0.0);
     let mut best_s = f64::INFINITY;
     for _ in 0..REPEATS {
         (rows, solved, qps) = (0.0, 0.0, 0.0);
         let (wall, cpu) = (Instant::now(), thread_cpu_s());
         for k in 0..calls {
-            let out = filter.filter_positions(&rec.states[k], &rec.commands[k]).unwrap();
+            let out = filter
+                .filter_positions(&rec.states[k], &rec.commands[k])
+                .unwrap();
             rows += out.stats.rows_kept as f64;
             solved += out.stats.clusters_solved as f64;
             qps += out.stats.clarabel_solves as f64;
@@ -116,7 +145,12 @@ fn time(profile: Profile, rec: &Recording, mode: Mode, pruning: bool, calls: usi
     let ms = best_s * 1e3 / calls as f64;
     if std::env::var("TWIN_BARRIER_DEBUG").is_ok() {
         let out = filter.output();
-        eprintln!("{mode:?} pruning={pruning} n={} last call: {:?} counters {:?}", rec.states[0].len(), out.stats, filter.counters());
+        eprintln!(
+            "{mode:?} pruning={pruning} n={} last call: {:?} counters {:?}",
+            rec.states[0].len(),
+            out.stats,
+            filter.counters()
+        );
     }
     let per_call = |v: f64| v / calls as f64;
     (ms, per_call(rows), per_call(solved), per_call(qps))
@@ -127,17 +161,26 @@ fn main() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(1000);
-    let only_n: Option<usize> = std::env::var("TWIN_BARRIER_N").ok().and_then(|v| v.parse().ok());
+    let only_n: Option<usize> = std::env::var("TWIN_BARRIER_N")
+        .ok()
+        .and_then(|v| v.parse().ok());
     let only_profile = std::env::var("TWIN_BARRIER_PROFILE").ok();
     for profile in [Profile::Rps, Profile::Paper] {
-        if only_profile.as_deref().is_some_and(|p| !format!("{profile:?}").eq_ignore_ascii_case(p)) {
+        if only_profile
+            .as_deref()
+            .is_some_and(|p| !format!("{profile:?}").eq_ignore_ascii_case(p))
+        {
             continue;
         }
-        println!("\nprofile {profile:?}, single integrators, walls, 50 robots per 6.4 m^2, CPU ms per call (one thread; fastest of 3 batches)");
+        println!(
+            "\nprofile {profile:?}, single integrators, walls, 50 robots per 6.4 m^2, CPU ms per call (one thread; fastest of 3 batches)"
+        );
         println!(
             "| N    | dense ms | pruned ms | speed-up | decentr. ms | dense rows | kept rows | clusters solved | clarabel calls |"
         );
-        println!("|------|----------|-----------|----------|-------------|------------|-----------|-----------------|----------------|");
+        println!(
+            "|------|----------|-----------|----------|-------------|------------|-----------|-----------------|----------------|"
+        );
         for n in [10usize, 40, 100, 400, 1000] {
             if only_n.is_some_and(|m| m != n) {
                 continue;
@@ -149,7 +192,8 @@ fn main() {
                 101..=400 => 3,
                 _ => 1,
             };
-            let dense = (n <= dense_max).then(|| time(profile, &rec, Mode::Centralized, false, dense_calls));
+            let dense = (n <= dense_max)
+                .then(|| time(profile, &rec, Mode::Centralized, false, dense_calls));
             let pruned = time(profile, &rec, Mode::Centralized, true, calls);
             let dec = time(profile, &rec, Mode::Decentralized, true, calls);
             let dense_rows = n * (n - 1) / 2 + 4 * n;

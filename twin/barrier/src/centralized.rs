@@ -30,8 +30,10 @@ fn build_rows(cfg: &BarrierConfig, ws: &mut Workspace) {
     let n = ws.n;
     if cfg.pruning {
         let state_ok = &ws.state_ok;
-        ws.grid.build(&ws.points, |i| state_ok[i], cfg.prune_radius_m);
-        ws.grid.pairs_within(&ws.points, cfg.prune_radius_m, &mut ws.pairs);
+        ws.grid
+            .build(&ws.points, |i| state_ok[i], cfg.prune_radius_m);
+        ws.grid
+            .pairs_within(&ws.points, cfg.prune_radius_m, &mut ws.pairs);
     } else {
         for i in 0..n {
             for j in i + 1..n {
@@ -53,8 +55,8 @@ fn build_rows(cfg: &BarrierConfig, ws: &mut Workspace) {
     }
     for i in 0..n {
         if ws.free[i] {
-            rows::wall_rows(cfg, i, ws.points[i], &mut ws.rows);
-            rows::obstacle_rows(cfg, i, ws.points[i], &mut ws.rows);
+            ws.stats.margins_violated += rows::wall_rows(cfg, i, ws.points[i], &mut ws.rows)
+                + rows::obstacle_rows(cfg, i, ws.points[i], &mut ws.rows);
         }
     }
     ws.rows.retain(|r| keep(cfg, r));
@@ -67,7 +69,12 @@ fn fix_braked(mut row: Row, free: &[bool]) -> Row {
         if !free[j] {
             row.j = None;
         } else if !free[row.i] {
-            row = Row { i: j, a_i: row.a_j, j: None, ..row };
+            row = Row {
+                i: j,
+                a_i: row.a_j,
+                j: None,
+                ..row
+            };
         }
     }
     row

@@ -72,7 +72,12 @@ impl Boundary {
     /// From `[x_min, x_max, y_min, y_max]`, the rps `boundary_points` order.
     #[must_use]
     pub fn from_array(b: [f64; 4]) -> Self {
-        Self { x_min_m: b[0], x_max_m: b[1], y_min_m: b[2], y_max_m: b[3] }
+        Self {
+            x_min_m: b[0],
+            x_max_m: b[1],
+            y_min_m: b[2],
+            y_max_m: b[3],
+        }
     }
 }
 
@@ -111,7 +116,10 @@ pub struct DriveLimits {
 
 impl DriveLimits {
     /// The rps V2 robot: base 0.11 m, wheel 0.016 m at 12.5 rad/s.
-    pub const RPS_V2: Self = Self { base_length_m: 0.11, wheel_speed_limit_mps: 0.2 };
+    pub const RPS_V2: Self = Self {
+        base_length_m: 0.11,
+        wheel_speed_limit_mps: 0.2,
+    };
 }
 
 /// An invalid setting, found by [`BarrierConfigBuilder::build`].
@@ -194,7 +202,6 @@ pub struct BarrierConfig {
 
 impl BarrierConfig {
     /// Start from the defaults of `profile` (see the module docs).
-    #[must_use]
     pub fn builder(profile: Profile) -> BarrierConfigBuilder {
         BarrierConfigBuilder::new(profile)
     }
@@ -273,7 +280,9 @@ impl BarrierConfig {
     pub(crate) fn projection_distance_m(&self) -> f64 {
         match self.dynamics {
             Dynamics::SingleIntegrator => 0.0,
-            Dynamics::Unicycle { projection_distance_m } => projection_distance_m,
+            Dynamics::Unicycle {
+                projection_distance_m,
+            } => projection_distance_m,
         }
     }
     /// Clearance between a certified point and an obstacle's surface:
@@ -416,30 +425,41 @@ impl BarrierConfigBuilder {
         let alpha = positive("speed_limit_mps", self.speed_limit_mps.unwrap_or(alpha))?;
         let dynamics = if self.unicycle {
             let d = self.projection_distance_m.unwrap_or(d_default);
-            Dynamics::Unicycle { projection_distance_m: positive("projection_distance_m", d)? }
+            Dynamics::Unicycle {
+                projection_distance_m: positive("projection_distance_m", d)?,
+            }
         } else {
             if self.projection_distance_m.is_some() {
-                return Err(ConfigError::UnicycleOnly { field: "projection_distance_m" });
+                return Err(ConfigError::UnicycleOnly {
+                    field: "projection_distance_m",
+                });
             }
             if self.drive_limits.is_some() {
-                return Err(ConfigError::UnicycleOnly { field: "drive_limits" });
+                return Err(ConfigError::UnicycleOnly {
+                    field: "drive_limits",
+                });
             }
             Dynamics::SingleIntegrator
         };
         if let Some(l) = self.drive_limits {
             positive("drive_limits.base_length_m", l.base_length_m)?;
-            positive("drive_limits.wheel_speed_limit_mps", l.wheel_speed_limit_mps)?;
+            positive(
+                "drive_limits.wheel_speed_limit_mps",
+                l.wheel_speed_limit_mps,
+            )?;
         }
         let d = match dynamics {
             Dynamics::SingleIntegrator => 0.0,
-            Dynamics::Unicycle { projection_distance_m } => projection_distance_m,
+            Dynamics::Unicycle {
+                projection_distance_m,
+            } => projection_distance_m,
         };
         let si_ds = ds + 2.0 * d;
         if let Some(b) = self.boundary {
             for (axis, min_m, max_m) in [("x", b.x_min_m, b.x_max_m), ("y", b.y_min_m, b.y_max_m)] {
                 finite("boundary", min_m)?;
                 finite("boundary", max_m)?;
-                if !(max_m - min_m > si_ds) {
+                if max_m - min_m <= si_ds {
                     return Err(ConfigError::BoundaryTooSmall {
                         axis,
                         min_m,
@@ -472,12 +492,13 @@ impl BarrierConfigBuilder {
             }
         }
         let speed_set = SpeedSet::new(self.profile, alpha);
-        let prune_radius_m = rows::prune_radius_m(self.profile, gain, si_ds, speed_set.max_norm_mps());
+        let prune_radius_m =
+            rows::prune_radius_m(self.profile, gain, si_ds, speed_set.max_norm_mps());
         let neighbour_radius_m = match self.neighbour_radius_m {
             None => prune_radius_m,
             Some(r) => {
                 finite("neighbour_radius_m", r)?;
-                if !(r > si_ds) {
+                if r <= si_ds {
                     return Err(ConfigError::NeighbourRadiusTooSmall {
                         radius_m: r,
                         safety_distance_m: si_ds,
@@ -507,12 +528,20 @@ impl BarrierConfigBuilder {
 }
 
 fn finite(field: &'static str, value: f64) -> Result<f64, ConfigError> {
-    if value.is_finite() { Ok(value) } else { Err(ConfigError::NonFinite { field, value }) }
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(ConfigError::NonFinite { field, value })
+    }
 }
 
 fn positive(field: &'static str, value: f64) -> Result<f64, ConfigError> {
     finite(field, value)?;
-    if value > 0.0 { Ok(value) } else { Err(ConfigError::NotPositive { field, value }) }
+    if value > 0.0 {
+        Ok(value)
+    } else {
+        Err(ConfigError::NotPositive { field, value })
+    }
 }
 
 #[cfg(test)]
@@ -522,9 +551,20 @@ mod tests {
     #[test]
     fn rps_defaults_follow_v2() {
         let c = BarrierConfig::builder(Profile::Rps).build().unwrap();
-        assert_eq!((c.safety_distance_m(), c.gain(), c.speed_limit_mps()), (0.15, 100.0, 0.2));
-        let u = BarrierConfig::builder(Profile::Rps).unicycle().build().unwrap();
-        assert_eq!(u.dynamics(), Dynamics::Unicycle { projection_distance_m: 0.05 });
+        assert_eq!(
+            (c.safety_distance_m(), c.gain(), c.speed_limit_mps()),
+            (0.15, 100.0, 0.2)
+        );
+        let u = BarrierConfig::builder(Profile::Rps)
+            .unicycle()
+            .build()
+            .unwrap();
+        assert_eq!(
+            u.dynamics(),
+            Dynamics::Unicycle {
+                projection_distance_m: 0.05
+            }
+        );
         assert!((u.si_safety_distance_m() - 0.25).abs() < 1e-15);
         let b = BarrierConfig::builder(Profile::Rps)
             .unicycle()
@@ -539,10 +579,22 @@ mod tests {
     fn invalid_settings_are_errors() {
         let e = |b: BarrierConfigBuilder| b.build().unwrap_err();
         let p = || BarrierConfig::builder(Profile::Paper);
-        assert!(matches!(e(p().gain(0.0)), ConfigError::NotPositive { field: "gain", .. }));
-        assert!(matches!(e(p().safety_distance_m(f64::NAN)), ConfigError::NonFinite { .. }));
-        assert!(matches!(e(p().speed_limit_mps(-1.0)), ConfigError::NotPositive { .. }));
-        assert!(matches!(e(p().projection_distance_m(0.1)), ConfigError::UnicycleOnly { .. }));
+        assert!(matches!(
+            e(p().gain(0.0)),
+            ConfigError::NotPositive { field: "gain", .. }
+        ));
+        assert!(matches!(
+            e(p().safety_distance_m(f64::NAN)),
+            ConfigError::NonFinite { .. }
+        ));
+        assert!(matches!(
+            e(p().speed_limit_mps(-1.0)),
+            ConfigError::NotPositive { .. }
+        ));
+        assert!(matches!(
+            e(p().projection_distance_m(0.1)),
+            ConfigError::UnicycleOnly { .. }
+        ));
         assert!(matches!(
             e(p().unicycle().projection_distance_m(0.0)),
             ConfigError::NotPositive { .. }
@@ -551,14 +603,26 @@ mod tests {
             e(p().boundary(Boundary::from_array([1.0, -1.0, -1.0, 1.0]))),
             ConfigError::BoundaryTooSmall { axis: "x", .. }
         ));
-        assert!(matches!(e(p().neighbour_radius_m(0.05)), ConfigError::NeighbourRadiusTooSmall { .. }));
-        let bad = Obstacle::Point { centre_m: [0.0, f64::INFINITY], radius_m: 0.0 };
-        assert!(matches!(e(p().obstacle(bad)), ConfigError::InvalidObstacle { index: 0, .. }));
+        assert!(matches!(
+            e(p().neighbour_radius_m(0.05)),
+            ConfigError::NeighbourRadiusTooSmall { .. }
+        ));
+        let bad = Obstacle::Point {
+            centre_m: [0.0, f64::INFINITY],
+            radius_m: 0.0,
+        };
+        assert!(matches!(
+            e(p().obstacle(bad)),
+            ConfigError::InvalidObstacle { index: 0, .. }
+        ));
     }
 
     #[test]
     fn default_neighbour_radius_is_the_prune_radius() {
-        let c = BarrierConfig::builder(Profile::Paper).mode(Mode::Decentralized).build().unwrap();
+        let c = BarrierConfig::builder(Profile::Paper)
+            .mode(Mode::Decentralized)
+            .build()
+            .unwrap();
         assert_eq!(c.neighbour_radius_m(), c.prune_radius_m());
         assert!(c.prune_radius_m() > c.si_safety_distance_m());
     }

@@ -30,7 +30,10 @@ pub(crate) fn run(cfg: &BarrierConfig, ws: &mut Workspace) {
         ws.local_limits.clear();
         ws.local_limits.push(LimitRows::new(cfg, ws.poses[i][2]));
         let nominal_ok = cfg.pruning
-            && ws.local_rows.iter().all(|r| r.excess(&ws.local_u_hat) <= 0.0)
+            && ws
+                .local_rows
+                .iter()
+                .all(|r| r.excess(&ws.local_u_hat) <= 0.0)
             && ws.local_limits[0].hold(ws.u_hat[i]);
         if nominal_ok {
             continue;
@@ -48,7 +51,13 @@ pub(crate) fn run(cfg: &BarrierConfig, ws: &mut Workspace) {
 /// `-2 e^T u_i <= rate(h) / 2` of each pair row with a neighbour, and its
 /// full wall and obstacle rows.
 fn robot_rows(cfg: &BarrierConfig, ws: &mut Workspace, i: usize) {
-    let Workspace { grid, points, local_rows, stats, .. } = ws;
+    let Workspace {
+        grid,
+        points,
+        local_rows,
+        stats,
+        ..
+    } = ws;
     local_rows.clear();
     grid.for_each_neighbour(i, points, cfg.neighbour_radius_m, |j| {
         let (pair, h) = rows::pair_row(cfg, i, j, points);
@@ -56,7 +65,10 @@ fn robot_rows(cfg: &BarrierConfig, ws: &mut Workspace, i: usize) {
             stats.pairs_inside_safety_distance += 1;
         }
         local_rows.push(Row {
-            kind: ConstraintKind::Pair { i: i.min(j), j: i.max(j) },
+            kind: ConstraintKind::Pair {
+                i: i.min(j),
+                j: i.max(j),
+            },
             i: 0,
             a_i: pair.a_i,
             j: None,
@@ -65,12 +77,12 @@ fn robot_rows(cfg: &BarrierConfig, ws: &mut Workspace, i: usize) {
         });
     });
     let start = local_rows.len();
-    rows::wall_rows(cfg, i, points[i], local_rows);
-    rows::obstacle_rows(cfg, i, points[i], local_rows);
+    stats.margins_violated += rows::wall_rows(cfg, i, points[i], local_rows)
+        + rows::obstacle_rows(cfg, i, points[i], local_rows);
     for r in &mut local_rows[start..] {
         r.i = 0;
     }
     local_rows.retain(|r| keep(cfg, r));
     // The grid returns neighbours unsorted: sort for a deterministic row order.
-    local_rows.sort_by(|a, b| a.kind.cmp(&b.kind));
+    local_rows.sort_by_key(|r| r.kind);
 }

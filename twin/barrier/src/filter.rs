@@ -8,10 +8,10 @@ use twin_control::mapping::{projection_point, si_to_uni, uni_to_si};
 use crate::cluster::Clusters;
 use crate::config::{BarrierConfig, Dynamics, Mode};
 use crate::grid::Grid;
+use crate::output::ConstraintKind;
 use crate::output::{
     ActiveConstraint, BrakeReason, Counters, FilterOutput, FilterStats, FilterStatus,
 };
-use crate::output::ConstraintKind;
 use crate::planar::{self, Planar};
 use crate::qp::{ClarabelQp, QpOutcome};
 use crate::rows::{LimitRows, Row, dot};
@@ -124,8 +124,10 @@ impl Workspace {
         let mut outcome = None;
         if planar && self.local_members.len() == 1 {
             self.planar_rows.clear();
-            self.planar_rows.extend(self.local_rows.iter().map(|r| (r.a_i, r.b)));
-            self.planar_rows.extend(self.local_limits[0].rows().iter().map(|&(a, b, _)| (a, b)));
+            self.planar_rows
+                .extend(self.local_rows.iter().map(|r| (r.a_i, r.b)));
+            self.planar_rows
+                .extend(self.local_limits[0].rows().iter().map(|&(a, b, _)| (a, b)));
             self.stats.planar_solves += 1;
             match planar::project(self.local_u_hat[0], &self.planar_rows) {
                 Planar::Solved(u) => {
@@ -139,7 +141,12 @@ impl Workspace {
         }
         let outcome = outcome.unwrap_or_else(|| {
             self.stats.clarabel_solves += 1;
-            self.qp.solve(&self.local_u_hat, &self.local_rows, &self.local_limits, &mut self.local_u)
+            self.qp.solve(
+                &self.local_u_hat,
+                &self.local_rows,
+                &self.local_limits,
+                &mut self.local_u,
+            )
         });
         match outcome {
             QpOutcome::Solved => {}
@@ -153,7 +160,10 @@ impl Workspace {
         for r in &self.local_rows {
             let slack_mps = -r.excess(&self.local_u);
             if slack_mps <= ACTIVE_TOL_MPS {
-                self.active.push(ActiveConstraint { kind: r.kind, slack_mps });
+                self.active.push(ActiveConstraint {
+                    kind: r.kind,
+                    slack_mps,
+                });
             }
         }
         for (k, (lim, &u)) in self.local_limits.iter().zip(&self.local_u).enumerate() {
@@ -205,7 +215,12 @@ impl SafetyFilter {
     /// A filter for `config`.
     #[must_use]
     pub fn new(config: BarrierConfig) -> Self {
-        Self { config, ws: Workspace::default(), output: FilterOutput::default(), counters: Counters::default() }
+        Self {
+            config,
+            ws: Workspace::default(),
+            output: FilterOutput::default(),
+            counters: Counters::default(),
+        }
     }
 
     /// The frozen settings.
@@ -238,7 +253,10 @@ impl SafetyFilter {
         commands: &[[f64; 2]],
     ) -> Result<&FilterOutput, InputError> {
         if poses.len() != commands.len() {
-            return Err(InputError::LengthMismatch { states: poses.len(), commands: commands.len() });
+            return Err(InputError::LengthMismatch {
+                states: poses.len(),
+                commands: commands.len(),
+            });
         }
         Ok(self.run(|i| poses[i], commands))
     }
@@ -303,9 +321,11 @@ impl SafetyFilter {
             let pose = pose_of(i);
             let (p, u_hat, heading_ok) = match self.config.dynamics {
                 Dynamics::SingleIntegrator => ([pose[0], pose[1]], cmd, true),
-                Dynamics::Unicycle { .. } => {
-                    (projection_point(pose, d), uni_to_si(cmd, pose, d), pose[2].is_finite())
-                }
+                Dynamics::Unicycle { .. } => (
+                    projection_point(pose, d),
+                    uni_to_si(cmd, pose, d),
+                    pose[2].is_finite(),
+                ),
             };
             let state_ok = heading_ok && finite2(p) && finite2([pose[0], pose[1]]);
             let command_ok = finite2(cmd) && finite2(u_hat);
@@ -331,7 +351,7 @@ impl SafetyFilter {
         out.modified.clear();
         out.deviation_mps.clear();
         out.braked.clear();
-        for i in 0..ws.n {
+        for (i, &command) in commands.iter().enumerate() {
             let u = ws.u[i];
             let dev = (u[0] - ws.u_hat[i][0]).hypot(u[1] - ws.u_hat[i][1]);
             let (cmd, modified, dev) = if ws.brake[i].is_some() {
@@ -343,14 +363,14 @@ impl SafetyFilter {
                 };
                 (cmd, true, dev)
             } else {
-                (commands[i], false, 0.0)
+                (command, false, 0.0)
             };
             out.commands.push(cmd);
             out.modified.push(modified);
             out.deviation_mps.push(dev);
             out.braked.push(ws.brake[i]);
         }
-        ws.active.sort_by(|a, b| a.kind.cmp(&b.kind));
+        ws.active.sort_by_key(|a| a.kind);
         ws.active.dedup_by_key(|a| a.kind);
         ws.prev_active.clear();
         ws.prev_active.extend(ws.active.iter().map(|a| a.kind));

@@ -137,7 +137,12 @@ impl Grid {
     }
 
     /// Every included pair `(i, j)`, `i < j`, within `radius`, sorted.
-    pub(crate) fn pairs_within(&self, points: &[[f64; 2]], radius: f64, out: &mut Vec<(usize, usize)>) {
+    pub(crate) fn pairs_within(
+        &self,
+        points: &[[f64; 2]],
+        radius: f64,
+        out: &mut Vec<(usize, usize)>,
+    ) {
         out.clear();
         for i in 0..self.cell_of.len() {
             self.for_each_neighbour(i, points, radius, |j| {

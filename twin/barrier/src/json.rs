@@ -106,41 +106,56 @@ struct Response {
 }
 
 fn field(field: impl Into<String>, message: impl Into<String>) -> JsonError {
-    JsonError::Field { field: field.into(), message: message.into() }
+    JsonError::Field {
+        field: field.into(),
+        message: message.into(),
+    }
 }
 
 /// A [`ConfigError`] in the request's own field names.
 fn config_error(e: ConfigError) -> JsonError {
-    let name = |f: &str| match f {
-        "safety_distance_m" => "safety_distance",
-        "speed_limit_mps" => "speed_limit",
-        "projection_distance_m" => "projection_distance",
-        other => other,
-    }
-    .to_string();
+    let name = |f: &str| {
+        match f {
+            "safety_distance_m" => "safety_distance",
+            "speed_limit_mps" => "speed_limit",
+            "projection_distance_m" => "projection_distance",
+            other => other,
+        }
+        .to_string()
+    };
     match e {
         ConfigError::NonFinite { field: f, .. } | ConfigError::NotPositive { field: f, .. } => {
             let message = e.to_string();
-            let message = message.split_once(' ').map_or(message.clone(), |(_, m)| m.to_string());
+            let message = message
+                .split_once(' ')
+                .map_or(message.clone(), |(_, m)| m.to_string());
             field(name(f), message)
         }
         ConfigError::UnicycleOnly { field: f } => {
             field(name(f), "only applies to dynamics \"unicycle\"")
         }
         ConfigError::BoundaryTooSmall { .. } => field("boundary", e.to_string()),
-        ConfigError::InvalidObstacle { index, reason } => field(format!("obstacles[{index}]"), reason),
+        ConfigError::InvalidObstacle { index, reason } => {
+            field(format!("obstacles[{index}]"), reason)
+        }
         ConfigError::NeighbourRadiusTooSmall { .. } => field("mode", e.to_string()),
     }
 }
 
 fn obstacle(k: usize, o: &ObstacleIn) -> Result<Obstacle, JsonError> {
     match (o.point, o.segment, o.radius) {
-        (Some(centre_m), None, radius) => {
-            Ok(Obstacle::Point { centre_m, radius_m: radius.unwrap_or(0.0) })
-        }
+        (Some(centre_m), None, radius) => Ok(Obstacle::Point {
+            centre_m,
+            radius_m: radius.unwrap_or(0.0),
+        }),
         (None, Some([start_m, end_m]), None) => Ok(Obstacle::Segment { start_m, end_m }),
-        (None, Some(_), Some(_)) => Err(field(format!("obstacles[{k}]"), "a segment has no radius")),
-        _ => Err(field(format!("obstacles[{k}]"), "give exactly one of `point` and `segment`")),
+        (None, Some(_), Some(_)) => {
+            Err(field(format!("obstacles[{k}]"), "a segment has no radius"))
+        }
+        _ => Err(field(
+            format!("obstacles[{k}]"),
+            "give exactly one of `point` and `segment`",
+        )),
     }
 }
 
@@ -154,7 +169,11 @@ pub fn run_json(input: &str) -> Result<String, JsonError> {
     if req.states.len() != req.commands.len() {
         return Err(field(
             "commands",
-            format!("{} commands for {} states", req.commands.len(), req.states.len()),
+            format!(
+                "{} commands for {} states",
+                req.commands.len(),
+                req.states.len()
+            ),
         ));
     }
     let mut poses = Vec::with_capacity(req.states.len());
@@ -162,9 +181,17 @@ pub fn run_json(input: &str) -> Result<String, JsonError> {
         match (s.as_slice(), unicycle) {
             (&[x, y, theta], _) => poses.push([x, y, theta]),
             (&[x, y], false) => poses.push([x, y, 0.0]),
-            (_, true) => return Err(field(format!("states[{i}]"), "unicycle states are [x, y, theta]")),
+            (_, true) => {
+                return Err(field(
+                    format!("states[{i}]"),
+                    "unicycle states are [x, y, theta]",
+                ));
+            }
             (_, false) => {
-                return Err(field(format!("states[{i}]"), "single-integrator states are [x, y]"));
+                return Err(field(
+                    format!("states[{i}]"),
+                    "single-integrator states are [x, y]",
+                ));
             }
         }
     }
@@ -194,7 +221,9 @@ pub fn run_json(input: &str) -> Result<String, JsonError> {
         b = b.obstacle(obstacle(k, o)?);
     }
     let mut filter = SafetyFilter::new(b.build().map_err(config_error)?);
-    let out = filter.filter(&poses, &req.commands).map_err(|e| field("states", e.to_string()))?;
+    let out = filter
+        .filter(&poses, &req.commands)
+        .map_err(|e| field("states", e.to_string()))?;
     let wall = |w: Wall| match w {
         Wall::XMax => "x_max",
         Wall::XMin => "x_min",
@@ -206,7 +235,10 @@ pub fn run_json(input: &str) -> Result<String, JsonError> {
         .iter()
         .map(|a| match a.kind {
             ConstraintKind::Pair { i, j } => ActiveOut::Pair { i, j },
-            ConstraintKind::Boundary { robot, wall: w } => ActiveOut::Boundary { robot, wall: wall(w) },
+            ConstraintKind::Boundary { robot, wall: w } => ActiveOut::Boundary {
+                robot,
+                wall: wall(w),
+            },
             ConstraintKind::Obstacle { robot, obstacle } => ActiveOut::Obstacle { robot, obstacle },
             ConstraintKind::Speed { robot } => ActiveOut::Speed { robot },
             ConstraintKind::Drive { robot } => ActiveOut::Drive { robot },

@@ -105,7 +105,11 @@ impl FilterStatus {
     }
     /// Keep the more severe of `self` and `other`.
     pub(crate) fn worst(self, other: Self) -> Self {
-        if other.severity() > self.severity() { other } else { self }
+        if other.severity() > self.severity() {
+            other
+        } else {
+            self
+        }
     }
     /// Snake-case name, as in the `twin barrier` JSON output.
     #[must_use]
@@ -170,6 +174,9 @@ pub struct FilterStats {
     pub failed_solves: usize,
     /// Pairs already closer than the safety distance.
     pub pairs_inside_safety_distance: usize,
+    /// Robots already closer than their margin to a wall or an obstacle
+    /// (one count per wall or obstacle).
+    pub margins_violated: usize,
     /// Stage timers.
     pub timings: StageTimings,
 }

@@ -61,7 +61,11 @@ pub(crate) fn project(u_hat: [f64; 2], rows: &[([f64; 2], f64)]) -> Planar {
                 continue;
             }
             let t = num / den;
-            if den > 0.0 { hi = hi.min(t) } else { lo = lo.max(t) }
+            if den > 0.0 {
+                hi = hi.min(t)
+            } else {
+                lo = lo.max(t)
+            }
         }
         let t = if lo <= hi {
             0.0f64.max(lo).min(hi)
@@ -74,7 +78,11 @@ pub(crate) fn project(u_hat: [f64; 2], rows: &[([f64; 2], f64)]) -> Planar {
     }
     let ok = u.iter().all(|v| v.is_finite())
         && rows.iter().all(|&(a, b)| dot(a, u) <= b + CHECK_TOL_MPS);
-    if ok { Planar::Solved(u) } else { Planar::Failed }
+    if ok {
+        Planar::Solved(u)
+    } else {
+        Planar::Failed
+    }
 }
 
 #[cfg(test)]
@@ -92,7 +100,9 @@ mod tests {
     #[test]
     fn projection_onto_one_half_plane() {
         // x + y <= 0 (unit normal): (1, 1) -> (0, 0).
-        let Planar::Solved(u) = project([1.0, 1.0], &[([S, S], 0.0)]) else { panic!() };
+        let Planar::Solved(u) = project([1.0, 1.0], &[([S, S], 0.0)]) else {
+            panic!()
+        };
         assert!(u[0].abs() < 1e-15 && u[1].abs() < 1e-15, "{u:?}");
     }
 
@@ -111,11 +121,76 @@ mod tests {
         // x <= -1 and -x <= -1 (x >= 1).
         let rows = [([1.0, 0.0], -1.0), ([-1.0, 0.0], -1.0)];
         assert_eq!(project([0.0, 0.0], &rows), Planar::Infeasible);
-        assert_eq!(project([0.0, 0.0], &[([0.0, 0.0], -1.0)]), Planar::Infeasible);
-        assert_eq!(project([0.5, 0.0], &[([0.0, 0.0], 0.0)]), Planar::Solved([0.5, 0.0]));
+        assert_eq!(
+            project([0.0, 0.0], &[([0.0, 0.0], -1.0)]),
+            Planar::Infeasible
+        );
+        assert_eq!(
+            project([0.5, 0.0], &[([0.0, 0.0], 0.0)]),
+            Planar::Solved([0.5, 0.0])
+        );
         // Three rows through one point: still that point.
         let rows = [([1.0, 0.0], 0.0), ([0.0, 1.0], 0.0), ([S, S], 0.0)];
-        let Planar::Solved(u) = project([1.0, 1.0], &rows) else { panic!() };
+        let Planar::Solved(u) = project([1.0, 1.0], &rows) else {
+            panic!()
+        };
         assert!(u[0].abs() < 1e-12 && u[1].abs() < 1e-12);
+    }
+
+    /// The exact projection against clarabel (polished) on random polygons.
+    #[test]
+    fn agrees_with_clarabel_on_random_instances() {
+        use crate::output::ConstraintKind;
+        use crate::qp::{ClarabelQp, QpOutcome};
+        use crate::rows::{LimitRows, Row};
+        use rand::{RngExt, SeedableRng};
+
+        let cfg = crate::BarrierConfig::builder(crate::Profile::Paper)
+            .speed_limit_mps(10.0)
+            .build()
+            .unwrap();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let mut qp = ClarabelQp::default();
+        let mut out = Vec::new();
+        let mut worst = 0.0f64;
+        for case in 0..500 {
+            let m = rng.random_range(1..30);
+            let infeasible = case % 10 == 0;
+            let mut rows: Vec<([f64; 2], f64)> = (0..m)
+                .map(|_| {
+                    let (s, c) = rng.random_range(-3.2..3.2f64).sin_cos();
+                    ([c, s], rng.random_range(0.0..1.0))
+                })
+                .collect();
+            if infeasible {
+                // x >= 0.2 and x <= -0.2 somewhere in the list.
+                let k = rng.random_range(0..=rows.len());
+                rows.insert(k, ([-1.0, 0.0], -0.2));
+                rows.push(([1.0, 0.0], -0.2));
+            }
+            let u_hat = [rng.random_range(-2.0..2.0), rng.random_range(-2.0..2.0)];
+            let mine = project(u_hat, &rows);
+            let as_rows: Vec<Row> = rows
+                .iter()
+                .map(|&(a_i, b)| Row {
+                    kind: ConstraintKind::Speed { robot: 0 },
+                    i: 0,
+                    a_i,
+                    j: None,
+                    a_j: [0.0; 2],
+                    b,
+                })
+                .collect();
+            let lim = [LimitRows::new(&cfg, 0.0)];
+            let theirs = qp.solve(&[u_hat], &as_rows, &lim, &mut out);
+            match (mine, theirs) {
+                (Planar::Solved(u), QpOutcome::Solved) => {
+                    worst = worst.max((u[0] - out[0][0]).hypot(u[1] - out[0][1]));
+                }
+                (Planar::Infeasible, QpOutcome::Infeasible) => assert!(infeasible),
+                other => panic!("case {case}: {other:?}"),
+            }
+        }
+        assert!(worst < 1e-9, "worst disagreement {worst:e} m/s");
     }
 }

@@ -63,7 +63,7 @@ impl Polisher {
         self.in_set.clear();
         self.in_set.extend((0..rows.len()).map(|r| z[r] > s[r]));
         for _ in 0..ROUNDS {
-            if !self.solve_set(u_hat, rows) {
+            if !self.solve_set(u_hat, rows, z) {
                 return false;
             }
             let mut changed = false;
@@ -77,6 +77,11 @@ impl Polisher {
                 }
             }
             if !changed {
+                // Rows in the set hold with equality unless the factorisation
+                // dropped one as dependent and the system is inconsistent.
+                if rows.iter().any(|r| r.excess(&self.u) > KKT_TOL) {
+                    return false;
+                }
                 u.copy_from_slice(&self.u);
                 return true;
             }
@@ -85,7 +90,7 @@ impl Polisher {
     }
 
     /// Project `u_hat` onto the rows in the set: `self.u`, `self.lambda`.
-    fn solve_set(&mut self, u_hat: &[[f64; 2]], rows: &[Row]) -> bool {
+    fn solve_set(&mut self, u_hat: &[[f64; 2]], rows: &[Row], z: &[f64]) -> bool {
         let n = u_hat.len();
         // Components of robots linked by rows in the set.
         self.parent.clear();
@@ -107,7 +112,9 @@ impl Polisher {
                 keyed.push((find(&mut self.parent, row.i), r));
             }
         }
-        keyed.sort_unstable();
+        // By component, then by falling multiplier: if rows are dependent
+        // (an over-braced contact graph), the least loaded ones are dropped.
+        keyed.sort_unstable_by(|a, b| a.0.cmp(&b.0).then(z[b.1].total_cmp(&z[a.1])));
         let mut ok = true;
         let mut set = std::mem::take(&mut self.set);
         for comp in keyed.chunk_by(|a, b| a.0 == b.0) {
@@ -189,7 +196,7 @@ fn cholesky_solve(g: &mut [f64], b: &mut [f64], m: usize, dropped: &mut Vec<bool
         if !d.is_finite() {
             return false;
         }
-        if d <= 1e-10 * scale {
+        if d <= 1e-14 * scale {
             dropped[k] = true;
             for i in k..m {
                 g[i * m + k] = 0.0;
@@ -250,13 +257,19 @@ mod tests {
     fn polishes_a_slightly_interior_answer_to_the_vertex() {
         // u0x - u1x <= 0.1 and u0y <= 0: u_hat (0.1, 0.1), (-0.1, 0)
         // -> (0.05, 0), (-0.05, 0).
-        let rows = [row(0, [1.0, 0.0], Some((1, [-1.0, 0.0])), 0.1), row(0, [0.0, 1.0], None, 0.0)];
+        let rows = [
+            row(0, [1.0, 0.0], Some((1, [-1.0, 0.0])), 0.1),
+            row(0, [0.0, 1.0], None, 0.0),
+        ];
         let u_hat = [[0.1, 0.1], [-0.1, 0.0]];
         let mut u = [[0.049_99, -1e-6], [-0.049_99, 0.0]];
         let s = [2e-5, 1e-6];
         let z = [0.05, 0.1];
         assert!(Polisher::default().polish(&u_hat, &rows, &s, &z, &mut u));
-        assert!((u[0][0] - 0.05).abs() < 1e-15 && u[0][1].abs() < 1e-15, "{u:?}");
+        assert!(
+            (u[0][0] - 0.05).abs() < 1e-15 && u[0][1].abs() < 1e-15,
+            "{u:?}"
+        );
         assert!((u[1][0] + 0.05).abs() < 1e-15);
     }
 
@@ -269,7 +282,10 @@ mod tests {
         assert!(Polisher::default().polish(&[[0.0, 0.0]], &rows, &[0.0], &[1.0], &mut u));
         assert_eq!(u, [[0.0, 0.0]]);
         // Dependent active rows (the same row twice): one is dropped.
-        let rows = [row(0, [1.0, 0.0], None, -1.0), row(0, [1.0, 0.0], None, -1.0)];
+        let rows = [
+            row(0, [1.0, 0.0], None, -1.0),
+            row(0, [1.0, 0.0], None, -1.0),
+        ];
         let mut u = [[-0.9, 0.0]];
         assert!(Polisher::default().polish(&[[0.0, 0.0]], &rows, &[0.0; 2], &[1.0; 2], &mut u));
         assert_eq!(u, [[-1.0, 0.0]]);

@@ -75,7 +75,13 @@ impl ClarabelQp {
         let n = 2 * u_hat.len();
         let m = rows.len() + limits.iter().map(|l| l.rows().len()).sum::<usize>();
         self.assemble(n, rows, limits);
-        let a = CscMatrix::new(m, n, self.colptr.clone(), self.rowval.clone(), self.nzval.clone());
+        let a = CscMatrix::new(
+            m,
+            n,
+            self.colptr.clone(),
+            self.rowval.clone(),
+            self.nzval.clone(),
+        );
         let p = CscMatrix::new(n, n, (0..=n).collect(), (0..n).collect(), vec![1.0; n]);
         self.q.clear();
         self.q.extend(u_hat.iter().flat_map(|u| [-u[0], -u[1]]));
@@ -102,13 +108,20 @@ impl ClarabelQp {
         let sol = &solver.solution;
         out.clear();
         out.extend(sol.x.chunks_exact(2).map(|c| [c[0], c[1]]));
-        self.polisher.polish(u_hat, &self.all_rows, &sol.s, &sol.z, out);
+        self.polisher
+            .polish(u_hat, &self.all_rows, &sol.s, &sol.z, out);
         let finite = out.iter().all(|u| u[0].is_finite() && u[1].is_finite());
         let holds = rows.iter().all(|r| r.excess(out) <= ACCEPT_TOL_MPS)
             && limits.iter().zip(out.iter()).all(|(l, &u)| {
-                l.rows().iter().all(|&(a, b, _)| dot(a, u) <= b + ACCEPT_TOL_MPS)
+                l.rows()
+                    .iter()
+                    .all(|&(a, b, _)| dot(a, u) <= b + ACCEPT_TOL_MPS)
             });
-        if finite && holds { QpOutcome::Solved } else { QpOutcome::Failed(SolveFailure::InvalidSolution) }
+        if finite && holds {
+            QpOutcome::Solved
+        } else {
+            QpOutcome::Failed(SolveFailure::InvalidSolution)
+        }
     }
 
     /// Fill `colptr/rowval/nzval` (CSC, rows ascending in each column) and `b`.
@@ -145,7 +158,14 @@ impl ClarabelQp {
         for (k, l) in limits.iter().enumerate() {
             for &(a_i, b, _) in l.rows() {
                 let kind = ConstraintKind::Speed { robot: k };
-                self.all_rows.push(Row { kind, i: k, a_i, j: None, a_j: [0.0; 2], b });
+                self.all_rows.push(Row {
+                    kind,
+                    i: k,
+                    a_i,
+                    j: None,
+                    a_j: [0.0; 2],
+                    b,
+                });
             }
         }
         let push = |col: usize, row: usize, v: f64, s: &mut Self| {
@@ -192,20 +212,32 @@ mod tests {
     #[test]
     fn head_on_pair_is_split_evenly() {
         // u_0x - u_1x <= 0.1 with u_hat = (0.1, 0), (-0.1, 0): each gives 0.05.
-        let cfg = BarrierConfig::builder(Profile::Paper).speed_limit_mps(1.0).build().unwrap();
+        let cfg = BarrierConfig::builder(Profile::Paper)
+            .speed_limit_mps(1.0)
+            .build()
+            .unwrap();
         let lim = [LimitRows::new(&cfg, 0.0); 2];
         let mut out = Vec::new();
         let mut qp = ClarabelQp::default();
         let rows = [pair(0, 1, [1.0, 0.0], 0.1)];
-        assert_eq!(qp.solve(&[[0.1, 0.0], [-0.1, 0.0]], &rows, &lim, &mut out), QpOutcome::Solved);
-        assert!((out[0][0] - 0.05).abs() < 1e-7 && (out[1][0] + 0.05).abs() < 1e-7, "{out:?}");
+        assert_eq!(
+            qp.solve(&[[0.1, 0.0], [-0.1, 0.0]], &rows, &lim, &mut out),
+            QpOutcome::Solved
+        );
+        assert!(
+            (out[0][0] - 0.05).abs() < 1e-7 && (out[1][0] + 0.05).abs() < 1e-7,
+            "{out:?}"
+        );
         assert!(out[0][1].abs() < 1e-7 && out[1][1].abs() < 1e-7);
     }
 
     #[test]
     fn infeasible_cluster_is_reported() {
         // u_0x - u_1x <= -3 but |u|_inf <= 1 allows at most -2.
-        let cfg = BarrierConfig::builder(Profile::Paper).speed_limit_mps(1.0).build().unwrap();
+        let cfg = BarrierConfig::builder(Profile::Paper)
+            .speed_limit_mps(1.0)
+            .build()
+            .unwrap();
         let lim = [LimitRows::new(&cfg, 0.0); 2];
         let mut out = Vec::new();
         let rows = [pair(0, 1, [1.0, 0.0], -3.0)];

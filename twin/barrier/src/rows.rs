@@ -6,9 +6,20 @@
 use crate::config::{BarrierConfig, Obstacle, Profile};
 use crate::output::{ConstraintKind, Wall};
 
+/// Violations of `h` (m^2) or of a wall margin (m) this small are rounding:
+/// robots held exactly at the safety distance land a hair inside it, and
+/// counting that as inside would ask for a separation speed that two
+/// neighbours on opposite sides cannot both give (an infeasible QP).
+const ROUNDING: f64 = 1e-12;
+
+fn forgive_rounding(h: f64) -> f64 {
+    if h < 0.0 && h > -ROUNDING { 0.0 } else { h }
+}
+
 /// `gamma h` (paper) or `gamma h^3` (rps) for pair and obstacle rows.
 #[must_use]
 pub(crate) fn pair_rate(profile: Profile, gain: f64, h_m2: f64) -> f64 {
+    let h_m2 = forgive_rounding(h_m2);
     match profile {
         Profile::Paper => gain * h_m2,
         Profile::Rps => gain * h_m2 * h_m2 * h_m2,
@@ -18,6 +29,7 @@ pub(crate) fn pair_rate(profile: Profile, gain: f64, h_m2: f64) -> f64 {
 /// `gamma m` (paper) or `0.4 gamma m^3` (rps) for boundary rows.
 #[must_use]
 pub(crate) fn wall_rate(profile: Profile, gain: f64, margin_m: f64) -> f64 {
+    let margin_m = forgive_rounding(margin_m);
     match profile {
         Profile::Paper => gain * margin_m,
         Profile::Rps => 0.4 * gain * margin_m * margin_m * margin_m,
@@ -83,7 +95,12 @@ impl SpeedSet {
                 (true, 8)
             }
         };
-        Self { octagon, alpha_mps, rows, len }
+        Self {
+            octagon,
+            alpha_mps,
+            rows,
+            len,
+        }
     }
     /// Rows `n^T u <= b` (unit normals).
     pub(crate) fn rows(&self) -> &[([f64; 2], f64)] {
@@ -91,7 +108,11 @@ impl SpeedSet {
     }
     /// Largest `|u|_2` in the set.
     pub(crate) fn max_norm_mps(&self) -> f64 {
-        if self.octagon { self.alpha_mps } else { std::f64::consts::SQRT_2 * self.alpha_mps }
+        if self.octagon {
+            self.alpha_mps
+        } else {
+            std::f64::consts::SQRT_2 * self.alpha_mps
+        }
     }
     /// Support function `max_{u in set} a^T u` (attained at a vertex).
     pub(crate) fn support(&self, a: [f64; 2]) -> f64 {
@@ -152,19 +173,28 @@ pub(crate) fn dot(a: [f64; 2], b: [f64; 2]) -> f64 {
 /// Unit vector and length of `e`; zero vector for `e = 0`.
 fn unit(e: [f64; 2]) -> ([f64; 2], f64) {
     let n = e[0].hypot(e[1]);
-    if n > 0.0 { ([e[0] / n, e[1] / n], n) } else { ([0.0; 2], 0.0) }
+    if n > 0.0 {
+        ([e[0] / n, e[1] / n], n)
+    } else {
+        ([0.0; 2], 0.0)
+    }
 }
 
 /// The pair row `-2 e^T u_i + 2 e^T u_j <= rate(h)`, `e = p_i - p_j`, scaled
-/// by `1 / (2 |e|)`. Also returns `h` (negative: already inside `D`).
+/// by `1 / (2 |e|)`. Also returns `h` (below `-1e-12`: already inside `D`).
 pub(crate) fn pair_row(cfg: &BarrierConfig, i: usize, j: usize, p: &[[f64; 2]]) -> (Row, f64) {
     let e = [p[i][0] - p[j][0], p[i][1] - p[j][1]];
     let (n, dist) = unit(e);
     let d = cfg.si_safety_distance_m;
     let h = dist * dist - d * d;
     let rate = pair_rate(cfg.profile, cfg.gain, h);
+    let h = forgive_rounding(h);
     // For e = 0 keep the sign of the rate: a zero row with b < 0 is infeasible.
-    let b = if dist > 0.0 { rate / (2.0 * dist) } else { rate };
+    let b = if dist > 0.0 {
+        rate / (2.0 * dist)
+    } else {
+        rate
+    };
     let row = Row {
         kind: ConstraintKind::Pair { i, j },
         i,
@@ -177,8 +207,10 @@ pub(crate) fn pair_row(cfg: &BarrierConfig, i: usize, j: usize, p: &[[f64; 2]]) 
 }
 
 /// The four wall rows of robot `i` at `p_i` (nothing without a boundary).
-pub(crate) fn wall_rows(cfg: &BarrierConfig, i: usize, p_i: [f64; 2], out: &mut Vec<Row>) {
-    let Some(bd) = cfg.boundary else { return };
+/// Returns how many walls are already closer than `D/2`.
+pub(crate) fn wall_rows(cfg: &BarrierConfig, i: usize, p_i: [f64; 2], out: &mut Vec<Row>) -> usize {
+    let Some(bd) = cfg.boundary else { return 0 };
+    let mut violated = 0;
     let half = 0.5 * cfg.si_safety_distance_m;
     for (wall, a_i, margin) in [
         (Wall::XMax, [1.0, 0.0], bd.x_max_m - half - p_i[0]),
@@ -186,6 +218,7 @@ pub(crate) fn wall_rows(cfg: &BarrierConfig, i: usize, p_i: [f64; 2], out: &mut 
         (Wall::YMax, [0.0, 1.0], bd.y_max_m - half - p_i[1]),
         (Wall::YMin, [0.0, -1.0], p_i[1] - bd.y_min_m - half),
     ] {
+        violated += usize::from(forgive_rounding(margin) < 0.0);
         out.push(Row {
             kind: ConstraintKind::Boundary { robot: i, wall },
             i,
@@ -195,16 +228,27 @@ pub(crate) fn wall_rows(cfg: &BarrierConfig, i: usize, p_i: [f64; 2], out: &mut 
             b: wall_rate(cfg.profile, cfg.gain, margin),
         });
     }
+    violated
 }
 
 /// One row per static obstacle: `-2 (p_i - c)^T u_i <= rate(|p_i - c|^2 - r^2)`
 /// with `c` the obstacle's closest point, scaled by `1 / (2 |p_i - c|)`.
-pub(crate) fn obstacle_rows(cfg: &BarrierConfig, i: usize, p_i: [f64; 2], out: &mut Vec<Row>) {
+/// Returns how many obstacles are already within their clearance.
+pub(crate) fn obstacle_rows(
+    cfg: &BarrierConfig,
+    i: usize,
+    p_i: [f64; 2],
+    out: &mut Vec<Row>,
+) -> usize {
     let clearance = cfg.obstacle_clearance_m();
+    let mut violated = 0;
     for (k, o) in cfg.obstacles.iter().enumerate() {
         let (c, r) = match *o {
             Obstacle::Point { centre_m, radius_m } => (centre_m, clearance + radius_m),
-            Obstacle::Segment { start_m: a, end_m: b } => {
+            Obstacle::Segment {
+                start_m: a,
+                end_m: b,
+            } => {
                 let ab = [b[0] - a[0], b[1] - a[1]];
                 let len2 = dot(ab, ab);
                 let t = if len2 > 0.0 {
@@ -216,16 +260,26 @@ pub(crate) fn obstacle_rows(cfg: &BarrierConfig, i: usize, p_i: [f64; 2], out: &
             }
         };
         let (n, dist) = unit([p_i[0] - c[0], p_i[1] - c[1]]);
-        let rate = pair_rate(cfg.profile, cfg.gain, dist * dist - r * r);
+        let h = dist * dist - r * r;
+        violated += usize::from(forgive_rounding(h) < 0.0);
+        let rate = pair_rate(cfg.profile, cfg.gain, h);
         out.push(Row {
-            kind: ConstraintKind::Obstacle { robot: i, obstacle: k },
+            kind: ConstraintKind::Obstacle {
+                robot: i,
+                obstacle: k,
+            },
             i,
             a_i: [-n[0], -n[1]],
             j: None,
             a_j: [0.0; 2],
-            b: if dist > 0.0 { rate / (2.0 * dist) } else { rate },
+            b: if dist > 0.0 {
+                rate / (2.0 * dist)
+            } else {
+                rate
+            },
         });
     }
+    violated
 }
 
 /// Per-robot rows that are never pruned: the speed polygon and, for
@@ -263,7 +317,10 @@ impl LimitRows {
     }
     /// Only the rows whose bit is set in `mask`.
     pub(crate) fn masked(&self, mask: u16) -> Self {
-        let mut out = Self { rows: self.rows, len: 0 };
+        let mut out = Self {
+            rows: self.rows,
+            len: 0,
+        };
         for k in 0..self.len {
             if mask & (1 << k) != 0 {
                 out.rows[out.len] = self.rows[k];
@@ -289,7 +346,10 @@ mod tests {
         // gamma (r^2 - D^2) = 4 s r at the root.
         assert!((g * (r * r - d * d) - 4.0 * s * r).abs() < 1e-9);
         let rr = prune_radius_m(Profile::Rps, 100.0, 0.15, 0.2);
-        assert!((100.0 * (rr * rr - 0.0225).powi(3) - 0.8 * rr).abs() < 1e-7, "{rr}");
+        assert!(
+            (100.0 * (rr * rr - 0.0225).powi(3) - 0.8 * rr).abs() < 1e-7,
+            "{rr}"
+        );
         assert!(rr > 0.41 && rr < 0.42, "{rr}");
     }
 

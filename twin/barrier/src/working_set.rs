@@ -2,9 +2,10 @@
 //! row, solved lazily over a working set of rows with clarabel.
 //!
 //! The QP over all violated clusters is solved over a working set `W`:
-//! first the rows `u_hat` violates or nearly meets, plus the rows active in
-//! the previous call, over only the robots they touch (the others keep
-//! `u_hat`). If that relaxed optimum satisfies every kept row it is the
+//! first the rows `u_hat` violates or nearly meets, plus those active in the
+//! previous call or nearly met by its answer (robots move little in 1/30 s,
+//! so this usually is the final set), over only the robots they touch (the
+//! others keep `u_hat`). If that relaxed optimum satisfies every kept row it is the
 //! optimum (the relaxation's feasible set contains the true one, and the
 //! point lies in it); otherwise the rows it violates join `W` and it is
 //! solved again. `W` only grows, so this ends. Independent clusters are
@@ -56,8 +57,10 @@ fn members_of(ws: &Workspace, c: usize) -> Range<usize> {
     ws.clusters.start[c]..ws.clusters.start[c + 1]
 }
 
-/// Put cluster `c`'s near-active rows in `W`; returns whether `u_hat`
-/// violates any of its rows (without pruning: `W` is every row, and `true`).
+/// Put cluster `c`'s likely rows in `W`; returns whether `u_hat` violates
+/// any of its rows (without pruning: `W` is every row, and `true`). Robot
+/// indices are taken to name the same robots as in the last call; if they
+/// do not, only speed suffers.
 fn start_working_set(cfg: &BarrierConfig, ws: &mut Workspace, c: usize) -> bool {
     let was_active = |ws: &Workspace, kind| ws.prev_active.binary_search(&kind).is_ok();
     let mut violated = !cfg.pruning;

@@ -25,12 +25,17 @@ fn far_apart_robots_keep_their_commands_bit_for_bit() {
                 let b = BarrierConfig::builder(profile).mode(mode);
                 let cfg = if unicycle { b.unicycle() } else { b }.build().unwrap();
                 let mut f = SafetyFilter::new(cfg);
-                let poses: Vec<[f64; 3]> =
-                    (0..20).map(|i| [i as f64 * 2.0, (i % 3) as f64, 0.1 * i as f64]).collect();
-                let cmds: Vec<[f64; 2]> =
-                    (0..20).map(|i| [0.01 * (i as f64).sin(), 0.013 * (i as f64).cos()]).collect();
+                let poses: Vec<[f64; 3]> = (0..20)
+                    .map(|i| [i as f64 * 2.0, (i % 3) as f64, 0.1 * i as f64])
+                    .collect();
+                let cmds: Vec<[f64; 2]> = (0..20)
+                    .map(|i| [0.01 * (i as f64).sin(), 0.013 * (i as f64).cos()])
+                    .collect();
                 let out = f.filter(&poses, &cmds).unwrap();
-                assert_eq!(out.commands, cmds, "{profile:?} {mode:?} unicycle={unicycle}");
+                assert_eq!(
+                    out.commands, cmds,
+                    "{profile:?} {mode:?} unicycle={unicycle}"
+                );
                 assert!(out.modified.iter().all(|m| !m));
                 assert!(out.deviation_mps.iter().all(|&d| d == 0.0));
                 assert_eq!(out.status, FilterStatus::Solved);
@@ -48,9 +53,14 @@ fn head_on_pair_is_slowed_symmetrically() {
     // robot's half row 0.4 u0x <= 5 h gives the same).
     for mode in MODES {
         let mut f = paper(mode);
-        let out = f.filter_positions(&[[-0.1, 0.0], [0.1, 0.0]], &[[0.5, 0.0], [-0.5, 0.0]]).unwrap();
+        let out = f
+            .filter_positions(&[[-0.1, 0.0], [0.1, 0.0]], &[[0.5, 0.0], [-0.5, 0.0]])
+            .unwrap();
         let c = &out.commands;
-        assert!((c[0][0] - 0.42).abs() < 1e-7 && (c[1][0] + 0.42).abs() < 1e-7, "{mode:?} {c:?}");
+        assert!(
+            (c[0][0] - 0.42).abs() < 1e-7 && (c[1][0] + 0.42).abs() < 1e-7,
+            "{mode:?} {c:?}"
+        );
         assert!(c[0][1].abs() < 1e-7 && c[1][1].abs() < 1e-7);
         assert_eq!(out.modified, vec![true, true]);
         assert!((out.deviation_mps[0] - 0.08).abs() < 1e-7);
@@ -69,7 +79,13 @@ fn wall_and_speed_rows_hand_solved() {
     let mut f = SafetyFilter::new(cfg);
     let out = f.filter_positions(&[[0.5, 0.0]], &[[8.0, 1.0]]).unwrap();
     assert!((out.commands[0][0] - 4.6).abs() < 1e-9 && (out.commands[0][1] - 1.0).abs() < 1e-9);
-    assert_eq!(out.active[0].kind, ConstraintKind::Boundary { robot: 0, wall: Wall::XMax });
+    assert_eq!(
+        out.active[0].kind,
+        ConstraintKind::Boundary {
+            robot: 0,
+            wall: Wall::XMax
+        }
+    );
     // Paper box: (0.3, 0.05) -> (0.1, 0.05).
     let mut f = SafetyFilter::new(BarrierConfig::builder(Profile::Paper).build().unwrap());
     let out = f.filter_positions(&[[0.0, 0.0]], &[[0.3, 0.05]]).unwrap();
@@ -97,7 +113,9 @@ fn no_robots_and_one_robot() {
 fn coincident_robots_brake_and_are_counted() {
     for mode in MODES {
         let mut f = paper(mode);
-        let out = f.filter_positions(&[[0.3, 0.3], [0.3, 0.3], [5.0, 5.0]], &[[0.1, 0.0]; 3]).unwrap();
+        let out = f
+            .filter_positions(&[[0.3, 0.3], [0.3, 0.3], [5.0, 5.0]], &[[0.1, 0.0]; 3])
+            .unwrap();
         assert_eq!(out.commands[..2], [[0.0; 2]; 2]);
         assert_eq!(out.braked[..2], [Some(BrakeReason::Infeasible); 2]);
         assert_eq!(out.commands[2], [0.1, 0.0], "the far robot is not affected");
@@ -136,12 +154,26 @@ fn non_finite_input_brakes_only_that_robot() {
         assert_eq!(out.commands[3], [0.0; 2]);
         // Against a robot fixed at zero: -u1x <= 10 h / 0.4 = 0.84 (the full
         // row centralized, half of it decentralized).
-        let limit = if mode == Mode::Centralized { -0.84 } else { -0.42 };
-        assert!((out.commands[1][0] - limit).abs() < 1e-7, "{mode:?} {:?}", out.commands);
+        let limit = if mode == Mode::Centralized {
+            -0.84
+        } else {
+            -0.42
+        };
+        assert!(
+            (out.commands[1][0] - limit).abs() < 1e-7,
+            "{mode:?} {:?}",
+            out.commands
+        );
         assert_eq!(out.commands[2], [0.1, 0.1]);
         assert_eq!(out.status, FilterStatus::NonFiniteInput);
         assert!(out.commands.iter().flatten().all(|v| v.is_finite()));
-        assert_eq!((f.counters().non_finite_commands, f.counters().non_finite_states), (1, 1));
+        assert_eq!(
+            (
+                f.counters().non_finite_commands,
+                f.counters().non_finite_states
+            ),
+            (1, 1)
+        );
     }
 }
 
@@ -156,7 +188,10 @@ fn huge_commands_come_out_bounded() {
             let u = [[1e12, -1e12], [-1e300, 0.0], [0.0, f64::MAX]];
             let out = f.filter_positions(&x, &u).unwrap();
             for c in &out.commands {
-                assert!(c[0].hypot(c[1]) <= alpha + 1e-6, "{profile:?} {mode:?} {c:?}");
+                assert!(
+                    c[0].hypot(c[1]) <= alpha + 1e-6,
+                    "{profile:?} {mode:?} {c:?}"
+                );
             }
         }
     }
@@ -166,10 +201,22 @@ fn huge_commands_come_out_bounded() {
 fn mis_sized_input_is_an_error() {
     let mut f = paper(Mode::Centralized);
     let err = f.filter(&[[0.0; 3]], &[]).unwrap_err();
-    assert_eq!(err, InputError::LengthMismatch { states: 1, commands: 0 });
-    let cfg = BarrierConfig::builder(Profile::Rps).unicycle().build().unwrap();
+    assert_eq!(
+        err,
+        InputError::LengthMismatch {
+            states: 1,
+            commands: 0
+        }
+    );
+    let cfg = BarrierConfig::builder(Profile::Rps)
+        .unicycle()
+        .build()
+        .unwrap();
     let mut f = SafetyFilter::new(cfg);
-    assert_eq!(f.filter_positions(&[[0.0; 2]], &[[0.0; 2]]).unwrap_err(), InputError::HeadingsRequired);
+    assert_eq!(
+        f.filter_positions(&[[0.0; 2]], &[[0.0; 2]]).unwrap_err(),
+        InputError::HeadingsRequired
+    );
 }
 
 #[test]
@@ -184,11 +231,16 @@ fn drive_limits_hold_for_unicycles() {
             .unwrap();
         let mut f = SafetyFilter::new(cfg);
         let poses: Vec<[f64; 3]> = (0..12).map(|k| [k as f64, 0.0, 0.5 * k as f64]).collect();
-        let cmds: Vec<[f64; 2]> = (0..12).map(|k| [0.2 * (k as f64).cos(), 4.0 * (k as f64).sin()]).collect();
+        let cmds: Vec<[f64; 2]> = (0..12)
+            .map(|k| [0.2 * (k as f64).cos(), 4.0 * (k as f64).sin()])
+            .collect();
         let out = f.filter(&poses, &cmds).unwrap();
         for c in &out.commands {
             let w = 0.5 * limits.base_length_m * c[1];
-            assert!((c[0] + w).abs() <= 0.2 + 1e-7 && (c[0] - w).abs() <= 0.2 + 1e-7, "{c:?}");
+            assert!(
+                (c[0] + w).abs() <= 0.2 + 1e-7 && (c[0] - w).abs() <= 0.2 + 1e-7,
+                "{c:?}"
+            );
         }
     }
 }
@@ -199,11 +251,24 @@ fn point_obstacle_row_hand_solved() {
     // (0.2, 0): 0.4 u_x <= 10 (0.04 - 0.01), so u_x <= 0.75.
     let cfg = BarrierConfig::builder(Profile::Paper)
         .speed_limit_mps(1.0)
-        .obstacle(Obstacle::Point { centre_m: [0.2, 0.0], radius_m: 0.06 })
+        .obstacle(Obstacle::Point {
+            centre_m: [0.2, 0.0],
+            radius_m: 0.06,
+        })
         .build()
         .unwrap();
     let mut f = SafetyFilter::new(cfg);
     let out = f.filter_positions(&[[0.0, 0.0]], &[[0.9, 0.0]]).unwrap();
-    assert!((out.commands[0][0] - 0.75).abs() < 1e-9, "{:?}", out.commands);
-    assert_eq!(out.active[0].kind, ConstraintKind::Obstacle { robot: 0, obstacle: 0 });
+    assert!(
+        (out.commands[0][0] - 0.75).abs() < 1e-9,
+        "{:?}",
+        out.commands
+    );
+    assert_eq!(
+        out.active[0].kind,
+        ConstraintKind::Obstacle {
+            robot: 0,
+            obstacle: 0
+        }
+    );
 }

@@ -21,7 +21,10 @@ fn head_on_pair_round_trip() {
     let ux = out["commands"][0][0].as_f64().unwrap();
     assert!((ux - 0.42).abs() < 1e-7, "{out}");
     assert_eq!(out["commands"][2], json!([0.1, 0.2]));
-    assert_eq!(out["active_constraints"][0], json!({"kind": "pair", "i": 0, "j": 1}));
+    assert_eq!(
+        out["active_constraints"][0],
+        json!({"kind": "pair", "i": 0, "j": 1})
+    );
     assert!(out["solve_time_s"].as_f64().unwrap() >= 0.0);
     assert_eq!(out["braked"], json!([null, null, null]));
 }
@@ -57,7 +60,12 @@ fn malformed_input_names_the_field() {
     };
     let msg = |r: Value| call(r).unwrap_err().to_string();
     assert!(call(base.clone()).is_ok());
-    assert!(run_json("{not json").unwrap_err().to_string().starts_with("invalid request"));
+    assert!(
+        run_json("{not json")
+            .unwrap_err()
+            .to_string()
+            .starts_with("invalid request")
+    );
     assert!(msg(with("profile", json!("matlab"))).contains("unknown variant `matlab`"));
     assert!(msg(with("states", json!([[0.0, 0.0]]))).contains("states[0]"));
     assert!(msg(with("commands", json!([]))).contains("`commands`"));

@@ -23,7 +23,9 @@ impl Setup {
     /// `pruning = false` is the dense baseline; `planar` picks the solver of
     /// one-robot clusters.
     fn config(self, pruning: bool, planar: bool) -> BarrierConfig {
-        let mut b = BarrierConfig::builder(self.profile).pruning(pruning).planar_singletons(planar);
+        let mut b = BarrierConfig::builder(self.profile)
+            .pruning(pruning)
+            .planar_singletons(planar);
         if self.unicycle {
             b = b.unicycle();
         }
@@ -32,8 +34,14 @@ impl Setup {
         }
         if self.obstacles {
             b = b
-                .obstacle(Obstacle::Point { centre_m: [0.0, 0.0], radius_m: 0.05 })
-                .obstacle(Obstacle::Segment { start_m: [-0.5, 0.6], end_m: [0.5, 0.7] });
+                .obstacle(Obstacle::Point {
+                    centre_m: [0.0, 0.0],
+                    radius_m: 0.05,
+                })
+                .obstacle(Obstacle::Segment {
+                    start_m: [-0.5, 0.6],
+                    end_m: [0.5, 0.7],
+                });
         }
         b.build().unwrap()
     }
@@ -42,7 +50,9 @@ impl Setup {
 fn projection_distance(cfg: &BarrierConfig) -> f64 {
     match cfg.dynamics() {
         Dynamics::SingleIntegrator => 0.0,
-        Dynamics::Unicycle { projection_distance_m } => projection_distance_m,
+        Dynamics::Unicycle {
+            projection_distance_m,
+        } => projection_distance_m,
     }
 }
 
@@ -63,21 +73,49 @@ fn si(cfg: &BarrierConfig, poses: &[[f64; 3]], cmds: &[[f64; 2]]) -> Vec<[f64; 2
     let d = projection_distance(cfg);
     match cfg.dynamics() {
         Dynamics::SingleIntegrator => cmds.to_vec(),
-        Dynamics::Unicycle { .. } => poses.iter().zip(cmds).map(|(p, c)| uni_to_si(*c, *p, d)).collect(),
+        Dynamics::Unicycle { .. } => poses
+            .iter()
+            .zip(cmds)
+            .map(|(p, c)| uni_to_si(*c, *p, d))
+            .collect(),
     }
 }
 
 fn max_gap(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x[0] - y[0]).hypot(x[1] - y[1])).fold(0.0, f64::max)
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x[0] - y[0]).hypot(x[1] - y[1]))
+        .fold(0.0, f64::max)
 }
 
-fn setup(rps: bool, unicycle: bool, walls: bool, obstacles: bool, n: usize, seed: u64) -> (Setup, common::Scene) {
+fn setup(
+    rps: bool,
+    unicycle: bool,
+    walls: bool,
+    obstacles: bool,
+    n: usize,
+    seed: u64,
+) -> (Setup, common::Scene) {
     let profile = if rps { Profile::Rps } else { Profile::Paper };
-    let probe = Setup { profile, unicycle, walls_half_m: None, obstacles: false }.config(true, true);
+    let probe = Setup {
+        profile,
+        unicycle,
+        walls_half_m: None,
+        obstacles: false,
+    }
+    .config(true, true);
     let ds = probe.si_safety_distance_m();
     let scene = common::random_scene(seed, n, ds * 1.02, ds, projection_distance(&probe));
     let walls_half_m = walls.then_some(scene.half_m);
-    (Setup { profile, unicycle, walls_half_m, obstacles }, scene)
+    (
+        Setup {
+            profile,
+            unicycle,
+            walls_half_m,
+            obstacles,
+        },
+        scene,
+    )
 }
 
 proptest! {

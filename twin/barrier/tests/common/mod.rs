@@ -24,7 +24,11 @@ pub struct Scene {
 /// the starts.
 pub fn random_scene(seed: u64, n: usize, spacing_m: f64, margin_m: f64, d_m: f64) -> Scene {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let half = (n as f64 * 3.0 * spacing_m * spacing_m).sqrt().max(2.0 * spacing_m) * 0.5 + margin_m;
+    let half = (n as f64 * 3.0 * spacing_m * spacing_m)
+        .sqrt()
+        .max(2.0 * spacing_m)
+        * 0.5
+        + margin_m;
     let inner = half - margin_m;
     let mut poses: Vec<[f64; 3]> = Vec::with_capacity(n);
     let mut tries = 0;
@@ -37,10 +41,12 @@ pub fn random_scene(seed: u64, n: usize, spacing_m: f64, margin_m: f64, d_m: f64
             rng.random_range(-3.1..3.1),
         ];
         let p = projection_point(pose, d_m);
-        let ok = p[0].abs() < inner && p[1].abs() < inner && poses.iter().all(|q| {
-            let pq = projection_point(*q, d_m);
-            (p[0] - pq[0]).hypot(p[1] - pq[1]) >= spacing_m
-        });
+        let ok = p[0].abs() < inner
+            && p[1].abs() < inner
+            && poses.iter().all(|q| {
+                let pq = projection_point(*q, d_m);
+                (p[0] - pq[0]).hypot(p[1] - pq[1]) >= spacing_m
+            });
         if ok {
             poses.push(pose);
         }
@@ -54,7 +60,11 @@ pub fn random_scene(seed: u64, n: usize, spacing_m: f64, margin_m: f64, d_m: f64
         }
         idx.iter().map(|&k| [poses[k][0], poses[k][1]]).collect()
     };
-    Scene { poses, goals, half_m: half }
+    Scene {
+        poses,
+        goals,
+        half_m: half,
+    }
 }
 
 /// Nominal commands: P-control of the certified point to the goal, limited
@@ -62,7 +72,9 @@ pub fn random_scene(seed: u64, n: usize, spacing_m: f64, margin_m: f64, d_m: f64
 pub fn nominal(cfg: &BarrierConfig, scene: &Scene, limit_mps: f64) -> Vec<[f64; 2]> {
     let d = match cfg.dynamics() {
         Dynamics::SingleIntegrator => 0.0,
-        Dynamics::Unicycle { projection_distance_m } => projection_distance_m,
+        Dynamics::Unicycle {
+            projection_distance_m,
+        } => projection_distance_m,
     };
     scene
         .poses
@@ -104,7 +116,9 @@ pub fn integrate(dynamics: Dynamics, poses: &mut [[f64; 3]], commands: &[[f64; 2
 pub fn min_distances(cfg: &BarrierConfig, poses: &[[f64; 3]]) -> (f64, f64) {
     let d = match cfg.dynamics() {
         Dynamics::SingleIntegrator => 0.0,
-        Dynamics::Unicycle { projection_distance_m } => projection_distance_m,
+        Dynamics::Unicycle {
+            projection_distance_m,
+        } => projection_distance_m,
     };
     let (mut point, mut centre) = (f64::INFINITY, f64::INFINITY);
     for i in 0..poses.len() {
@@ -119,7 +133,12 @@ pub fn min_distances(cfg: &BarrierConfig, poses: &[[f64; 3]]) -> (f64, f64) {
 
 /// Run `steps` steps under `filter`; returns the smallest distances seen
 /// (certified points, centres) and the number of modified robot-steps.
-pub fn simulate(filter: &mut SafetyFilter, scene: &mut Scene, steps: usize, limit_mps: f64) -> (f64, f64, u64) {
+pub fn simulate(
+    filter: &mut SafetyFilter,
+    scene: &mut Scene,
+    steps: usize,
+    limit_mps: f64,
+) -> (f64, f64, u64) {
     let cfg = filter.config().clone();
     let (mut point, mut centre) = min_distances(&cfg, &scene.poses);
     for _ in 0..steps {
