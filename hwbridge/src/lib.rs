@@ -1,1 +1,55 @@
-//! hwbridge (placeholder: see issue 9).
+//! `hwbridge`: mirrors the twin onto real GRITSBots. It registers physical robots
+//! by MAC, sends each step's safe command over the GRITSBot UDP protocol, reads
+//! their heartbeats, statuses and errors, tracks each link's health, takes their
+//! poses from a tracker, and stops robots when something goes wrong: the twin
+//! stalls, a pose goes stale, a link dies. As the twin's
+//! [`Fleet`](twin_core::pipeline::Fleet) it puts physical robots into a mixed world
+//! with virtual ones; on its own (the `hwbridge` binary) it replays commands from
+//! another process or reports the robots' status.
+//!
+//! # Layout
+//! - [`registry`]: the registry file: MAC to scene id and ports.
+//! - [`config`]: the bridge's config file, its failsafe limits and defaults.
+//! - [`bridge`]: [`Bridge`]: start, attach, `observe` / `command` / `finish`,
+//!   reports.
+//! - [`pose`]: the [`PoseSource`](pose::PoseSource) trait, the UDP tracker feed, the
+//!   in-process channel; newest-wins bookkeeping.
+//! - [`report`]: [`BridgeReport`] and [`BridgeHandle`] (reports after the bridge
+//!   went into a `Twin`).
+//! - [`link`]: link health per robot: last heard, heartbeats, probes, round trip,
+//!   loss rate.
+//! - [`events`]: what happened and why (registrations, losses, stops, stalls).
+//! - `state`, `io`: the shared state and the I/O thread that runs the failsafes.
+//! - [`emulated`]: dry runs against `gritsbot-emu` robots in-process.
+//! - `fleet` (feature `twin`): the [`Fleet`](twin_core::pipeline::Fleet) impl.
+//! - [`replay`]: the standalone command input (UDP JSON with step numbers).
+//!
+//! # Threads and time
+//! An I/O thread receives the robots' datagrams and the pose feed and, every 5 ms,
+//! re-evaluates every robot and runs the failsafes, so a stalled caller cannot
+//! stop them. The caller's thread sends the commands (no hand-off on the latency
+//! path). `observe` paces the caller in real time (config `pace`).
+#![forbid(unsafe_code)]
+#![warn(missing_docs)]
+
+pub mod bridge;
+pub mod config;
+pub mod emulated;
+pub mod events;
+#[cfg(feature = "twin")]
+mod fleet;
+mod io;
+pub mod link;
+pub mod pose;
+pub mod registry;
+pub mod replay;
+pub mod report;
+mod state;
+
+pub use bridge::{Bridge, BridgeError, Observed};
+pub use config::{BridgeConfig, ConfigError, DriveLimits, FailsafeLimits, PoseSettings};
+pub use events::{Condition, Event, EventKind};
+pub use pose::{PoseKey, PoseObservation, PoseSource};
+pub use registry::{Registry, RegistryEntry, RegistryError};
+pub use report::{BridgeHandle, BridgeReport, RobotReport};
+pub use state::BridgeCounters;

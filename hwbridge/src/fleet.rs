@@ -1,0 +1,36 @@
+//! The bridge as the twin's [`Fleet`]: `observe` paces the twin in real time and
+//! reports each physical robot as tracked or lost; `command` sends the safe
+//! commands; `finish` stops every robot.
+
+use twin_core::pipeline::{Fleet, FleetRobot, Lost, TrackedPose};
+
+use crate::bridge::Bridge;
+use crate::events::Condition;
+
+impl Fleet for Bridge {
+    fn observe(&mut self, _step: u64, time_s: f64, robots: &mut [FleetRobot]) {
+        let observed = Bridge::observe(self, time_s);
+        for (slot, o) in robots.iter_mut().zip(&observed) {
+            *slot = match (o.condition, o.pose, o.age_s) {
+                (Condition::Tracked, Some(pose), Some(age_s)) => {
+                    FleetRobot::Tracked(TrackedPose { pose, age_s })
+                }
+                (Condition::NeverSeen, ..) => FleetRobot::Lost(Lost::NeverSeen),
+                (Condition::Stale, ..) => FleetRobot::Lost(Lost::Stale),
+                _ => FleetRobot::Lost(Lost::LinkDown),
+            };
+        }
+        // More slots than attached robots: the twin and the registry disagree.
+        for slot in robots.iter_mut().skip(observed.len()) {
+            *slot = FleetRobot::Lost(Lost::NeverSeen);
+        }
+    }
+
+    fn command(&mut self, step: u64, _time_s: f64, commands: &[[f64; 2]]) {
+        Bridge::command(self, step, commands);
+    }
+
+    fn finish(&mut self) {
+        Bridge::finish(self);
+    }
+}
