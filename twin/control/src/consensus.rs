@@ -19,6 +19,32 @@ pub fn consensus_velocity(positions: &[[f64; 2]], i: usize, neighbours: &[usize]
     })
 }
 
+/// Consensus that stops short: `u_i = sum_{j in N_i} max(0, |x_ij| - s)
+/// x_ij / |x_ij|` with `x_ij = x_j - x_i`: each neighbour pulls like
+/// [`consensus_velocity`] (less `s` along the line) until it is within the
+/// standoff `s` (m), then not at all. With `s = 0` it is plain consensus up
+/// to the weights (unit pull per metre); with `s` at least the safety
+/// distance the robots meet and then hold still, instead of pressing on
+/// the barriers, which turn the pressure into a drift of the whole group.
+#[must_use]
+pub fn consensus_velocity_with_standoff(
+    positions: &[[f64; 2]],
+    i: usize,
+    neighbours: &[usize],
+    standoff_m: f64,
+) -> [f64; 2] {
+    let p = positions[i];
+    neighbours.iter().fold([0.0, 0.0], |u, &j| {
+        let d = [positions[j][0] - p[0], positions[j][1] - p[1]];
+        let r = d[0].hypot(d[1]);
+        if r <= standoff_m || r == 0.0 {
+            return u;
+        }
+        let k = (r - standoff_m) / r;
+        [u[0] + k * d[0], u[1] + k * d[1]]
+    })
+}
+
 /// The consensus rate of a scalar value: `v_i' = sum_{j in N_i} (v_j - v_i)`.
 #[must_use]
 pub fn scalar_consensus_rate(values: &[f64], i: usize, neighbours: &[usize]) -> f64 {
@@ -80,6 +106,18 @@ mod tests {
         assert_eq!(consensus_velocity(&p, 0, &[1, 2]), [1.0, 2.0]);
         assert_eq!(consensus_velocity(&p, 1, &[]), [0.0, 0.0]);
         assert_eq!(scalar_consensus_rate(&[1.0, 4.0, 6.0], 1, &[0, 2]), -1.0);
+    }
+
+    #[test]
+    fn standoff_by_hand() {
+        let p = [[0.0, 0.0], [1.0, 0.0], [0.0, 0.2]];
+        // Robot 1 pulls by 1 - 0.3 along x; robot 2 is within the standoff.
+        let u = consensus_velocity_with_standoff(&p, 0, &[1, 2], 0.3);
+        assert!((u[0] - 0.7).abs() < 1e-12 && u[1] == 0.0, "{u:?}");
+        assert_eq!(
+            consensus_velocity_with_standoff(&p, 0, &[1, 2], 0.0),
+            [1.0, 0.2]
+        );
     }
 
     #[test]

@@ -9,9 +9,11 @@
 //! ```
 //!
 //! (the "edge tension" law of Krick, Broucke and Francis, IJC 2009, and of
-//! the testbed's formation and leader-follower examples). The law commutes
-//! with rotations, so evaluated on relative positions in the robot's frame
-//! it returns the velocity in the robot's frame: no common heading, no
+//! the testbed's formation and leader-follower examples), or the gradient
+//! of `sum_j (|p_ij| - d_ij)^2 / 2`, `u_i = k sum_j (|p_ij| - d_ij) p_ij /
+//! |p_ij|` ([`distance_error_velocity`]). Both laws commute with
+//! rotations, so evaluated on relative positions in the robot's frame they
+//! return the velocity in the robot's frame: no common heading, no
 //! global positions and no communication are needed. With a rigid graph
 //! (e.g. complete) the formation is reached up to a rotation, translation
 //! and reflection, which keep every distance.
@@ -27,6 +29,27 @@ pub fn edge_tension_velocity(
     neighbours.into_iter().fold([0.0, 0.0], |u, (p, d)| {
         let e = p[0] * p[0] + p[1] * p[1] - d * d;
         [u[0] + gain * e * p[0], u[1] + gain * e * p[1]]
+    })
+}
+
+/// The distance-error velocity of one robot: `k sum (|p| - d) p / |p|`,
+/// the negative gradient of `sum (|p_ij| - d_ij)^2 / 2`. Unlike the edge
+/// tension, every edge pulls with the same stiffness `k` whatever its
+/// length, so camera noise on a long diagonal weighs no more than on a
+/// side. Same frame rules as [`edge_tension_velocity`]; a neighbour at
+/// the robot's own position pulls nowhere.
+#[must_use]
+pub fn distance_error_velocity(
+    neighbours: impl IntoIterator<Item = ([f64; 2], f64)>,
+    gain: f64,
+) -> [f64; 2] {
+    neighbours.into_iter().fold([0.0, 0.0], |u, (p, d)| {
+        let r = p[0].hypot(p[1]);
+        if r == 0.0 {
+            return u;
+        }
+        let k = gain * (r - d) / r;
+        [u[0] + k * p[0], u[1] + k * p[1]]
     })
 }
 
@@ -53,6 +76,23 @@ pub fn regular_polygon_distances(n: usize, side_m: f64) -> Vec<Vec<f64>> {
                 .collect()
         })
         .collect()
+}
+
+/// The indices of `positions` in counter-clockwise order of their angle
+/// around their centroid, starting from the angle `-pi`. Giving the
+/// corners of a polygon to robots in this order means no robot has to
+/// cross another's path to reach its corner, and (for the gradient laws
+/// here) avoids the wrong equilibria a scrambled order can lead to.
+#[must_use]
+pub fn angular_order(positions: &[[f64; 2]]) -> Vec<usize> {
+    let k = 1.0 / positions.len().max(1) as f64;
+    let c = positions
+        .iter()
+        .fold([0.0, 0.0], |s, p| [s[0] + k * p[0], s[1] + k * p[1]]);
+    let angle = |p: [f64; 2]| (p[1] - c[1]).atan2(p[0] - c[0]);
+    let mut order: Vec<usize> = (0..positions.len()).collect();
+    order.sort_by(|&a, &b| angle(positions[a]).total_cmp(&angle(positions[b])));
+    order
 }
 
 /// The largest error `| |p_i - p_j| - d_ij |` over all pairs (m): how far
@@ -87,6 +127,23 @@ mod tests {
     }
 
     #[test]
+    fn distance_error_by_hand() {
+        // A neighbour 1 m ahead, desired 0.5: 2 * (1 - 0.5) along x.
+        let u = distance_error_velocity([([1.0, 0.0], 0.5)], 2.0);
+        assert!((u[0] - 1.0).abs() < 1e-12 && u[1] == 0.0);
+        // (0.3, 0.4) is 0.5 away, desired 1: pushed back by 0.5 along -p/|p|.
+        let u = distance_error_velocity([([0.3, 0.4], 1.0)], 1.0);
+        assert!(
+            (u[0] + 0.3).abs() < 1e-12 && (u[1] + 0.4).abs() < 1e-12,
+            "{u:?}"
+        );
+        assert_eq!(
+            distance_error_velocity([([0.0, 0.0], 1.0)], 1.0),
+            [0.0, 0.0]
+        );
+    }
+
+    #[test]
     fn robot_frame_by_hand() {
         // Facing +y: a point 1 m to +x is 1 m to the robot's right.
         let p = in_robot_frame([0.0, 0.0, std::f64::consts::FRAC_PI_2], [1.0, 0.0]);
@@ -104,13 +161,23 @@ mod tests {
     }
 
     #[test]
+    fn angular_order_by_hand() {
+        let p = [[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]];
+        // Angles 0, pi, pi/2, -pi/2: from -pi up.
+        assert_eq!(angular_order(&p), vec![3, 0, 2, 1]);
+    }
+
+    /// Single integrators with random, unknown headings, corners given in
+    /// the angular order of the starts: each computes its velocity in its
+    /// own frame, the world sees it rotated; both laws reach the hexagon.
+    #[test]
     fn hexagon_from_random_starts_in_own_frames() {
-        // Single integrators with random, unknown headings: each computes
-        // its velocity in its own frame; the world only sees it rotated.
         let d = regular_polygon_distances(6, 0.4);
-        for seed in 0..10 {
+        for seed in 0..20 {
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
-            let mut poses = RandomPlacement::default().poses(6, &mut rng).unwrap();
+            let starts = RandomPlacement::default().poses(6, &mut rng).unwrap();
+            let xy: Vec<[f64; 2]> = starts.iter().map(|p| [p[0], p[1]]).collect();
+            let mut poses: Vec<[f64; 3]> = angular_order(&xy).iter().map(|&i| starts[i]).collect();
             for _ in 0..20_000 {
                 let positions: Vec<[f64; 2]> = poses.iter().map(|p| [p[0], p[1]]).collect();
                 let us: Vec<[f64; 2]> = (0..6)
@@ -118,7 +185,11 @@ mod tests {
                         let rel = (0..6)
                             .filter(|&j| j != i)
                             .map(|j| (in_robot_frame(poses[i], positions[j]), d[i][j]));
-                        edge_tension_velocity(rel, 1.0)
+                        if seed % 2 == 0 {
+                            edge_tension_velocity(rel, 1.0)
+                        } else {
+                            distance_error_velocity(rel, 0.5)
+                        }
                     })
                     .collect();
                 for (p, u) in poses.iter_mut().zip(&us) {
@@ -128,7 +199,8 @@ mod tests {
                 }
             }
             let positions: Vec<[f64; 2]> = poses.iter().map(|p| [p[0], p[1]]).collect();
-            assert!(formation_error_m(&positions, &d) < 1e-3, "seed {seed}");
+            let e = formation_error_m(&positions, &d);
+            assert!(e < 1e-3, "seed {seed}: {e}");
         }
     }
 }
