@@ -14,7 +14,11 @@ const DT_S: f64 = 1.0 / 30.0;
 #[test]
 fn a_hand_written_fleet_loop_drives_the_robots_to_their_goals() {
     let mut bridge = Bridge::start(&test_config(registry(&[1, 2, 3], None))).unwrap();
-    let poses = [[-0.4, 0.0, 0.0], [0.0, 0.4, -1.57], [0.4, 0.0, 3.14]];
+    let poses = [
+        [-0.4, 0.0, 0.0],
+        [0.0, 0.4, -std::f64::consts::FRAC_PI_2],
+        [0.4, 0.0, std::f64::consts::PI],
+    ];
     let goals = [[-0.1, 0.2], [0.0, 0.1], [0.1, -0.2]];
     let emu = emulator(3, bridge.local_addr(), bridge.pose_addr(), &poses);
     bridge.wait_ready(Some(Duration::from_secs(5))).unwrap();
