@@ -1,14 +1,20 @@
-//! `cargo bench -p twin-barrier`: ms per filter call, N = 10 .. 1000,
-//! centralized dense (the baseline: every row, one clarabel QP), centralized
-//! pruned, and decentralized (all robots), on the same recorded states.
+//! `cargo bench -p twin-barrier`: CPU ms per filter call for N = 10 .. 1000:
+//! centralized dense (the baseline: every row in one clarabel QP, always
+//! solved), centralized pruned (this crate), and decentralized (all robots
+//! together), on the same recorded states, in one run.
 //!
-//! Scene: robots at the Robotarium's density of 50 per 3.2 m x 2.0 m, placed
-//! at random at least 1.1 D_s apart, each driving to another's start (random
-//! permutation: crossing traffic) at 0.75 alpha (0.15 m/s for rps, its position controller's limit)
-//! inside walls. The states of 60 steps (2 s) after 1 s of driving are
-//! recorded under the pruned filter; every variant is timed on those inputs.
+//! Scene: single integrators in walls at the Robotarium's density, 50
+//! robots per 3.2 m x 2.0 m ("crowded", its maximum) or 20 ("typical"),
+//! placed at random at least 1.1 D_s apart, each driving to another's start
+//! (a random permutation: crossing traffic) at 0.75 alpha (0.15 m/s for rps,
+//! its position controller's limit). The states of 60 steps (2 s) after 1 s
+//! of driving are recorded under the pruned filter; every variant is timed
+//! on those inputs, consecutively, as the twin calls it.
 //!
-//! `TWIN_BARRIER_DENSE_MAX_N` (default 1000) skips dense runs above it.
+//! Times are this thread's CPU time (the machine is shared), the fastest of
+//! 3 batches; dense N >= 400 is one call. Environment:
+//! `TWIN_BARRIER_DENSE_MAX_N` (default 400; dense N = 1000 takes minutes),
+//! `TWIN_BARRIER_N`, `TWIN_BARRIER_PROFILE` (`rps` | `paper`) to run a part.
 
 use std::time::Instant;
 
@@ -17,13 +23,19 @@ use rand_chacha::ChaCha8Rng;
 use twin_barrier::{BarrierConfig, Boundary, Mode, Profile, SafetyFilter};
 
 const DT_S: f64 = 1.0 / 30.0;
-/// Each batch is timed this many times; the fastest counts.
-const REPEATS: usize = 3;
+const ARENA_M2: f64 = 3.2 * 2.0;
 
 struct Recording {
     states: Vec<Vec<[f64; 2]>>,
     commands: Vec<Vec<[f64; 2]>>,
     boundary: Boundary,
+}
+
+struct Timing {
+    ms: f64,
+    rows_kept: f64,
+    clusters_solved: f64,
+    clarabel_calls: f64,
 }
 
 fn nominal(pos: &[[f64; 2]], goals: &[[f64; 2]], speed_mps: f64) -> Vec<[f64; 2]> {
@@ -38,13 +50,13 @@ fn nominal(pos: &[[f64; 2]], goals: &[[f64; 2]], speed_mps: f64) -> Vec<[f64; 2]
         .collect()
 }
 
-fn record(profile: Profile, n: usize, seed: u64) -> Recording {
+fn record(profile: Profile, n: usize, per_arena: f64, seed: u64) -> Recording {
     let defaults = BarrierConfig::builder(profile).build().unwrap();
     let (ds, speed_mps) = (
         defaults.safety_distance_m(),
         0.75 * defaults.speed_limit_mps(),
     );
-    let area = n as f64 * 3.2 * 2.0 / 50.0;
+    let area = n as f64 * ARENA_M2 / per_arena;
     let (w, h) = ((area * 1.6).sqrt(), (area / 1.6).sqrt());
     let boundary = Boundary::from_array([-w / 2.0, w / 2.0, -h / 2.0, h / 2.0]);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -103,30 +115,30 @@ fn thread_cpu_s() -> Option<f64> {
     (rc == 0).then_some(ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9)
 }
 
-/// Mean ms per call over the first `calls` recorded steps, and mean
-/// (rows kept, clusters solved).
+/// Mean per call over the first `calls` recorded steps, fastest of `repeats`.
 fn time(
     profile: Profile,
     rec: &Recording,
     mode: Mode,
     pruning: bool,
     calls: usize,
-) -> (f64, f64, f64, f64) {
+    repeats: usize,
+) -> Timing {
     let cfg = BarrierConfig::builder(profile)
         .boundary(rec.boundary)
         .mode(mode)
         .pruning(pruning)
         .build()
         .unwrap();
-    let mut filter = SafetyFilter::new(cfg);
-    // One untimed call to size the buffers.
-    filter
-        .filter_positions(&rec.states[0], &rec.commands[0])
-        .unwrap();
-    let (mut rows, mut solved, mut qps) = (0.0, 0.0, 0.0);
-    let mut best_s = f64::INFINITY;
-    for _ in 0..REPEATS {
-        (rows, solved, qps) = (0.0, 0.0, 0.0);
+    let mut best = Timing {
+        ms: f64::INFINITY,
+        rows_kept: 0.0,
+        clusters_solved: 0.0,
+        clarabel_calls: 0.0,
+    };
+    for _ in 0..repeats {
+        let mut filter = SafetyFilter::new(cfg.clone());
+        let (mut rows, mut solved, mut qps) = (0.0, 0.0, 0.0);
         let (wall, cpu) = (Instant::now(), thread_cpu_s());
         for k in 0..calls {
             let out = filter
@@ -140,31 +152,26 @@ fn time(
             (Some(a), Some(b)) => b - a,
             _ => wall.elapsed().as_secs_f64(),
         };
-        best_s = best_s.min(s);
+        let c = calls as f64;
+        if s * 1e3 / c < best.ms {
+            best = Timing {
+                ms: s * 1e3 / c,
+                rows_kept: rows / c,
+                clusters_solved: solved / c,
+                clarabel_calls: qps / c,
+            };
+        }
     }
-    let ms = best_s * 1e3 / calls as f64;
-    if std::env::var("TWIN_BARRIER_DEBUG").is_ok() {
-        let out = filter.output();
-        eprintln!(
-            "{mode:?} pruning={pruning} n={} last call: {:?} counters {:?}",
-            rec.states[0].len(),
-            out.stats,
-            filter.counters()
-        );
-    }
-    let per_call = |v: f64| v / calls as f64;
-    (ms, per_call(rows), per_call(solved), per_call(qps))
+    best
 }
 
 fn main() {
-    let dense_max: usize = std::env::var("TWIN_BARRIER_DENSE_MAX_N")
-        .ok()
+    let env = |k: &str| std::env::var(k).ok();
+    let dense_max: usize = env("TWIN_BARRIER_DENSE_MAX_N")
         .and_then(|v| v.parse().ok())
-        .unwrap_or(1000);
-    let only_n: Option<usize> = std::env::var("TWIN_BARRIER_N")
-        .ok()
-        .and_then(|v| v.parse().ok());
-    let only_profile = std::env::var("TWIN_BARRIER_PROFILE").ok();
+        .unwrap_or(400);
+    let only_n: Option<usize> = env("TWIN_BARRIER_N").and_then(|v| v.parse().ok());
+    let only_profile = env("TWIN_BARRIER_PROFILE");
     for profile in [Profile::Rps, Profile::Paper] {
         if only_profile
             .as_deref()
@@ -172,39 +179,45 @@ fn main() {
         {
             continue;
         }
-        println!(
-            "\nprofile {profile:?}, single integrators, walls, 50 robots per 6.4 m^2, CPU ms per call (one thread; fastest of 3 batches)"
-        );
-        println!(
-            "| N    | dense ms | pruned ms | speed-up | decentr. ms | dense rows | kept rows | clusters solved | clarabel calls |"
-        );
-        println!(
-            "|------|----------|-----------|----------|-------------|------------|-----------|-----------------|----------------|"
-        );
-        for n in [10usize, 40, 100, 400, 1000] {
-            if only_n.is_some_and(|m| m != n) {
-                continue;
-            }
-            let rec = record(profile, n, 42);
-            let calls = rec.states.len();
-            let dense_calls = match n {
-                0..=100 => calls,
-                101..=400 => 3,
-                _ => 1,
-            };
-            let dense = (n <= dense_max)
-                .then(|| time(profile, &rec, Mode::Centralized, false, dense_calls));
-            let pruned = time(profile, &rec, Mode::Centralized, true, calls);
-            let dec = time(profile, &rec, Mode::Decentralized, true, calls);
-            let dense_rows = n * (n - 1) / 2 + 4 * n;
-            let (dense_ms, ratio) = match dense {
-                Some((ms, ..)) => (format!("{ms:8.3}"), format!("{:7.0}x", ms / pruned.0)),
-                None => ("       -".to_string(), "       -".to_string()),
-            };
+        for (density, per_arena) in [("crowded", 50.0), ("typical", 20.0)] {
             println!(
-                "| {n:4} | {dense_ms} | {:9.4} | {ratio} | {:11.4} | {dense_rows:10} | {:9.1} | {:15.1} | {:14.2} |",
-                pruned.0, dec.0, pruned.1, pruned.2, pruned.3
+                "\n{profile:?} profile defaults, {density}: {per_arena} robots per 6.4 m^2; CPU ms per call, one thread"
             );
+            println!(
+                "| N    | dense ms  | pruned ms | dense/pruned | decentr. ms | dense rows | kept rows | clusters solved | clarabel calls |"
+            );
+            println!(
+                "|------|-----------|-----------|--------------|-------------|------------|-----------|-----------------|----------------|"
+            );
+            for n in [10usize, 40, 100, 400, 1000] {
+                if only_n.is_some_and(|m| m != n) {
+                    continue;
+                }
+                let rec = record(profile, n, per_arena, 42);
+                let calls = rec.states.len();
+                let dense = (n <= dense_max).then(|| match n {
+                    0..=100 => time(profile, &rec, Mode::Centralized, false, calls, 3),
+                    _ => time(profile, &rec, Mode::Centralized, false, 1, 1),
+                });
+                let pruned = time(profile, &rec, Mode::Centralized, true, calls, 3);
+                let dec = time(profile, &rec, Mode::Decentralized, true, calls, 3);
+                let dense_rows = n * (n - 1) / 2 + 4 * n;
+                let (dense_ms, ratio) = match dense {
+                    Some(t) => (
+                        format!("{:9.3}", t.ms),
+                        format!("{:11.0}x", t.ms / pruned.ms),
+                    ),
+                    None => (format!("{:>9}", "-"), format!("{:>12}", "-")),
+                };
+                println!(
+                    "| {n:4} | {dense_ms} | {:9.4} | {ratio} | {:11.4} | {dense_rows:10} | {:9.1} | {:15.1} | {:14.2} |",
+                    pruned.ms,
+                    dec.ms,
+                    pruned.rows_kept,
+                    pruned.clusters_solved,
+                    pruned.clarabel_calls
+                );
+            }
         }
     }
 }

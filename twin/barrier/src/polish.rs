@@ -4,54 +4,54 @@
 //! (slack times multiplier is about the final barrier parameter), so a row
 //! that is *almost* active at the optimum biases the answer by up to
 //! 1e-5 m/s. Polishing guesses the active set `S` from the solution (rows
-//! whose multiplier exceeds their slack), projects `u_hat` onto
-//! `{u : a_r^T u = b_r, r in S}`:
+//! whose multiplier exceeds their slack) and projects `u_hat` onto
+//! `{u : a_r^T u = b_r, r in S}` by solving the KKT system
 //!
 //! ```text
-//! u = u_hat - A_S^T lambda,   (A_S A_S^T) lambda = A_S u_hat - b_S,
+//! [ I    A_S^T    ] [ u      ]   [ u_hat ]
+//! [ A_S  -delta I ] [ lambda ] = [ b_S   ]
 //! ```
 //!
-//! and accepts it only if it satisfies the KKT conditions: every row holds
-//! and `lambda >= 0`. Then it is the unique optimum up to rounding. `A_S A_S^T`
-//! couples rows that share a robot, so it is factored (dense Cholesky) per
-//! connected component of the active rows, which are small.
+//! with clarabel's sparse LDL^T (`qdldl`, AMD ordering; `delta = 1e-9`
+//! makes it quasidefinite even when active rows are dependent, as in an
+//! over-braced contact graph, and three steps of iterative refinement
+//! remove its effect). The result is accepted only if it satisfies
+//! the KKT conditions, every row holding and `lambda >= 0`: then it is the
+//! unique optimum up to rounding. Otherwise a few active-set steps follow
+//! (rows with negative multipliers leave `S`, violated rows join it), and if
+//! those do not settle, clarabel's answer stands.
 
-use crate::rows::{Row, dot};
+use clarabel::algebra::CscMatrix;
+use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettingsBuilder};
+
+use crate::rows::Row;
 
 /// Rows must hold to this (m/s) and multipliers be above minus this.
-const KKT_TOL: f64 = 1e-11;
+const KKT_TOL: f64 = 1e-10;
 /// Active-set steps before giving up (clarabel's answer is kept then).
 const ROUNDS: usize = 6;
+/// Regularisation of the multiplier block.
+const DELTA: f64 = 1e-9;
+/// Refinement steps against the unregularised system.
+const REFINE_STEPS: usize = 3;
 
 /// Reusable buffers.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct Polisher {
     in_set: Vec<bool>,
-    dropped: Vec<bool>,
-    lambda: Vec<f64>,
-    parent: Vec<usize>,
-    keyed: Vec<(usize, usize)>,
     set: Vec<usize>,
-    gram: Vec<f64>,
-    rhs: Vec<f64>,
+    lambda: Vec<f64>,
     u: Vec<[f64; 2]>,
-}
-
-fn find(parent: &mut [usize], mut x: usize) -> usize {
-    while parent[x] != x {
-        parent[x] = parent[parent[x]];
-        x = parent[x];
-    }
-    x
+    colptr: Vec<usize>,
+    rowval: Vec<usize>,
+    nzval: Vec<f64>,
+    rhs: Vec<f64>,
 }
 
 impl Polisher {
     /// Try to replace `u` (clarabel's answer) by the exact optimum of
     /// `min sum |u_k - u_hat_k|^2 s.t. rows`, given clarabel's slacks `s`
     /// and multipliers `z` (one per row). Returns whether it did.
-    ///
-    /// If the first guess fails the KKT check, a few active-set steps follow:
-    /// rows with negative multipliers leave `S`, violated rows join it.
     pub(crate) fn polish(
         &mut self,
         u_hat: &[[f64; 2]],
@@ -63,7 +63,7 @@ impl Polisher {
         self.in_set.clear();
         self.in_set.extend((0..rows.len()).map(|r| z[r] > s[r]));
         for _ in 0..ROUNDS {
-            if !self.solve_set(u_hat, rows, z) {
+            if !self.solve_set(u_hat, rows) {
                 return false;
             }
             let mut changed = false;
@@ -77,8 +77,8 @@ impl Polisher {
                 }
             }
             if !changed {
-                // Rows in the set hold with equality unless the factorisation
-                // dropped one as dependent and the system is inconsistent.
+                // Rows in the set hold with equality unless they are
+                // dependent and inconsistent: check them all.
                 if rows.iter().any(|r| r.excess(&self.u) > KKT_TOL) {
                     return false;
                 }
@@ -90,151 +90,98 @@ impl Polisher {
     }
 
     /// Project `u_hat` onto the rows in the set: `self.u`, `self.lambda`.
-    fn solve_set(&mut self, u_hat: &[[f64; 2]], rows: &[Row], z: &[f64]) -> bool {
-        let n = u_hat.len();
-        // Components of robots linked by rows in the set.
-        self.parent.clear();
-        self.parent.extend(0..n);
-        for (r, row) in rows.iter().enumerate() {
-            if let (true, Some(j)) = (self.in_set[r], row.j) {
-                let (a, b) = (find(&mut self.parent, row.i), find(&mut self.parent, j));
-                self.parent[a] = b;
-            }
-        }
+    fn solve_set(&mut self, u_hat: &[[f64; 2]], rows: &[Row]) -> bool {
+        let nv = 2 * u_hat.len();
+        self.set.clear();
+        self.set.extend((0..rows.len()).filter(|&r| self.in_set[r]));
+        let m = self.set.len();
         self.u.clear();
         self.u.extend_from_slice(u_hat);
         self.lambda.clear();
         self.lambda.resize(rows.len(), 0.0);
-        let mut keyed = std::mem::take(&mut self.keyed);
-        keyed.clear();
-        for (r, row) in rows.iter().enumerate() {
-            if self.in_set[r] {
-                keyed.push((find(&mut self.parent, row.i), r));
-            }
+        if m == 0 {
+            return true;
         }
-        // By component, then by falling multiplier: if rows are dependent
-        // (an over-braced contact graph), the least loaded ones are dropped.
-        keyed.sort_unstable_by(|a, b| a.0.cmp(&b.0).then(z[b.1].total_cmp(&z[a.1])));
-        let mut ok = true;
-        let mut set = std::mem::take(&mut self.set);
-        for comp in keyed.chunk_by(|a, b| a.0 == b.0) {
-            set.clear();
-            set.extend(comp.iter().map(|&(_, r)| r));
-            ok = self.solve_component(u_hat, rows, &set);
-            if !ok {
+        // Upper triangle of the KKT matrix, column by column.
+        self.colptr.clear();
+        self.rowval.clear();
+        self.nzval.clear();
+        self.colptr.push(0);
+        for v in 0..nv {
+            self.rowval.push(v);
+            self.nzval.push(1.0);
+            self.colptr.push(self.rowval.len());
+        }
+        for (k, &r) in self.set.iter().enumerate() {
+            let row = &rows[r];
+            let mut blocks = [(row.i, row.a_i), (row.j.unwrap_or(usize::MAX), row.a_j)];
+            blocks.sort_by_key(|b| b.0);
+            for (robot, a) in blocks {
+                if robot != usize::MAX {
+                    for (c, &v) in a.iter().enumerate() {
+                        self.rowval.push(2 * robot + c);
+                        self.nzval.push(v);
+                    }
+                }
+            }
+            self.rowval.push(nv + k);
+            self.nzval.push(-DELTA);
+            self.colptr.push(self.rowval.len());
+        }
+        let kkt = CscMatrix::new(
+            nv + m,
+            nv + m,
+            self.colptr.clone(),
+            self.rowval.clone(),
+            self.nzval.clone(),
+        );
+        let mut signs = vec![1i8; nv + m];
+        signs[nv..].fill(-1);
+        let Ok(settings) = QDLDLSettingsBuilder::default().Dsigns(signs).build() else {
+            return false;
+        };
+        let Ok(mut ldl) = QDLDLFactorisation::new(&kkt, Some(settings)) else {
+            return false;
+        };
+        // Solve, then refine against the unregularised system: the
+        // regularisation's error shrinks by a factor of about delta per step.
+        for step in 0..=REFINE_STEPS {
+            self.rhs.clear();
+            for (k, uh) in u_hat.iter().enumerate() {
+                // Residual of u + A^T lambda = u_hat.
+                self.rhs
+                    .extend([uh[0] - self.u[k][0], uh[1] - self.u[k][1]]);
+            }
+            for &r in &self.set {
+                let row = &rows[r];
+                let l = self.lambda[r];
+                for (robot, a) in [(Some(row.i), row.a_i), (row.j, row.a_j)] {
+                    if let Some(robot) = robot {
+                        self.rhs[2 * robot] -= a[0] * l;
+                        self.rhs[2 * robot + 1] -= a[1] * l;
+                    }
+                }
+            }
+            // Residual of A u = b.
+            self.rhs
+                .extend(self.set.iter().map(|&r| -rows[r].excess(&self.u)));
+            if step > 0 && self.rhs.iter().all(|v| v.abs() <= 1e-15) {
                 break;
             }
-        }
-        self.set = set;
-        self.keyed = keyed;
-        ok
-    }
-
-    /// `u -= A_S^T lambda` for one component `S`; false on non-finite data.
-    fn solve_component(&mut self, u_hat: &[[f64; 2]], rows: &[Row], set: &[usize]) -> bool {
-        let m = set.len();
-        self.gram.clear();
-        self.gram.resize(m * m, 0.0);
-        self.rhs.clear();
-        for (p, &rp) in set.iter().enumerate() {
-            let a = &rows[rp];
-            for (q, &rq) in set.iter().enumerate().take(p + 1) {
-                let g = gram_entry(a, &rows[rq]);
-                self.gram[p * m + q] = g;
-                self.gram[q * m + p] = g;
+            ldl.solve(&mut self.rhs);
+            if !self.rhs.iter().all(|v| v.is_finite()) {
+                return false;
             }
-            self.rhs.push(a.excess(u_hat));
-        }
-        if !cholesky_solve(&mut self.gram, &mut self.rhs, m, &mut self.dropped) {
-            return false;
-        }
-        for (p, &r) in set.iter().enumerate() {
-            let (row, lambda) = (&rows[r], self.rhs[p]);
-            self.lambda[r] = lambda;
-            let ui = &mut self.u[row.i];
-            ui[0] -= lambda * row.a_i[0];
-            ui[1] -= lambda * row.a_i[1];
-            if let Some(j) = row.j {
-                let uj = &mut self.u[j];
-                uj[0] -= lambda * row.a_j[0];
-                uj[1] -= lambda * row.a_j[1];
+            for (k, u) in self.u.iter_mut().enumerate() {
+                u[0] += self.rhs[2 * k];
+                u[1] += self.rhs[2 * k + 1];
+            }
+            for (k, &r) in self.set.iter().enumerate() {
+                self.lambda[r] += self.rhs[nv + k];
             }
         }
         true
     }
-}
-
-/// `a_p^T a_q` over the robots both rows touch.
-fn gram_entry(p: &Row, q: &Row) -> f64 {
-    let blocks = |r: &Row| [(Some(r.i), r.a_i), (r.j, r.a_j)];
-    let mut g = 0.0;
-    for (ip, ap) in blocks(p) {
-        for (iq, aq) in blocks(q) {
-            if ip.is_some() && ip == iq {
-                g += dot(ap, aq);
-            }
-        }
-    }
-    g
-}
-
-/// Solve `G x = b` in place (`b` becomes `x`) for symmetric positive
-/// semidefinite `G` (row-major `m x m`, lower triangle overwritten by the
-/// factor). A row whose pivot vanishes depends on earlier ones: it is
-/// dropped (its `x` is 0), which leaves the affine set unchanged when the
-/// system is consistent; the caller's KKT check catches it when it is not.
-/// False for a non-finite pivot.
-fn cholesky_solve(g: &mut [f64], b: &mut [f64], m: usize, dropped: &mut Vec<bool>) -> bool {
-    dropped.clear();
-    dropped.resize(m, false);
-    let scale = (0..m).map(|k| g[k * m + k]).fold(0.0, f64::max);
-    for k in 0..m {
-        let mut d = g[k * m + k];
-        for p in 0..k {
-            d -= g[k * m + p] * g[k * m + p];
-        }
-        if !d.is_finite() {
-            return false;
-        }
-        if d <= 1e-14 * scale {
-            dropped[k] = true;
-            for i in k..m {
-                g[i * m + k] = 0.0;
-            }
-            continue;
-        }
-        let d = d.sqrt();
-        g[k * m + k] = d;
-        for i in k + 1..m {
-            let mut v = g[i * m + k];
-            for p in 0..k {
-                v -= g[i * m + p] * g[k * m + p];
-            }
-            g[i * m + k] = v / d;
-        }
-    }
-    for i in 0..m {
-        if dropped[i] {
-            b[i] = 0.0;
-            continue;
-        }
-        let mut v = b[i];
-        for p in 0..i {
-            v -= g[i * m + p] * b[p];
-        }
-        b[i] = v / g[i * m + i];
-    }
-    for i in (0..m).rev() {
-        if dropped[i] {
-            continue;
-        }
-        let mut v = b[i];
-        for p in i + 1..m {
-            v -= g[p * m + i] * b[p];
-        }
-        b[i] = v / g[i * m + i];
-    }
-    true
 }
 
 #[cfg(test)]
@@ -267,27 +214,28 @@ mod tests {
         let z = [0.05, 0.1];
         assert!(Polisher::default().polish(&u_hat, &rows, &s, &z, &mut u));
         assert!(
-            (u[0][0] - 0.05).abs() < 1e-15 && u[0][1].abs() < 1e-15,
+            (u[0][0] - 0.05).abs() < 1e-12 && u[0][1].abs() < 1e-12,
             "{u:?}"
         );
-        assert!((u[1][0] + 0.05).abs() < 1e-15);
+        assert!((u[1][0] + 0.05).abs() < 1e-12);
     }
 
     #[test]
-    fn corrects_a_wrong_active_set_and_drops_dependent_rows() {
+    fn corrects_a_wrong_active_set_and_handles_dependent_rows() {
         // Claiming x <= 1 active for u_hat = (0, 0) needs lambda < 0: the
         // active-set step drops it and lands on u_hat.
         let rows = [row(0, [1.0, 0.0], None, 1.0)];
         let mut u = [[0.5, 0.0]];
         assert!(Polisher::default().polish(&[[0.0, 0.0]], &rows, &[0.0], &[1.0], &mut u));
         assert_eq!(u, [[0.0, 0.0]]);
-        // Dependent active rows (the same row twice): one is dropped.
+        // Dependent active rows (the same row twice): the regularised
+        // system still has the projection as its answer.
         let rows = [
             row(0, [1.0, 0.0], None, -1.0),
             row(0, [1.0, 0.0], None, -1.0),
         ];
         let mut u = [[-0.9, 0.0]];
         assert!(Polisher::default().polish(&[[0.0, 0.0]], &rows, &[0.0; 2], &[1.0; 2], &mut u));
-        assert_eq!(u, [[-1.0, 0.0]]);
+        assert!((u[0][0] + 1.0).abs() < 1e-12 && u[0][1] == 0.0, "{u:?}");
     }
 }

@@ -14,6 +14,8 @@ use crate::rows::{LimitRows, Row, dot};
 
 /// A returned point may exceed a row by this much (m/s) and still count as solved.
 pub(crate) const ACCEPT_TOL_MPS: f64 = 1e-6;
+/// Clarabel's gap and feasibility tolerances in the fast pass.
+const FAST_TOL: f64 = 1e-6;
 
 /// Outcome of [`ClarabelQp::solve`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -26,7 +28,8 @@ pub(crate) enum QpOutcome {
 /// Reusable assembly buffers and settings for clarabel.
 #[derive(Clone, Debug)]
 pub(crate) struct ClarabelQp {
-    settings: DefaultSettings<f64>,
+    fast: DefaultSettings<f64>,
+    tight: DefaultSettings<f64>,
     colptr: Vec<usize>,
     rowval: Vec<usize>,
     nzval: Vec<f64>,
@@ -41,14 +44,22 @@ pub(crate) struct ClarabelQp {
 impl Default for ClarabelQp {
     fn default() -> Self {
         // Iterative refinement off: a quarter faster on these small, well
-        // scaled problems; every solution is still checked against its rows.
-        let settings = DefaultSettingsBuilder::default()
-            .verbose(false)
-            .iterative_refinement_enable(false)
-            .build()
-            .expect("static clarabel settings are valid");
+        // scaled problems. The fast pass stops early: polishing makes its
+        // answer exact whenever it identifies the active set.
+        let build = |tol: f64| {
+            DefaultSettingsBuilder::default()
+                .verbose(false)
+                .iterative_refinement_enable(false)
+                .tol_gap_abs(tol)
+                .tol_gap_rel(tol)
+                .tol_feas(tol)
+                .build()
+                .expect("static clarabel settings are valid")
+        };
+
         Self {
-            settings,
+            fast: build(FAST_TOL),
+            tight: build(1e-8),
             colptr: Vec::new(),
             rowval: Vec::new(),
             nzval: Vec::new(),
@@ -61,10 +72,21 @@ impl Default for ClarabelQp {
     }
 }
 
+/// One clarabel run: its outcome and whether polishing made it exact.
+enum Run {
+    Solved { exact: bool },
+    Infeasible,
+    Failed(SolveFailure),
+}
+
 impl ClarabelQp {
     /// Solve over local robots `0..u_hat.len()`: `rows` use local indices,
     /// `limits[k]` are robot `k`'s speed (and drive) rows. On `Solved`, `out`
     /// holds `u*`, finite and within [`ACCEPT_TOL_MPS`] of every row.
+    ///
+    /// A fast pass (loose tolerances, then polishing) is tried first; if it
+    /// cannot be polished, or reports a failure or infeasibility, the
+    /// problem is solved again at clarabel's default tolerances.
     pub(crate) fn solve(
         &mut self,
         u_hat: &[[f64; 2]],
@@ -75,41 +97,15 @@ impl ClarabelQp {
         let n = 2 * u_hat.len();
         let m = rows.len() + limits.iter().map(|l| l.rows().len()).sum::<usize>();
         self.assemble(n, rows, limits);
-        let a = CscMatrix::new(
-            m,
-            n,
-            self.colptr.clone(),
-            self.rowval.clone(),
-            self.nzval.clone(),
-        );
-        let p = CscMatrix::new(n, n, (0..=n).collect(), (0..n).collect(), vec![1.0; n]);
-        self.q.clear();
-        self.q.extend(u_hat.iter().flat_map(|u| [-u[0], -u[1]]));
-        let cones = [NonnegativeConeT(m)];
-        let Ok(mut solver) =
-            DefaultSolver::new(&p, &self.q, &a, &self.b, &cones, self.settings.clone())
-        else {
-            return QpOutcome::Failed(SolveFailure::Setup);
+        let outcome = match self.run(true, n, m, u_hat, out) {
+            Run::Solved { exact: true } => Run::Solved { exact: true },
+            _ => self.run(false, n, m, u_hat, out),
         };
-        solver.solve();
-        let status = solver.solution.status;
-        match status {
-            SolverStatus::Solved | SolverStatus::AlmostSolved => {}
-            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-                return QpOutcome::Infeasible;
-            }
-            SolverStatus::MaxIterations => return QpOutcome::Failed(SolveFailure::MaxIterations),
-            SolverStatus::MaxTime => return QpOutcome::Failed(SolveFailure::MaxTime),
-            SolverStatus::InsufficientProgress => {
-                return QpOutcome::Failed(SolveFailure::InsufficientProgress);
-            }
-            _ => return QpOutcome::Failed(SolveFailure::NumericalError),
+        match outcome {
+            Run::Infeasible => return QpOutcome::Infeasible,
+            Run::Failed(f) => return QpOutcome::Failed(f),
+            Run::Solved { .. } => {}
         }
-        let sol = &solver.solution;
-        out.clear();
-        out.extend(sol.x.chunks_exact(2).map(|c| [c[0], c[1]]));
-        self.polisher
-            .polish(u_hat, &self.all_rows, &sol.s, &sol.z, out);
         let finite = out.iter().all(|u| u[0].is_finite() && u[1].is_finite());
         let holds = rows.iter().all(|r| r.excess(out) <= ACCEPT_TOL_MPS)
             && limits.iter().zip(out.iter()).all(|(l, &u)| {
@@ -122,6 +118,56 @@ impl ClarabelQp {
         } else {
             QpOutcome::Failed(SolveFailure::InvalidSolution)
         }
+    }
+
+    /// Run clarabel once on the assembled problem and polish its answer.
+    fn run(
+        &mut self,
+        fast: bool,
+        n: usize,
+        m: usize,
+        u_hat: &[[f64; 2]],
+        out: &mut Vec<[f64; 2]>,
+    ) -> Run {
+        let a = CscMatrix::new(
+            m,
+            n,
+            self.colptr.clone(),
+            self.rowval.clone(),
+            self.nzval.clone(),
+        );
+        let p = CscMatrix::new(n, n, (0..=n).collect(), (0..n).collect(), vec![1.0; n]);
+        self.q.clear();
+        self.q.extend(u_hat.iter().flat_map(|u| [-u[0], -u[1]]));
+        let cones = [NonnegativeConeT(m)];
+        let settings = if fast {
+            self.fast.clone()
+        } else {
+            self.tight.clone()
+        };
+        let Ok(mut solver) = DefaultSolver::new(&p, &self.q, &a, &self.b, &cones, settings) else {
+            return Run::Failed(SolveFailure::Setup);
+        };
+        solver.solve();
+        match solver.solution.status {
+            SolverStatus::Solved | SolverStatus::AlmostSolved => {}
+            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+                return Run::Infeasible;
+            }
+            SolverStatus::MaxIterations => return Run::Failed(SolveFailure::MaxIterations),
+            SolverStatus::MaxTime => return Run::Failed(SolveFailure::MaxTime),
+            SolverStatus::InsufficientProgress => {
+                return Run::Failed(SolveFailure::InsufficientProgress);
+            }
+            _ => return Run::Failed(SolveFailure::NumericalError),
+        }
+        let sol = &solver.solution;
+        out.clear();
+        out.extend(sol.x.chunks_exact(2).map(|c| [c[0], c[1]]));
+        let exact = self
+            .polisher
+            .polish(u_hat, &self.all_rows, &sol.s, &sol.z, out);
+        Run::Solved { exact }
     }
 
     /// Fill `colptr/rowval/nzval` (CSC, rows ascending in each column) and `b`.
