@@ -106,7 +106,8 @@
 //! ```
 //!
 //! # Layout
-//! - [`config`]: [`BarrierConfig`] and its builder, profiles, defaults, errors.
+//! - [`config`]: [`BarrierConfig`], profiles, dynamics, walls, obstacles;
+//!   `builder`: [`BarrierConfigBuilder`], defaults per profile, [`ConfigError`].
 //! - [`filter`]: [`SafetyFilter`], the stages prepare -> rows -> clusters ->
 //!   solve -> finish, and its reusable buffers.
 //! - [`output`]: [`FilterOutput`], statuses, brake reasons, counters.
@@ -119,6 +120,7 @@
 //! - `qp`: clarabel assembly and solve; `polish`: exact polishing.
 //! - `planar`: the exact 2-variable projection.
 
+mod builder;
 mod centralized;
 mod cluster;
 pub mod config;
