@@ -10,7 +10,7 @@ use crate::config::{BarrierConfig, Dynamics, Mode};
 use crate::grid::Grid;
 use crate::output::ConstraintKind;
 use crate::output::{
-    ActiveConstraint, BrakeReason, Counters, FilterOutput, FilterStats, FilterStatus,
+    ActiveConstraint, BrakeReason, Counters, FilterOutput, FilterStats, FilterStatus, RobotTally,
 };
 use crate::planar::{self, Planar};
 use crate::qp::{ClarabelQp, QpOutcome};
@@ -47,6 +47,7 @@ pub struct SafetyFilter {
     ws: Workspace,
     output: FilterOutput,
     counters: Counters,
+    tallies: Vec<RobotTally>,
 }
 
 /// Per-call buffers shared by the centralized and decentralized stages.
@@ -220,6 +221,7 @@ impl SafetyFilter {
             ws: Workspace::default(),
             output: FilterOutput::default(),
             counters: Counters::default(),
+            tallies: Vec::new(),
         }
     }
 
@@ -233,6 +235,12 @@ impl SafetyFilter {
     #[must_use]
     pub fn counters(&self) -> &Counters {
         &self.counters
+    }
+
+    /// Per-robot totals since the filter was made (one per robot index seen).
+    #[must_use]
+    pub fn tallies(&self) -> &[RobotTally] {
+        &self.tallies
     }
 
     /// The last call's output.
@@ -394,6 +402,17 @@ impl SafetyFilter {
             }
         }
         c.clarabel_solves += out.stats.clarabel_solves as u64;
+        if self.tallies.len() < ws.n {
+            self.tallies.resize(ws.n, RobotTally::default());
+        }
+        for (i, t) in self.tallies.iter_mut().take(ws.n).enumerate() {
+            let dev = out.deviation_mps[i];
+            t.steps += 1;
+            t.modified_steps += u64::from(out.modified[i]);
+            t.braked_steps += u64::from(out.braked[i].is_some());
+            t.deviation_sum_mps += dev;
+            t.deviation_max_mps = t.deviation_max_mps.max(dev);
+        }
         c.infeasible_problems += out.stats.infeasible_problems as u64;
         c.solver_failures += out.stats.failed_solves as u64;
     }

@@ -143,5 +143,5 @@ pub use filter::{ACTIVE_TOL_MPS, InputError, MODIFIED_TOL_MPS, SafetyFilter};
 pub use json::{JsonError, run_json};
 pub use output::{
     ActiveConstraint, BrakeReason, ConstraintKind, Counters, FilterOutput, FilterStats,
-    FilterStatus, SolveFailure, StageTimings, Wall,
+    FilterStatus, RobotTally, SolveFailure, StageTimings, Wall,
 };

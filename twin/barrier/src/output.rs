@@ -202,6 +202,34 @@ pub struct Counters {
     pub clarabel_solves: u64,
 }
 
+/// One robot's totals over every call of a [`SafetyFilter`](crate::SafetyFilter)
+/// (robot = index in the inputs), for the twin's end-of-run report.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RobotTally {
+    /// Calls that included this robot.
+    pub steps: u64,
+    /// Steps its command was modified (braked included).
+    pub modified_steps: u64,
+    /// Steps it was braked.
+    pub braked_steps: u64,
+    /// Sum of `deviation_mps` over all steps.
+    pub deviation_sum_mps: f64,
+    /// Largest `deviation_mps`.
+    pub deviation_max_mps: f64,
+}
+
+impl RobotTally {
+    /// Mean `|u* - u_hat|` over all steps (m/s), 0 before the first.
+    #[must_use]
+    pub fn mean_deviation_mps(&self) -> f64 {
+        if self.steps == 0 {
+            0.0
+        } else {
+            self.deviation_sum_mps / self.steps as f64
+        }
+    }
+}
+
 /// One row that holds with equality at the safe command.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ActiveConstraint {

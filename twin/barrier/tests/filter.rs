@@ -69,6 +69,24 @@ fn head_on_pair_is_slowed_symmetrically() {
 }
 
 #[test]
+fn tallies_add_up_per_robot() {
+    let mut f = paper(Mode::Centralized);
+    let x = [[-0.1, 0.0], [0.1, 0.0], [3.0, 0.0]];
+    let u = [[0.5, 0.0], [-0.5, 0.0], [0.1, 0.0]];
+    for _ in 0..2 {
+        f.filter_positions(&x, &u).unwrap();
+    }
+    let t = f.tallies();
+    assert_eq!(
+        (t[0].steps, t[0].modified_steps, t[2].modified_steps),
+        (2, 2, 0)
+    );
+    assert!((t[1].deviation_max_mps - 0.08).abs() < 1e-7);
+    assert!((t[1].mean_deviation_mps() - 0.08).abs() < 1e-7);
+    assert_eq!(f.counters().modified_robot_steps, 4);
+}
+
+#[test]
 fn wall_and_speed_rows_hand_solved() {
     // Paper wall row: u_x <= 10 (1 - 0.04 - 0.5) = 4.6; box bound 10 m/s.
     let cfg = BarrierConfig::builder(Profile::Paper)
