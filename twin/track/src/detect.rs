@@ -1,0 +1,147 @@
+//! ArUco detection with OpenCV (contrib `aruco`, OpenCV 4.6): ids and rough corners.
+//!
+//! One pass per marker family: when the robot and reference dictionaries are of the same
+//! family (DICT_4X4_50 and DICT_4X4_100), one pass with the larger finds both, since the
+//! smaller is its prefix and both correct one bit error. The detector is tuned for small
+//! markers (12 px): one adaptive-threshold window, small minimum perimeter, no corner
+//! refinement (the crate's own edge fit does that, see `refine`).
+
+use opencv::aruco::{self, DetectorParameters, PREDEFINED_DICTIONARY_NAME as Name};
+use opencv::core::{Mat, Point2f, Ptr, Vector};
+use opencv::prelude::*;
+
+use crate::config::{Dictionary, TrackerConfig};
+use crate::decode::Codes;
+use crate::error::{Result, TrackError};
+
+/// A detected marker: id and corners in pixels, OpenCV order (the marker image's top-left,
+/// top-right, bottom-right, bottom-left).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RawMarker {
+    pub id: u32,
+    pub corners_px: [[f64; 2]; 4],
+}
+
+/// What one frame's detection found: OpenCV's markers and, per pass, the outlines it
+/// rejected (for `decode` to read again).
+#[derive(Debug, Default)]
+pub struct Detections {
+    pub accepted: Vec<RawMarker>,
+    /// `(pass, corners)`: outlines in OpenCV's clockwise order, any starting corner.
+    pub rejected: Vec<(usize, [[f64; 2]; 4])>,
+}
+
+pub struct Detector {
+    passes: Vec<Ptr<aruco::Dictionary>>,
+    codes: Vec<Codes>,
+    params: Ptr<DetectorParameters>,
+}
+
+fn predefined(d: Dictionary) -> Result<Name> {
+    use Name::*;
+    let name = match (d.side_bits(), d.len()) {
+        (4, 50) => DICT_4X4_50,
+        (4, 100) => DICT_4X4_100,
+        (4, 250) => DICT_4X4_250,
+        (4, 1000) => DICT_4X4_1000,
+        (5, 50) => DICT_5X5_50,
+        (5, 100) => DICT_5X5_100,
+        (5, 250) => DICT_5X5_250,
+        (5, 1000) => DICT_5X5_1000,
+        (6, 50) => DICT_6X6_50,
+        (6, 100) => DICT_6X6_100,
+        (6, 250) => DICT_6X6_250,
+        (6, 1000) => DICT_6X6_1000,
+        (7, 50) => DICT_7X7_50,
+        (7, 100) => DICT_7X7_100,
+        (7, 250) => DICT_7X7_250,
+        (7, 1000) => DICT_7X7_1000,
+        _ => {
+            return Err(TrackError::Config {
+                field: "dictionary",
+                reason: format!("{d} is not an OpenCV dictionary"),
+            });
+        }
+    };
+    Ok(name)
+}
+
+impl Detector {
+    pub fn new(config: &TrackerConfig) -> Result<Detector> {
+        let dicts = match config.robot_dictionary.union(config.reference_dictionary) {
+            Some(d) => vec![d],
+            None => vec![config.robot_dictionary, config.reference_dictionary],
+        };
+        let passes = dicts
+            .into_iter()
+            .map(|d| Ok(aruco::get_predefined_dictionary(predefined(d)?)?))
+            .collect::<Result<Vec<_>>>()?;
+        let codes = passes.iter().map(Codes::of).collect::<Result<Vec<_>>>()?;
+        let mut params = DetectorParameters::create()?;
+        let window = config.threshold_window_px as i32;
+        params.set_adaptive_thresh_win_size_min(window);
+        params.set_adaptive_thresh_win_size_max(window);
+        params.set_adaptive_thresh_win_size_step(10);
+        // Perimeter limits as fractions of the image's larger side: 0.015 of 1280 px is
+        // a 5 px marker, 0.5 a 160 px one.
+        params.set_min_marker_perimeter_rate(0.015);
+        params.set_max_marker_perimeter_rate(0.5);
+        params.set_polygonal_approx_accuracy_rate(0.05);
+        params.set_min_distance_to_border(2);
+        // Read the bits from the middle fifth of each cell only: the contour's corners
+        // are half a pixel off and a cell is 2 px.
+        params.set_perspective_remove_ignored_margin_per_cell(0.4);
+        params.set_corner_refinement_method(aruco::CornerRefineMethod::CORNER_REFINE_NONE as i32);
+        Ok(Detector {
+            passes,
+            codes,
+            params,
+        })
+    }
+
+    /// The codes of pass `pass`'s dictionary.
+    pub fn codes(&self, pass: usize) -> &Codes {
+        &self.codes[pass]
+    }
+
+    /// Every marker found in `gray` (8-bit grey) and the rejected outlines, unsorted.
+    pub fn detect(&self, gray: &Mat) -> Result<Detections> {
+        let mut out = Detections::default();
+        for (pass, dict) in self.passes.iter().enumerate() {
+            let mut corners = Vector::<Vector<Point2f>>::new();
+            let mut ids = Vector::<i32>::new();
+            let mut rejected = Vector::<Vector<Point2f>>::new();
+            aruco::detect_markers(
+                gray,
+                dict,
+                &mut corners,
+                &mut ids,
+                &self.params,
+                &mut rejected,
+            )?;
+            for (id, quad) in ids.iter().zip(corners.iter()) {
+                if let (Some(corners_px), Ok(id)) = (quad_of(&quad), u32::try_from(id)) {
+                    out.accepted.push(RawMarker { id, corners_px });
+                }
+            }
+            out.rejected.extend(
+                rejected
+                    .iter()
+                    .filter_map(|q| quad_of(&q))
+                    .map(|q| (pass, q)),
+            );
+        }
+        Ok(out)
+    }
+}
+
+fn quad_of(quad: &Vector<Point2f>) -> Option<[[f64; 2]; 4]> {
+    if quad.len() != 4 {
+        return None;
+    }
+    let mut out = [[0.0; 2]; 4];
+    for (k, p) in quad.iter().enumerate() {
+        out[k] = [f64::from(p.x), f64::from(p.y)];
+    }
+    Some(out)
+}

@@ -1,0 +1,409 @@
+//! [`Tracker`]: one frame in, every robot's pose out. The stages, each timed
+//! ([`StageTimes`]):
+//!
+//! ```text
+//! convert -> detect -> refine -> undistort -> arena -> poses
+//! ```
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::time::Instant;
+
+use opencv::calib3d;
+use opencv::core::{self, Mat, Point2d, TermCriteria};
+use opencv::prelude::*;
+
+use crate::calib::CameraCalibration;
+use crate::config::TrackerConfig;
+use crate::detect::{Detections, Detector, RawMarker};
+use crate::error::{Result, TrackError};
+use crate::geometry::{self, Homography};
+use crate::output::{ArenaStatus, PoseQuality, StageTimes, TrackedFrame, TrackedPose};
+use crate::refine::{GrayView, refine_corners};
+use crate::source::Frame;
+
+/// The calibration for one image size, as OpenCV wants it.
+struct Lens {
+    size_px: [u32; 2],
+    camera_matrix: Mat,
+    distortion: Mat,
+}
+
+/// The image-to-arena map of the last frame that showed enough reference markers.
+#[derive(Debug, Clone, Copy)]
+struct ArenaFit {
+    /// Normalized undistorted image -> floor (z = 0), metres.
+    floor_from_image: Homography,
+    camera_centre_m: [f64; 3],
+}
+
+/// A marker after refinement and undistortion.
+struct Marker {
+    id: u32,
+    corners_px: [[f64; 2]; 4],
+    /// Normalized, undistorted image coordinates.
+    corners: [[f64; 2]; 4],
+    side_px: f64,
+    refined: bool,
+}
+
+/// Tracks robots in frames of one fixed camera.
+pub struct Tracker {
+    config: TrackerConfig,
+    calibration: CameraCalibration,
+    lens: Option<Lens>,
+    detector: Detector,
+    arena: Option<ArenaFit>,
+    frames_since_fit: u64,
+    /// Robots seen so far (the expected set when the config names none).
+    seen: BTreeSet<u32>,
+}
+
+impl Tracker {
+    /// Checks the config and prepares the detector.
+    pub fn new(calibration: CameraCalibration, config: TrackerConfig) -> Result<Tracker> {
+        config.validate()?;
+        Ok(Tracker {
+            detector: Detector::new(&config)?,
+            config,
+            calibration,
+            lens: None,
+            arena: None,
+            frames_since_fit: 0,
+            seen: BTreeSet::new(),
+        })
+    }
+
+    #[must_use]
+    pub fn config(&self) -> &TrackerConfig {
+        &self.config
+    }
+
+    /// Tracks one frame. Errors only for a frame that is not an 8-bit image or whose
+    /// aspect ratio does not match the calibration's; everything about markers is in the
+    /// returned [`TrackedFrame`].
+    pub fn track(&mut self, frame: &Frame) -> Result<TrackedFrame> {
+        let mut times = StageTimes::default();
+        let mut clock = Instant::now();
+        let mut lap = |slot: &mut f64| {
+            let now = Instant::now();
+            *slot = (now - clock).as_secs_f64();
+            clock = now;
+        };
+
+        let gray = frame.to_gray()?;
+        self.prepare_lens(frame)?;
+        lap(&mut times.convert_s);
+
+        let found = self.detector.detect(&gray)?;
+        lap(&mut times.detect_s);
+
+        let view = gray_view(&gray)?;
+        let refined = self.refine(&view, found);
+        lap(&mut times.refine_s);
+
+        let markers = self.undistort(&refined)?;
+        lap(&mut times.undistort_s);
+
+        let (arena, references_seen) = self.fit_arena(&markers);
+        lap(&mut times.arena_s);
+
+        let mut out = self.poses(frame, &markers, arena, references_seen);
+        lap(&mut times.poses_s);
+        out.stage_time_s = times;
+        Ok(out)
+    }
+
+    /// Sub-pixel corners for OpenCV's markers, then a second reading of the outlines it
+    /// rejected that are not around a marker already found.
+    fn refine(&self, view: &GrayView<'_>, found: Detections) -> Vec<(RawMarker, bool)> {
+        let wanted = |id: u32| self.config.is_robot_id(id) || self.is_reference(id);
+        let mut out: Vec<(RawMarker, bool)> = Vec::new();
+        for m in found.accepted.into_iter().filter(|m| wanted(m.id)) {
+            out.push(match refine_corners(view, &m.corners_px) {
+                Some(corners_px) => (
+                    RawMarker {
+                        id: m.id,
+                        corners_px,
+                    },
+                    true,
+                ),
+                None => (m, false),
+            });
+        }
+        for (pass, quad) in found.rejected {
+            let centre = mean4(&quad);
+            let taken = out.iter().any(|(m, _)| {
+                let c = mean4(&m.corners_px);
+                let side = (m.corners_px[0][0] - m.corners_px[1][0])
+                    .hypot(m.corners_px[0][1] - m.corners_px[1][1]);
+                (c[0] - centre[0]).hypot(c[1] - centre[1]) < 0.5 * side
+            });
+            if taken {
+                continue;
+            }
+            let (corners, ok) = match refine_corners(view, &quad) {
+                Some(q) => (q, true),
+                None => (quad, false),
+            };
+            if let Some((id, corners_px)) = self.detector.codes(pass).read(view, &corners)
+                && wanted(id)
+            {
+                out.push((RawMarker { id, corners_px }, ok));
+            }
+        }
+        out
+    }
+
+    fn is_reference(&self, id: u32) -> bool {
+        self.config.reference_markers.iter().any(|r| r.id == id)
+    }
+
+    /// The calibration for this frame's size (rescaled when the calibration is for
+    /// another size of the same aspect ratio).
+    fn prepare_lens(&mut self, frame: &Frame) -> Result<()> {
+        let size = frame.size_px();
+        if self.lens.as_ref().is_some_and(|l| l.size_px == size) {
+            return Ok(());
+        }
+        let calib = match self.calibration.image_size_px {
+            Some(cal) if cal != size => {
+                let aspect = |s: [u32; 2]| f64::from(s[0]) / f64::from(s[1].max(1));
+                if (aspect(cal) / aspect(size) - 1.0).abs() > 0.01 {
+                    return Err(TrackError::Frame {
+                        index: frame.index,
+                        reason: format!(
+                            "{} x {} px does not have the aspect ratio of the calibration's {} x {}",
+                            size[0], size[1], cal[0], cal[1]
+                        ),
+                    });
+                }
+                self.calibration.scaled_to(size[0], size[1])
+            }
+            _ => self.calibration.clone(),
+        };
+        self.lens = Some(Lens {
+            size_px: size,
+            camera_matrix: calib.camera_matrix_mat()?,
+            distortion: calib.distortion_mat()?,
+        });
+        Ok(())
+    }
+
+    /// All corners through the inverse lens model at once.
+    fn undistort(&self, markers: &[(RawMarker, bool)]) -> Result<Vec<Marker>> {
+        let Some(lens) = &self.lens else {
+            return Ok(Vec::new());
+        };
+        if markers.is_empty() {
+            return Ok(Vec::new());
+        }
+        let pts: Vec<Point2d> = markers
+            .iter()
+            .flat_map(|(m, _)| m.corners_px.map(|c| Point2d::new(c[0], c[1])))
+            .collect();
+        let src = Mat::from_slice(&pts)?;
+        let mut dst = Mat::default();
+        let criteria =
+            TermCriteria::new(core::TermCriteria_COUNT + core::TermCriteria_EPS, 50, 1e-12)?;
+        calib3d::undistort_points_iter(
+            &src,
+            &mut dst,
+            &lens.camera_matrix,
+            &lens.distortion,
+            &core::no_array(),
+            &core::no_array(),
+            criteria,
+        )?;
+        let norm: &[Point2d] = dst.data_typed()?;
+        Ok(markers
+            .iter()
+            .enumerate()
+            .map(|(i, (m, refined))| {
+                let c = &m.corners_px;
+                let side_px = (0..4)
+                    .map(|k| {
+                        let (a, b) = (c[k], c[(k + 1) % 4]);
+                        (a[0] - b[0]).hypot(a[1] - b[1])
+                    })
+                    .sum::<f64>()
+                    / 4.0;
+                Marker {
+                    id: m.id,
+                    corners_px: m.corners_px,
+                    corners: std::array::from_fn(|k| [norm[4 * i + k].x, norm[4 * i + k].y]),
+                    side_px,
+                    refined: *refined,
+                }
+            })
+            .collect())
+    }
+
+    /// Fits the floor homography to the reference markers seen (each seen once), or keeps
+    /// the last one.
+    fn fit_arena(&mut self, markers: &[Marker]) -> (ArenaStatus, Vec<u32>) {
+        let mut counts: BTreeMap<u32, (usize, [f64; 2])> = BTreeMap::new();
+        for m in markers.iter().filter(|m| self.is_reference(m.id)) {
+            if let Some(centre) = quad_centre(&m.corners) {
+                let e = counts.entry(m.id).or_insert((0, centre));
+                e.0 += 1;
+            }
+        }
+        let seen: Vec<(u32, [f64; 2])> = counts
+            .into_iter()
+            .filter(|(_, (n, _))| *n == 1)
+            .map(|(id, (_, c))| (id, c))
+            .collect();
+        let ids: Vec<u32> = seen.iter().map(|(id, _)| *id).collect();
+        let floor: Vec<[f64; 2]> = seen
+            .iter()
+            .filter_map(|(id, _)| self.config.reference_markers.iter().find(|r| r.id == *id))
+            .map(|r| r.position_m)
+            .collect();
+        let image: Vec<[f64; 2]> = seen.iter().map(|(_, c)| *c).collect();
+        let fit = Homography::fit(&floor, &image).and_then(|image_from_floor| {
+            let floor_from_image = image_from_floor.inverse()?;
+            let camera_centre_m = geometry::camera_centre_m(&image_from_floor)?;
+            Some(ArenaFit {
+                floor_from_image,
+                camera_centre_m,
+            })
+        });
+        if let Some(fit) = fit {
+            let sq: f64 = floor
+                .iter()
+                .zip(&image)
+                .filter_map(|(f, i)| {
+                    let p = fit.floor_from_image.apply(*i)?;
+                    Some((p[0] - f[0]).powi(2) + (p[1] - f[1]).powi(2))
+                })
+                .sum();
+            self.arena = Some(fit);
+            self.frames_since_fit = 0;
+            let residual_m = (sq / floor.len() as f64).sqrt();
+            return (
+                ArenaStatus::Fitted {
+                    references: floor.len(),
+                    residual_m,
+                },
+                ids,
+            );
+        }
+        if self.arena.is_some() {
+            self.frames_since_fit += 1;
+            let held = ArenaStatus::Held {
+                frames_since_fit: self.frames_since_fit,
+            };
+            return (held, ids);
+        }
+        (ArenaStatus::Unknown, ids)
+    }
+
+    /// Robot markers -> poses; the expected robots without one are missing.
+    fn poses(
+        &mut self,
+        frame: &Frame,
+        markers: &[Marker],
+        arena: ArenaStatus,
+        references_seen: Vec<u32>,
+    ) -> TrackedFrame {
+        let mut by_id: BTreeMap<u32, Vec<&Marker>> = BTreeMap::new();
+        for m in markers.iter().filter(|m| self.config.is_robot_id(m.id)) {
+            by_id.entry(m.id).or_default().push(m);
+        }
+        self.seen.extend(by_id.keys().copied());
+        let duplicate_ids: Vec<u32> = by_id
+            .iter()
+            .filter(|(_, v)| v.len() > 1)
+            .map(|(id, _)| *id)
+            .collect();
+        let mut poses = Vec::new();
+        if let Some(fit) = self.arena {
+            for (id, found) in &by_id {
+                if let [m] = found.as_slice()
+                    && let Some(pose) = self.pose(*id, m, &fit, frame.t_s)
+                {
+                    poses.push(pose);
+                }
+            }
+        }
+        let expected: Vec<u32> = match &self.config.robot_ids {
+            Some(ids) => ids.clone(),
+            None => self.seen.iter().copied().collect(),
+        };
+        let missing = expected
+            .into_iter()
+            .filter(|id| {
+                poses
+                    .binary_search_by_key(id, |p: &TrackedPose| p.id)
+                    .is_err()
+            })
+            .collect();
+        TrackedFrame {
+            index: frame.index,
+            t_s: frame.t_s,
+            arena,
+            camera_centre_m: self.arena.map(|a| a.camera_centre_m),
+            poses,
+            missing,
+            duplicate_ids,
+            references_seen,
+            stage_time_s: StageTimes::default(),
+        }
+    }
+
+    /// A marker's corners to the floor, lifted to the marker height, fitted with a square.
+    fn pose(&self, id: u32, m: &Marker, fit: &ArenaFit, t_s: f64) -> Option<TrackedPose> {
+        let mut corners_m = [[0.0; 2]; 4];
+        for (k, c) in m.corners.iter().enumerate() {
+            let floor = fit.floor_from_image.apply(*c)?;
+            corners_m[k] =
+                geometry::lift_to_height(floor, fit.camera_centre_m, self.config.marker_height_m);
+        }
+        let sq = geometry::square_pose(&corners_m, self.config.marker_side_m);
+        let finite = sq.centre_m.iter().all(|v| v.is_finite()) && sq.theta_rad.is_finite();
+        finite.then_some(TrackedPose {
+            id,
+            x_m: sq.centre_m[0],
+            y_m: sq.centre_m[1],
+            theta_rad: geometry::wrap_angle_rad(sq.theta_rad),
+            t_s,
+            quality: PoseQuality {
+                side_px: m.side_px,
+                residual_m: sq.residual_m,
+                refined: m.refined,
+            },
+            corners_px: m.corners_px,
+        })
+    }
+}
+
+fn mean4(c: &[[f64; 2]; 4]) -> [f64; 2] {
+    [
+        0.25 * (c[0][0] + c[1][0] + c[2][0] + c[3][0]),
+        0.25 * (c[0][1] + c[1][1] + c[2][1] + c[3][1]),
+    ]
+}
+
+/// The projective centre of a quadrilateral: where its diagonals cross.
+fn quad_centre(c: &[[f64; 2]; 4]) -> Option<[f64; 2]> {
+    let d1 = [c[2][0] - c[0][0], c[2][1] - c[0][1]];
+    let d2 = [c[3][0] - c[1][0], c[3][1] - c[1][1]];
+    let det = d1[0] * d2[1] - d1[1] * d2[0];
+    if det.abs() < 1e-18 {
+        return None;
+    }
+    let w = [c[1][0] - c[0][0], c[1][1] - c[0][1]];
+    let t = (w[0] * d2[1] - w[1] * d2[0]) / det;
+    Some([c[0][0] + t * d1[0], c[0][1] + t * d1[1]])
+}
+
+/// Borrows an 8-bit grey Mat's pixels.
+fn gray_view(gray: &Mat) -> Result<GrayView<'_>> {
+    let step = gray.mat_step().first().copied().unwrap_or(0);
+    Ok(GrayView {
+        data: gray.data_bytes()?,
+        width: gray.cols() as usize,
+        height: gray.rows() as usize,
+        step,
+    })
+}
