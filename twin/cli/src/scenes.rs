@@ -36,12 +36,11 @@ pub fn scenes(args: &ScenesArgs) -> Result<(), Failure> {
         match Scene::load(&p) {
             Ok(s) => {
                 let first = s.description.lines().next().unwrap_or("").trim();
+                let n = s.robots.len();
+                let robots = if n == 1 { "robot " } else { "robots" };
                 println!(
-                    "{:<20} {:>3} robots  {:>5.0} s  {}",
-                    s.name,
-                    s.robots.len(),
-                    s.duration_s,
-                    first
+                    "{:<20} {n:>3} {robots}  {:>5.0} s  {}",
+                    s.name, s.duration_s, first
                 );
             }
             Err(e) => println!("{:<20} (invalid: {})", p.display(), e.message),
