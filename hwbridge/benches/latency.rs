@@ -1,1 +1,191 @@
-fn main() {}
+//! Command latency of the bridge: N emulated GRITSBots (default 100) at 30 Hz over
+//! loopback, against a raw UDP round trip measured in the same run.
+//!
+//! ```sh
+//! cargo bench -p hwbridge --bench latency                  # 100 robots, 10 s per row
+//! cargo bench -p hwbridge --bench latency -- --robots 20 --secs 5
+//! ```
+//!
+//! Every step, each robot gets its velocity command followed by a probe
+//! (msgType 22, which the firmware answers); the robot reads both in the same poll,
+//! so the probe's round trip, timed from the moment the step's commands were handed
+//! to the bridge, bounds the command's latency from above (it includes the way
+//! back). Losses compare what the bridge sent each robot with what the robot's
+//! firmware counted as received. The emulator's firmware polls at its tick rate, so
+//! a row per tick rate shows how much of the latency is the robot's polling.
+
+use std::net::UdpSocket;
+use std::time::{Duration, Instant};
+
+use gritsbot_emu::{Emulator, EmulatorConfig};
+use hwbridge::latency::{Histogram, LatencySummary};
+use hwbridge::{Bridge, BridgeConfig, PoseSettings, Registry};
+
+const DT_S: f64 = 1.0 / 30.0;
+
+struct Row {
+    name: String,
+    latency: LatencySummary,
+    sent: u64,
+    lost: u64,
+    note: String,
+}
+
+fn raw_udp_round_trip(samples: usize) -> Row {
+    let a = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let b = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let to_b = b.local_addr().unwrap();
+    b.set_read_timeout(Some(Duration::from_millis(200)))
+        .unwrap();
+    a.set_read_timeout(Some(Duration::from_millis(200)))
+        .unwrap();
+    let echo = std::thread::spawn(move || {
+        let mut buf = [0u8; 600];
+        while let Ok((n, from)) = b.recv_from(&mut buf) {
+            if n == 0 {
+                return;
+            }
+            let _ = b.send_to(&buf[..n], from);
+        }
+    });
+    let payload = br#"{"msgType":3,"v":0.1,"w":0.5}"#;
+    let mut h = Histogram::default();
+    let mut buf = [0u8; 600];
+    let mut lost = 0;
+    for _ in 0..samples {
+        let t0 = Instant::now();
+        a.send_to(payload, to_b).unwrap();
+        match a.recv_from(&mut buf) {
+            Ok(_) => h.record(t0.elapsed().as_secs_f64()),
+            Err(_) => lost += 1,
+        }
+        std::thread::sleep(Duration::from_micros(200));
+    }
+    a.send_to(&[], to_b).unwrap();
+    let _ = echo.join();
+    Row {
+        name: "raw UDP round trip (baseline)".into(),
+        latency: h.summary(),
+        sent: samples as u64,
+        lost,
+        note: "one socket pair, blocking echo thread".into(),
+    }
+}
+
+fn bridge_run(robots: usize, secs: f64, tick_hz: f64) -> (Row, Row) {
+    let config = BridgeConfig {
+        registry: Registry::for_emulator(&(0..robots as u32).collect::<Vec<_>>()).unwrap(),
+        listen: "127.0.0.1:0".parse().unwrap(),
+        pose: PoseSettings::Tracker {
+            listen: "127.0.0.1:0".parse().unwrap(),
+        },
+        failsafe: hwbridge::FailsafeLimits {
+            // Probes at the command rate: one rides with every command.
+            probe_hz: 30.0,
+            link_timeout_s: 1.0,
+            ready_timeout_s: 30.0,
+            ..Default::default()
+        },
+        ..BridgeConfig::default()
+    };
+    let mut bridge = Bridge::start(&config).unwrap();
+    let emu = Emulator::spawn(EmulatorConfig {
+        robots,
+        server: bridge.local_addr(),
+        truth_to: bridge.pose_addr(),
+        tick_hz,
+        seed: 1,
+        ..EmulatorConfig::default()
+    })
+    .unwrap();
+    bridge.wait_ready(None).unwrap();
+    // One second of warm-up, then measure.
+    let steps = ((secs + 1.0) / DT_S) as u64;
+    let warm_up = (1.0 / DT_S) as u64;
+    let mut call = Histogram::default();
+    let commands: Vec<[f64; 2]> = (0..robots)
+        .map(|i| [0.05, if i % 2 == 0 { 0.5 } else { -0.5 }])
+        .collect();
+    for step in 0..steps {
+        if step == warm_up {
+            bridge.reset_rtt();
+        }
+        bridge.observe(step as f64 * DT_S);
+        let t0 = Instant::now();
+        bridge.command(step, &commands);
+        if step >= warm_up {
+            call.record(t0.elapsed().as_secs_f64());
+        }
+    }
+    bridge.finish();
+    // Let the last datagrams land before counting.
+    std::thread::sleep(Duration::from_millis(300));
+    let report = bridge.report();
+    let received: u64 = emu.counters().iter().map(|c| u64::from(c.datagrams)).sum();
+    let sent: u64 = report.robots.iter().map(|r| r.link.datagrams_sent).sum();
+    let probes_sent: u64 = report.robots.iter().map(|r| r.link.probes_sent).sum();
+    let answered: u64 = report.robots.iter().map(|r| r.link.probes_answered).sum();
+    let lost_probes = probes_sent.saturating_sub(answered);
+    let rtt = Row {
+        name: format!("command -> robot -> reply, {robots} robots, emulator {tick_hz} Hz"),
+        latency: report.rtt,
+        sent,
+        lost: sent.saturating_sub(received),
+        note: format!(
+            "{lost_probes} probe replies missing; emulator fell behind {} times",
+            emu.long_steps()
+        ),
+    };
+    let send = Row {
+        name: format!("command() call, {robots} robots ({tick_hz} Hz row)"),
+        latency: call.summary(),
+        sent: call.summary().count,
+        lost: 0,
+        note: format!("{} datagrams per call", 2 * robots),
+    };
+    (rtt, send)
+}
+
+fn arg(args: &[String], name: &str, default: f64) -> f64 {
+    args.iter()
+        .position(|a| a == name)
+        .and_then(|i| args.get(i + 1))
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let robots = arg(&args, "--robots", 100.0) as usize;
+    let secs = arg(&args, "--secs", 10.0);
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    let load = load.split_whitespace().next().unwrap_or("?").to_string();
+    println!(
+        "hwbridge latency: {robots} robots at 30 Hz, {secs} s per row, loopback, \
+         {cores} cores, load average {load}"
+    );
+    let mut rows = vec![raw_udp_round_trip(3000)];
+    for tick_hz in [2000.0, 200.0] {
+        let (rtt, send) = bridge_run(robots, secs, tick_hz);
+        rows.push(rtt);
+        rows.push(send);
+    }
+    println!();
+    println!(
+        "{:<60} {:>9} {:>9} {:>9} {:>8} {:>6}  note",
+        "path", "p50 ms", "p99 ms", "max ms", "sent", "lost"
+    );
+    for r in &rows {
+        println!(
+            "{:<60} {:>9.3} {:>9.3} {:>9.3} {:>8} {:>6}  {}",
+            r.name,
+            r.latency.p50_s * 1e3,
+            r.latency.p99_s * 1e3,
+            r.latency.max_s * 1e3,
+            r.sent,
+            r.lost,
+            r.note
+        );
+    }
+}

@@ -133,7 +133,7 @@ impl Bridge {
             addr: config.listen,
             source,
         };
-        let socket = UdpSocket::bind(config.listen).map_err(bind_err)?;
+        let socket = crate::net::bind_udp(config.listen).map_err(bind_err)?;
         let local_addr = socket.local_addr().map_err(bind_err)?;
         let thread_socket = socket.try_clone().map_err(bind_err)?;
         let n = &config.network;
@@ -324,9 +324,9 @@ impl Bridge {
         for (j, &i) in self.attached.iter().enumerate() {
             let u = commands.get(j).copied().unwrap_or([0.0; 2]);
             let ok = u.iter().all(|x| x.is_finite()) && state.condition_of(i, now).is_tracked();
-            let Some(addr) = state.robots[i].addr else {
+            if state.robots[i].addr.is_none() {
                 continue;
-            };
+            }
             if ok {
                 let r = &mut state.robots[i];
                 r.commanded = u;
@@ -335,12 +335,16 @@ impl Bridge {
                     v_mps: u[0] as f32,
                     w_radps: u[1] as f32,
                 };
-                wire.send(&mut state.counters, addr, &cmd);
+                state.send_to(&wire, i, &cmd);
             } else {
                 state.stop_robot(&wire, i, now);
             }
+        }
+        // Probes after all commands: they delay no robot's command, and their round
+        // trip still bounds every command's latency from above.
+        for &i in &self.attached {
             if state.robots[i].next_probe_at.is_some_and(|t| now >= t) {
-                state.probe(&wire, i, Instant::now(), batch_start);
+                state.probe(&wire, i, Instant::now(), batch_start, 0.0);
             }
         }
     }
@@ -365,19 +369,26 @@ impl Bridge {
     /// registered. Velocity commands belong in [`command`](Self::command).
     pub fn send(&self, id: u32, command: &Command) -> bool {
         let mut state = self.shared.lock();
-        let Some(addr) = state
+        let Some(i) = state
             .robots
             .iter()
-            .find(|r| r.entry.id == id)
-            .and_then(|r| r.addr)
+            .position(|r| r.entry.id == id && r.addr.is_some())
         else {
             return false;
         };
-        Wire {
-            socket: &self.socket,
-        }
-        .send(&mut state.counters, addr, command);
+        state.send_to(
+            &Wire {
+                socket: &self.socket,
+            },
+            i,
+            command,
+        );
         true
+    }
+
+    /// Forgets the round trips measured so far (a benchmark's warm-up).
+    pub fn reset_rtt(&self) {
+        self.shared.lock().rtt = crate::latency::Histogram::default();
     }
 
     /// Stops every registered robot now (three stops, in case one is lost).

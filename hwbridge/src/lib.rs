@@ -18,7 +18,9 @@
 //!   went into a `Twin`).
 //! - [`link`]: link health per robot: last heard, heartbeats, probes, round trip,
 //!   loss rate.
+//! - [`latency`]: the round-trip histogram (p50, p99, max).
 //! - [`events`]: what happened and why (registrations, losses, stops, stalls).
+//! - `net`: UDP sockets with large receive buffers.
 //! - `state`, `io`: the shared state and the I/O thread that runs the failsafes.
 //! - [`emulated`]: dry runs against `gritsbot-emu` robots in-process.
 //! - `fleet` (feature `twin`): the [`Fleet`](twin_core::pipeline::Fleet) impl.
@@ -39,6 +41,8 @@ pub mod events;
 #[cfg(feature = "twin")]
 mod fleet;
 mod io;
+mod net;
+pub mod latency;
 pub mod link;
 pub mod pose;
 pub mod registry;

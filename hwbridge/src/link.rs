@@ -41,6 +41,8 @@ pub struct LinkHealth {
     pub statuses: u64,
     /// Error messages (91) received.
     pub errors: u64,
+    /// Datagrams of any kind sent to it.
+    pub datagrams_sent: u64,
     /// Velocity commands sent.
     pub commands_sent: u64,
     /// Stop commands sent by the failsafes.
@@ -144,6 +146,7 @@ impl LinkHealth {
             battery_volts: self.battery_volts,
             statuses: self.statuses,
             errors: self.errors,
+            datagrams_sent: self.datagrams_sent,
             commands_sent: self.commands_sent,
             stops_sent: self.stops_sent,
             probes_sent: self.probes_sent,
@@ -176,6 +179,8 @@ pub struct LinkReport {
     pub statuses: u64,
     /// Error messages received.
     pub errors: u64,
+    /// Datagrams of any kind sent to it.
+    pub datagrams_sent: u64,
     /// Velocity commands sent.
     pub commands_sent: u64,
     /// Failsafe stops sent.

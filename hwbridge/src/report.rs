@@ -9,6 +9,7 @@ use serde::Serialize;
 
 use crate::events::{Condition, Event};
 use crate::io::Shared;
+use crate::latency::LatencySummary;
 use crate::link::LinkReport;
 use crate::pose::SourceCounters;
 use crate::state::BridgeCounters;
@@ -51,6 +52,9 @@ pub struct BridgeReport {
     pub pose_source: SourceCounters,
     /// Every registry robot, by id.
     pub robots: Vec<RobotReport>,
+    /// Round trips of every answered probe (for probes sent with a step's
+    /// commands: from the twin handing over the commands to the robot's answer).
+    pub rtt: LatencySummary,
     /// Events not kept (the log is bounded).
     pub events_dropped: u64,
 }
@@ -113,6 +117,7 @@ impl BridgeHandle {
             counters: state.counters,
             pose_source: state.pose_counters,
             robots,
+            rtt: state.rtt.summary(),
             events_dropped: state.events.dropped,
         }
     }

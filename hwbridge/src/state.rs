@@ -13,12 +13,16 @@ use serde::Serialize;
 
 use crate::config::{DriveLimits, FailsafeLimits};
 use crate::events::{Condition, EventKind, EventLog};
+use crate::latency::Histogram;
 use crate::link::LinkHealth;
 use crate::pose::{LatestPose, PoseKey, PoseObservation, SourceCounters};
 use crate::registry::{Registry, RegistryEntry};
 
 /// Failsafe stops repeat at this period while their cause lasts (a stop may be lost).
 pub const STOP_REPEAT_S: f64 = 1.0 / 30.0;
+/// The I/O thread probes at most this often (s): it only watches links the twin
+/// does not command; faster probes ride with the commands.
+pub const IO_PROBE_FLOOR_S: f64 = 0.1;
 /// The limits (msgType 4, 6) are re-sent this often, in case one was lost.
 pub const LIMITS_REPEAT_S: f64 = 1.0;
 
@@ -92,6 +96,8 @@ pub(crate) struct State {
     pub events: EventLog,
     pub counters: BridgeCounters,
     pub pose_counters: SourceCounters,
+    /// Every answered probe's round trip.
+    pub rtt: Histogram,
     /// A run is on (first command until finish): the failsafes send stops.
     pub armed: bool,
     pub last_command_at: Option<Instant>,
@@ -135,6 +141,7 @@ impl State {
             events: EventLog::default(),
             counters: BridgeCounters::default(),
             pose_counters: SourceCounters::default(),
+            rtt: Histogram::default(),
             armed: false,
             last_command_at: None,
             last_step: None,
@@ -171,7 +178,9 @@ impl State {
         match report {
             Report::Heartbeat(h) => link.heartbeat(now, h),
             Report::BattVolt { v_bat_volts, .. } => {
-                link.probe_answered(now, v_bat_volts);
+                if let Some(rtt_s) = link.probe_answered(now, v_bat_volts) {
+                    self.rtt.record(rtt_s);
+                }
             }
             Report::Status(t) => {
                 let (msg, parameters) = texts(&t);
@@ -212,8 +221,9 @@ impl State {
             host.send_to_port = p;
         }
         host.network.receive_on_port = r.entry.receive_on_port;
-        wire.send(&mut self.counters, from, &Command::HostIp(host));
         r.link.registered(now);
+        self.send_to(wire, i, &Command::HostIp(host));
+        let r = &mut self.robots[i];
         r.next_limits_at = Some(now);
         r.next_probe_at = Some(now);
         let (id, registration) = (r.entry.id, r.link.registrations);
@@ -226,27 +236,26 @@ impl State {
         self.event(now, Some(id), kind);
     }
 
+    /// Sends robot `i` (if registered) `command`, counting it.
+    pub fn send_to(&mut self, wire: &Wire, i: usize, command: &Command) {
+        let r = &mut self.robots[i];
+        if let Some(addr) = r.addr {
+            r.link.datagrams_sent += 1;
+            wire.send(&mut self.counters, addr, command);
+        }
+    }
+
     fn send_limits(&mut self, wire: &Wire, i: usize, now: Instant) {
-        let Some(addr) = self.robots[i].addr else {
-            return;
-        };
         let l = self.limits;
-        let c = &mut self.counters;
-        wire.send(
-            c,
-            addr,
-            &Command::SetVelocitiesMax {
-                v_max_mps: l.v_max_mps as f32,
-                w_max_degps: l.w_max_degps as f32,
-            },
-        );
-        wire.send(
-            c,
-            addr,
-            &Command::SetRpsMax {
-                rps_max: l.rps_max as f32,
-            },
-        );
+        let v = Command::SetVelocitiesMax {
+            v_max_mps: l.v_max_mps as f32,
+            w_max_degps: l.w_max_degps as f32,
+        };
+        self.send_to(wire, i, &v);
+        let rps = Command::SetRpsMax {
+            rps_max: l.rps_max as f32,
+        };
+        self.send_to(wire, i, &rps);
         self.robots[i].next_limits_at = Some(now + Duration::from_secs_f64(LIMITS_REPEAT_S));
     }
 
@@ -337,9 +346,9 @@ impl State {
         let r = &mut self.robots[i];
         r.last_stop_at = Some(now);
         r.commanded = [0.0; 2];
-        if let Some(addr) = r.addr {
+        if r.addr.is_some() {
             r.link.stops_sent += 1;
-            wire.send(&mut self.counters, addr, &Command::StopAllRobots);
+            self.send_to(wire, i, &Command::StopAllRobots);
         }
     }
 
@@ -354,26 +363,36 @@ impl State {
                 .next_probe_at
                 .is_some_and(|t| now >= t + slack)
             {
-                self.probe(wire, i, now, now);
+                self.probe(wire, i, now, now, IO_PROBE_FLOOR_S);
             }
         }
     }
 
-    /// Sends robot `i` a probe at `now`, timed from `counted_from`.
-    pub fn probe(&mut self, wire: &Wire, i: usize, now: Instant, counted_from: Instant) {
+    /// Sends robot `i` a probe at `now`, timed from `counted_from`; the next is due
+    /// a probe period later, but not sooner than `floor_s`.
+    pub fn probe(
+        &mut self,
+        wire: &Wire,
+        i: usize,
+        now: Instant,
+        counted_from: Instant,
+        floor_s: f64,
+    ) {
         let hz = self.failsafe.probe_hz;
         let r = &mut self.robots[i];
-        let Some(addr) = r.addr else { return };
+        if r.addr.is_none() {
+            return;
+        }
         if hz <= 0.0 {
             r.next_probe_at = None;
             return;
         }
         // Up to 3 ms early still counts as due, so probes at the command rate
         // follow every command despite jitter.
-        let period = (1.0 / hz - 0.003).max(0.0);
+        let period = (1.0 / hz - 0.003).max(floor_s);
         r.next_probe_at = Some(now + Duration::from_secs_f64(period));
         r.link.probe_sent(counted_from);
-        wire.send(&mut self.counters, addr, &Command::GetBattVolt);
+        self.send_to(wire, i, &Command::GetBattVolt);
     }
 }
 

@@ -34,7 +34,7 @@ pub struct TrackerFeed {
 impl TrackerFeed {
     /// Binds `listen` (`127.0.0.1:0` in tests).
     pub fn bind(listen: SocketAddr) -> std::io::Result<TrackerFeed> {
-        let socket = UdpSocket::bind(listen)?;
+        let socket = crate::net::bind_udp(listen)?;
         socket.set_nonblocking(true)?;
         Ok(TrackerFeed {
             socket,
