@@ -19,8 +19,11 @@ pub enum GraphError {
     /// The graph kind needs more nodes.
     #[error("a {kind} graph needs at least {min} nodes, got {n}")]
     TooFewNodes {
+        /// The graph kind (`cycle`, `line`).
         kind: &'static str,
+        /// The least number of nodes it needs.
         min: usize,
+        /// The number asked for.
         n: usize,
     },
     /// An edge names a node that does not exist, or a node and itself.

@@ -13,17 +13,25 @@ pub enum PlacementError {
         "cannot fit {n} poses {spacing_m} m apart into {width_m} x {height_m} m (at most about {max})"
     )]
     TooDense {
+        /// Poses asked for.
         n: usize,
+        /// Least distance between two positions (m).
         spacing_m: f64,
+        /// Width of the rectangle (m).
         width_m: f64,
+        /// Height of the rectangle (m).
         height_m: f64,
+        /// The estimate of how many fit.
         max: usize,
     },
     /// Rejection sampling gave up after [`RandomPlacement::MAX_ATTEMPTS`] draws.
     #[error("could not place {n} poses {spacing_m} m apart after {attempts} draws")]
     GaveUp {
+        /// Poses asked for.
         n: usize,
+        /// Least distance between two positions (m).
         spacing_m: f64,
+        /// Draws made.
         attempts: usize,
     },
     /// A size or spacing is not a positive number.
