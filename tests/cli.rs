@@ -13,8 +13,8 @@ fn run_json_has_the_documented_fields() {
         out.to_str().unwrap(),
     ]);
     let v: serde_json::Value = serde_json::from_str(&stdout).expect("one JSON object");
-    assert_eq!(v["steps"], 750);
-    assert!((v["sim_time_s"].as_f64().unwrap() - 25.0).abs() < 1e-9);
+    assert_eq!(v["steps"], 1200);
+    assert!((v["sim_time_s"].as_f64().unwrap() - 40.0).abs() < 1e-9);
     assert!(v["safety_score"].is_number());
     let robots = v["robots"].as_array().unwrap();
     assert_eq!(robots.len(), 8);
@@ -55,7 +55,7 @@ fn run_text_summary_reads_well() {
     let out = scratch("run-text");
     let stdout = twin_ok(&["run", "scenes/demo.toml", "--out", out.to_str().unwrap()]);
     for words in [
-        "750 steps",
+        "1200 steps",
         "damage D =",
         "safety score S =",
         "end-of-run checks",

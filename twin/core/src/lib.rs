@@ -23,6 +23,8 @@
 //! - [`score`]: damage and safety scores.
 //! - [`checks`]: the testbed simulator's end-of-run checks.
 //! - [`proximity`]: closest pairs without all-pairs loops.
+//! - [`sensors`]: neighbour sets of the communication graph and the
+//!   emulated distance sensors (sense stage).
 //! - [`noise`]: seeded random streams.
 //! - [`digest`]: bit-exact digests of runs, for determinism tests.
 //! - [`verify`]: Monte Carlo verification: expected damage and safety.
@@ -38,5 +40,6 @@ pub mod pipeline;
 pub mod proximity;
 pub mod scene;
 pub mod score;
+pub mod sensors;
 pub mod verify;
 pub mod world;

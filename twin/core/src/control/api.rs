@@ -18,6 +18,15 @@ pub struct Observation<'a> {
     pub poses: &'a [[f64; 3]],
     /// The arena.
     pub arena: &'a Arena,
+    /// Each robot's neighbours in the communication graph (`[network]`):
+    /// indices into the per-robot slices, sorted. Every set is empty when
+    /// the scene has no network; a `delta_disk` graph is re-evaluated every
+    /// step from the observed poses.
+    pub neighbours: &'a [Vec<usize>],
+    /// Each robot's seven distance-sensor readings (m; `NaN` where a sensor
+    /// sees nothing in range or its reading dropped out), sensor layout in
+    /// [`crate::sensors`]. Empty when the scene's `[sensors]` are off.
+    pub distances_m: &'a [[f64; crate::sensors::DISTANCE_SENSORS]],
 }
 
 /// How a controller's commands are to be read.

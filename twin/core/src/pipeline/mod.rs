@@ -10,6 +10,6 @@ mod twin;
 
 pub use fleet::{Fleet, FleetRobot, Lost, TrackedPose};
 pub use record::{Stage, StageTimes, StepRecord};
-pub use safety::{SafetyStage, SafetyStatus};
+pub use safety::{ActiveRow, EffectiveSafety, SafetyStage};
 pub use summary::{RobotSummary, RunSummary, SafetySummary};
 pub use twin::{Twin, TwinError};

@@ -2,6 +2,7 @@
 
 use serde::Serialize;
 
+use super::safety::ActiveRow;
 use crate::checks::StepViolations;
 use crate::control::CommandKind;
 use crate::world::Contact;
@@ -115,6 +116,8 @@ pub struct StepRecord {
     pub safe: Vec<[f64; 2]>,
     /// Whether the safety filter changed the robot's command.
     pub modified: Vec<bool>,
+    /// Barrier rows active at the safe commands (empty with barriers off).
+    pub active_constraints: Vec<ActiveRow>,
     /// `|u* - u_hat|` of the robot's projection-point velocity (m/s).
     pub deviation_mps: Vec<f64>,
     /// Whether a physical robot is lost (stale pose, link down): held at its

@@ -1,84 +1,227 @@
-//! The safety-filter stage.
+//! The safety-filter stage: the barrier certificates of `twin-barrier`.
 //!
-//! Until the barrier certificates are wired in, the filter passes commands
-//! through, except that a non-finite command brakes its robot to zero (and
-//! is reported): the stage never outputs NaN.
+//! With `[safety] enabled = true` (the default) every command passes through
+//! a [`SafetyFilter`] configured from the scene: unicycle dynamics through
+//! the projection point, the scene's boundary and obstacles, and the
+//! robots' wheel limits as extra rows (so the per-wheel clipping of the
+//! actuate stage never changes a certified command). Unset numbers take
+//! the twin's defaults, stated in [`SafetyStage::new`]. With barriers off,
+//! commands pass through, except that a non-finite command brakes its robot
+//! to zero: the stage never outputs NaN.
 
 use serde::Serialize;
+use twin_barrier::{
+    BarrierConfig, Boundary, ConfigError, ConstraintKind, DriveLimits, Mode,
+    Obstacle as BarrierObstacle, Profile, SafetyFilter, Wall,
+};
 
-use crate::scene::Scene;
-use twin_control::mapping::uni_to_si;
+use crate::model::RobotModel;
+use crate::scene::{BarrierMode, BarrierProfile, Obstacle, Scene};
 
-/// How the filter fared in one step.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum SafetyStatus {
-    /// Barriers bypassed (or not yet wired in): commands pass unchanged.
-    PassThrough,
-    /// Some robots' commands were not finite: those robots were braked.
-    NonFiniteInput,
+/// A barrier row that holds with equality at the safe command.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ActiveRow {
+    /// `pair`, `boundary`, `obstacle`, `speed` or `drive`.
+    pub kind: &'static str,
+    /// The (lower-index) robot.
+    pub robot: usize,
+    /// The other robot (pairs), the wall (0 x_max, 1 x_min, 2 y_max,
+    /// 3 y_min) or the obstacle index; `None` for speed and drive rows.
+    pub other: Option<usize>,
 }
 
-impl SafetyStatus {
-    #[must_use]
-    pub fn as_str(self) -> &'static str {
-        match self {
-            SafetyStatus::PassThrough => "pass_through",
-            SafetyStatus::NonFiniteInput => "non_finite_input",
+impl ActiveRow {
+    fn from_kind(kind: ConstraintKind) -> Self {
+        match kind {
+            ConstraintKind::Pair { i, j } => Self {
+                kind: "pair",
+                robot: i,
+                other: Some(j),
+            },
+            ConstraintKind::Boundary { robot, wall } => Self {
+                kind: "boundary",
+                robot,
+                other: Some(match wall {
+                    Wall::XMax => 0,
+                    Wall::XMin => 1,
+                    Wall::YMax => 2,
+                    Wall::YMin => 3,
+                }),
+            },
+            ConstraintKind::Obstacle { robot, obstacle } => Self {
+                kind: "obstacle",
+                robot,
+                other: Some(obstacle),
+            },
+            ConstraintKind::Speed { robot } => Self {
+                kind: "speed",
+                robot,
+                other: None,
+            },
+            ConstraintKind::Drive { robot } => Self {
+                kind: "drive",
+                robot,
+                other: None,
+            },
         }
     }
+}
+
+/// The barrier settings a run uses, defaults applied.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EffectiveSafety {
+    pub safety_distance_m: f64,
+    pub gain: f64,
+    pub speed_limit_mps: f64,
+    pub projection_distance_m: f64,
+    pub wheel_limits: bool,
+}
+
+/// Per-step outputs of the stage, written into the step record.
+pub struct SafetyOut<'a> {
+    pub safe: &'a mut Vec<[f64; 2]>,
+    pub modified: &'a mut [bool],
+    pub deviation_mps: &'a mut [f64],
+    pub braked: &'a mut [bool],
+    pub active: &'a mut Vec<ActiveRow>,
 }
 
 /// The safety filter of a run.
-#[derive(Debug, Clone)]
 pub struct SafetyStage {
-    projection_distance_m: f64,
+    filter: Option<SafetyFilter>,
+    effective: Option<EffectiveSafety>,
 }
 
 impl SafetyStage {
-    /// The filter `scene` asks for.
-    #[must_use]
-    pub fn new(scene: &Scene) -> Self {
-        Self {
-            projection_distance_m: scene.safety.projection_distance_m,
+    /// The filter `scene` asks for. Defaults of unset `[safety]` numbers:
+    /// `safety_distance_m` the profile's (paper 0.08 m, rps 0.15 m) but at
+    /// least the robot's diameter + 0.04 m; `gain` the profile's (paper 10,
+    /// rps 100, or 150 with a boundary); `speed_limit_mps` the robot's top
+    /// speed for the paper profile, rps's 0.2 m/s for rps.
+    pub fn new(scene: &Scene, model: &RobotModel) -> Result<Self, ConfigError> {
+        let s = &scene.safety;
+        let projection_distance_m = s.projection_distance_m;
+        if !s.enabled {
+            return Ok(Self {
+                filter: None,
+                effective: None,
+            });
         }
+        let profile = match s.profile {
+            BarrierProfile::Paper => Profile::Paper,
+            BarrierProfile::Rps => Profile::Rps,
+        };
+        let mut b = BarrierConfig::builder(profile)
+            .unicycle()
+            .projection_distance_m(projection_distance_m)
+            .mode(match s.mode {
+                BarrierMode::Centralized => Mode::Centralized,
+                BarrierMode::Decentralized => Mode::Decentralized,
+            })
+            .boundary(Boundary::from_array(s.boundary));
+        for o in &scene.obstacles {
+            match o {
+                Obstacle::Point { p, radius_m } => {
+                    b = b.obstacle(BarrierObstacle::Point {
+                        centre_m: *p,
+                        radius_m: *radius_m,
+                    });
+                }
+                _ => {
+                    for [a, e] in o.edges() {
+                        b = b.obstacle(BarrierObstacle::Segment {
+                            start_m: a,
+                            end_m: e,
+                        });
+                    }
+                }
+            }
+        }
+        // The profile's defaults, to raise them where the robot needs it.
+        let defaults = b.clone().build()?;
+        let safety_distance_m = s
+            .safety_distance_m
+            .unwrap_or_else(|| defaults.safety_distance_m().max(model.diameter_m + 0.04));
+        let speed_limit_mps = s.speed_limit_mps.unwrap_or(match profile {
+            Profile::Paper => model.max_speed_mps,
+            Profile::Rps => defaults.speed_limit_mps(),
+        });
+        b = b
+            .safety_distance_m(safety_distance_m)
+            .speed_limit_mps(speed_limit_mps);
+        if let Some(g) = s.gain {
+            b = b.gain(g);
+        }
+        if let Some(r) = s.neighbour_radius_m {
+            b = b.neighbour_radius_m(r);
+        }
+        if s.wheel_limits {
+            b = b.drive_limits(DriveLimits {
+                base_length_m: model.base_length_m,
+                wheel_speed_limit_mps: model.wheel_radius_m * model.max_wheel_speed_radps,
+            });
+        }
+        let config = b.build()?;
+        let effective = EffectiveSafety {
+            safety_distance_m: config.safety_distance_m(),
+            gain: config.gain(),
+            speed_limit_mps: config.speed_limit_mps(),
+            projection_distance_m,
+            wheel_limits: s.wheel_limits,
+        };
+        Ok(Self {
+            filter: Some(SafetyFilter::new(config)),
+            effective: Some(effective),
+        })
     }
 
-    /// Filters `nominal` unicycle commands of robots at `poses` into `safe`,
-    /// filling `modified`, `deviation_mps` and `braked` per robot.
+    /// The settings in force (`None` with barriers off).
+    #[must_use]
+    pub fn effective(&self) -> Option<&EffectiveSafety> {
+        self.effective.as_ref()
+    }
+
+    /// Filters `nominal` unicycle commands of robots at `poses`; returns the
+    /// status name (`solved`, `infeasible`, `pass_through`, ...).
     pub fn filter(
         &mut self,
         poses: &[[f64; 3]],
         nominal: &[[f64; 2]],
-        safe: &mut Vec<[f64; 2]>,
-        modified: &mut [bool],
-        deviation_mps: &mut [f64],
-        braked: &mut [bool],
-    ) -> SafetyStatus {
-        safe.clear();
-        let mut status = SafetyStatus::PassThrough;
-        for (i, u) in nominal.iter().enumerate() {
-            if u.iter().all(|v| v.is_finite()) {
-                safe.push(*u);
-                modified[i] = false;
-                deviation_mps[i] = 0.0;
-                braked[i] = false;
-            } else {
-                safe.push([0.0, 0.0]);
-                modified[i] = true;
-                deviation_mps[i] = 0.0;
-                braked[i] = true;
-                status = SafetyStatus::NonFiniteInput;
-            }
+        out: SafetyOut<'_>,
+    ) -> &'static str {
+        out.active.clear();
+        let Some(filter) = &mut self.filter else {
+            return pass_through(nominal, out);
+        };
+        let o = filter
+            .filter(poses, nominal)
+            .expect("one command per pose, by construction");
+        out.safe.clear();
+        out.safe.extend_from_slice(&o.commands);
+        out.modified.copy_from_slice(&o.modified);
+        out.deviation_mps.copy_from_slice(&o.deviation_mps);
+        for (b, r) in out.braked.iter_mut().zip(&o.braked) {
+            *b = r.is_some();
         }
-        // Deviation is measured at the projection point, in m/s.
-        for i in 0..nominal.len() {
-            if !braked[i] {
-                let a = uni_to_si(nominal[i], poses[i], self.projection_distance_m);
-                let b = uni_to_si(safe[i], poses[i], self.projection_distance_m);
-                deviation_mps[i] = (a[0] - b[0]).hypot(a[1] - b[1]);
-            }
-        }
-        status
+        out.active
+            .extend(o.active.iter().map(|a| ActiveRow::from_kind(a.kind)));
+        o.status.name()
     }
+}
+
+/// Barriers off: commands unchanged, non-finite ones braked to zero.
+fn pass_through(nominal: &[[f64; 2]], out: SafetyOut<'_>) -> &'static str {
+    out.safe.clear();
+    let mut status = "pass_through";
+    for (i, u) in nominal.iter().enumerate() {
+        let finite = u.iter().all(|v| v.is_finite());
+        out.safe.push(if finite { *u } else { [0.0, 0.0] });
+        out.modified[i] = !finite;
+        out.braked[i] = !finite;
+        out.deviation_mps[i] = 0.0;
+        if !finite {
+            status = "non_finite_input";
+        }
+    }
+    status
 }

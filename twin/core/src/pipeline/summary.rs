@@ -5,6 +5,7 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 
 use super::record::StageTimes;
+use super::safety::EffectiveSafety;
 use crate::checks::{CheckCounts, CheckVerdict};
 use crate::scene::{BarrierMode, BarrierProfile, RobotKind};
 
@@ -37,6 +38,8 @@ pub struct SafetySummary {
     pub enabled: bool,
     pub profile: BarrierProfile,
     pub mode: BarrierMode,
+    /// The barrier settings in force, defaults applied (`None`: barriers off).
+    pub settings: Option<EffectiveSafety>,
     /// Steps per filter status (`solved`, `pass_through`, `infeasible`, ...).
     pub status_steps: BTreeMap<String, u64>,
 }

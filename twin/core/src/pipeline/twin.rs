@@ -7,7 +7,7 @@ use rand_chacha::ChaCha8Rng;
 use super::fleet::Fleet;
 use super::mixed::Mixed;
 use super::record::{Stage, StageTimes, StepRecord};
-use super::safety::SafetyStage;
+use super::safety::{SafetyOut, SafetyStage};
 use super::summary::{RobotSummary, RunSummary, SafetySummary};
 use crate::checks::{CheckSettings, Checker};
 use crate::control::{CommandKind, Controller, ControllerRegistry, Observation};
@@ -16,6 +16,7 @@ use crate::noise::{Stream, gaussian, stream};
 use crate::proximity::Sweep;
 use crate::scene::{Scene, SceneError};
 use crate::score::DamageMeter;
+use crate::sensors::Senses;
 use crate::world::ContactWorld;
 use twin_control::mapping::si_to_uni;
 
@@ -25,6 +26,9 @@ pub enum TwinError {
     /// The scene (or its controller's parameters) is invalid.
     #[error(transparent)]
     Scene(#[from] SceneError),
+    /// The scene's `[safety]` settings do not make a valid barrier filter.
+    #[error("invalid [safety] settings: {0}")]
+    Safety(#[from] twin_barrier::ConfigError),
 }
 
 /// One run of a scene: the contact world, the controller, the filter and
@@ -45,6 +49,8 @@ pub struct Twin {
     ids: Vec<u32>,
     /// The physical robots, when a fleet is attached.
     mixed: Option<Mixed>,
+    /// Neighbour sets and distance sensors (sense stage).
+    senses: Senses,
     record: StepRecord,
     step: u64,
     totals: Totals,
@@ -99,6 +105,7 @@ impl Twin {
             })
             .collect();
         let world = ContactWorld::new(scene, &model, &poses);
+        let senses = Senses::new(scene, &model, seed);
         let mut record = StepRecord::default();
         record.true_poses = poses.clone();
         record.velocities = vec![[0.0; 3]; n];
@@ -109,7 +116,8 @@ impl Twin {
             seed,
             world,
             controller,
-            safety: SafetyStage::new(scene),
+            // The filter knows the nominal robot, not this run's gap.
+            safety: SafetyStage::new(scene, &scene.model)?,
             damage: DamageMeter::new(scene.model.mass_kg, &vec![0.0; n]),
             checker: Checker::new(CheckSettings::for_scene(scene)),
             sweep: Sweep::default(),
@@ -117,6 +125,7 @@ impl Twin {
             dynamics_rng: stream(seed, Stream::Dynamics),
             ids: scene.robots.iter().map(|r| r.id).collect(),
             mixed: None,
+            senses,
             record,
             step: 0,
             totals: Totals {
@@ -237,6 +246,7 @@ impl Twin {
                 &mut r.lost,
             );
         }
+        self.senses.update(&r.true_poses, &r.observed_poses);
         lap(Stage::Sense, &mut times);
 
         // control: the user's commands, as unicycle commands.
@@ -247,6 +257,8 @@ impl Twin {
             ids: &self.ids,
             poses: &r.observed_poses,
             arena: &self.scene.arena,
+            neighbours: self.senses.neighbours(),
+            distances_m: self.senses.distances_m(),
         };
         let commands = self.controller.command(&obs);
         r.nominal_kind = Some(commands.kind);
@@ -275,12 +287,15 @@ impl Twin {
         let status = self.safety.filter(
             &r.observed_poses,
             &r.nominal,
-            &mut r.safe,
-            &mut r.modified,
-            &mut r.deviation_mps,
-            &mut r.braked,
+            SafetyOut {
+                safe: &mut r.safe,
+                modified: &mut r.modified,
+                deviation_mps: &mut r.deviation_mps,
+                braked: &mut r.braked,
+                active: &mut r.active_constraints,
+            },
         );
-        r.safety_status = status.as_str().to_string();
+        r.safety_status = status.to_string();
         lap(Stage::Safety, &mut times);
 
         // actuate: wheel limits, the gap and the motors.
@@ -433,6 +448,7 @@ impl Twin {
                 enabled: scene.safety.enabled,
                 profile: scene.safety.profile,
                 mode: scene.safety.mode,
+                settings: self.safety.effective().cloned(),
                 status_steps: t.status_counts.clone(),
             },
             stage_time_s: t.stage_time_s,

@@ -157,6 +157,7 @@ impl Resolver<'_> {
                 Some(b) => self.boundary(b)?,
                 None => boundary,
             },
+            wheel_limits: s.wheel_limits.unwrap_or(true),
         };
 
         let n = &raw.noise;
@@ -196,6 +197,11 @@ impl Resolver<'_> {
                 .collect(),
         };
 
+        let seed = raw.seed.unwrap_or(0);
+        let network =
+            super::senses::network(self.file, self.src, raw.network.as_ref(), &robots, seed)?;
+        let sensors = super::senses::sensors(raw.sensors.as_ref(), n.enabled != Some(false));
+
         let name = raw.name.unwrap_or_else(|| {
             self.file
                 .file_stem()
@@ -208,7 +214,7 @@ impl Resolver<'_> {
             description: raw.description.unwrap_or_default(),
             duration_s,
             dt_s,
-            seed: raw.seed.unwrap_or(0),
+            seed,
             arena,
             obstacles,
             chargers: raw.chargers.iter().map(|c| point(c.position)).collect(),
@@ -218,6 +224,8 @@ impl Resolver<'_> {
             safety,
             noise,
             damage,
+            network,
+            sensors,
         })
     }
 

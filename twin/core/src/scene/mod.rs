@@ -3,11 +3,13 @@
 mod error;
 mod load;
 mod raw;
+mod senses;
 mod types;
 mod values;
 
 pub use error::SceneError;
 pub use raw::{BarrierMode, BarrierProfile, ProfileName, RobotKind};
 pub use types::{
-    Arena, ControllerSpec, DamageThresholds, NoiseModel, Obstacle, RobotSpec, SafetySettings, Scene,
+    Arena, ControllerSpec, DamageThresholds, Network, NoiseModel, Obstacle, RobotSpec,
+    SafetySettings, Scene, SensorSettings,
 };

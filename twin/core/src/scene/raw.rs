@@ -34,6 +34,8 @@ pub struct RawScene {
     pub noise: RawNoise,
     #[serde(default)]
     pub damage: RawDamage,
+    pub network: Option<Spanned<RawNetwork>>,
+    pub sensors: Option<RawSensors>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -134,6 +136,7 @@ pub struct RawSafety {
     pub projection_distance_m: Option<Positive>,
     pub neighbour_radius_m: Option<Positive>,
     pub boundary: Option<Spanned<[Finite; 4]>>,
+    pub wheel_limits: Option<bool>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -152,4 +155,42 @@ pub struct RawNoise {
 pub struct RawDamage {
     pub d_max_j: Option<Positive>,
     pub robot_d_max_j: Option<Positive>,
+}
+
+/// The kinds of communication graph of `[network] graph`.
+#[derive(Debug, Clone, Copy, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum GraphKind {
+    /// No communication: every robot's neighbour set is empty.
+    #[default]
+    None,
+    Complete,
+    Cycle,
+    Line,
+    /// Robots within `radius_m` of each other, re-evaluated every step.
+    DeltaDisk,
+    /// A random connected graph: a random spanning tree plus `extra_edges`.
+    Random,
+    /// The listed `edges` (pairs of robot ids).
+    Edges,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawNetwork {
+    pub graph: GraphKind,
+    pub radius_m: Option<Spanned<Positive>>,
+    pub extra_edges: Option<Spanned<u32>>,
+    pub seed: Option<Spanned<u64>>,
+    pub edges: Option<Spanned<Vec<[u32; 2]>>>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawSensors {
+    pub enabled: Option<bool>,
+    pub range_m: Option<Positive>,
+    pub error_frac: Option<NonNegative>,
+    pub dropout_prob: Option<Fraction>,
+    pub outlier_prob: Option<Fraction>,
 }

@@ -32,6 +32,10 @@ pub struct Scene {
     pub safety: SafetySettings,
     pub noise: NoiseModel,
     pub damage: DamageThresholds,
+    /// The communication graph (`[network]`): who each robot's neighbours are.
+    pub network: Network,
+    /// The emulated distance sensors (`[sensors]`).
+    pub sensors: SensorSettings,
 }
 
 /// The arena: a rectangle `[x_min, x_max, y_min, y_max]` (m), optionally
@@ -144,6 +148,9 @@ pub struct SafetySettings {
     pub neighbour_radius_m: Option<f64>,
     /// The boundary the barriers keep robots in `[x_min, x_max, y_min, y_max]`.
     pub boundary: [f64; 4],
+    /// Certify the robots' wheel limits too (default on), so the actuate
+    /// stage's per-wheel clipping never changes a certified command.
+    pub wheel_limits: bool,
 }
 
 /// Gaussian noise on the run (all standard deviations; zero means none).
@@ -191,6 +198,68 @@ pub struct DamageThresholds {
     pub d_max_j: f64,
     /// `d_i,max` (J) per robot, in scene order: `s_i = 1 - D_i / d_i,max`.
     pub robot_d_max_j: Vec<f64>,
+}
+
+/// The communication graph of a scene (`[network]`); robots are named by
+/// their index in scene order.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case", tag = "graph")]
+pub enum Network {
+    /// No communication (the default).
+    None,
+    /// Every robot talks to every other one.
+    Complete,
+    /// Robot `i` talks to `i - 1` and `i + 1` (mod N).
+    Cycle,
+    /// Robot `i` talks to `i - 1` and `i + 1`.
+    Line,
+    /// Robots within `radius_m` of each other (observed centres), every step.
+    DeltaDisk {
+        /// The neighbourhood radius (m), inclusive.
+        radius_m: f64,
+    },
+    /// A random connected graph (fixed for the run): a random spanning tree
+    /// and `extra_edges` more, drawn from `seed`.
+    Random {
+        /// Edges beyond the spanning tree.
+        extra_edges: usize,
+        /// Seed of the graph's draws.
+        seed: u64,
+    },
+    /// These undirected edges.
+    Edges {
+        /// Pairs of robot indices (scene order).
+        edges: Vec<[usize; 2]>,
+    },
+}
+
+/// The emulated distance sensors (`[sensors]`): rps V2's seven ray sensors
+/// per robot, see [`crate::sensors`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SensorSettings {
+    /// Whether the sensors are read (then `Observation::distances_m` has one
+    /// row per robot; otherwise it is empty).
+    pub enabled: bool,
+    /// Largest distance a sensor reports (m).
+    pub range_m: f64,
+    /// Standard deviation of a reading, relative to the distance.
+    pub error_frac: f64,
+    /// Probability that a reading is lost (reported as no detection).
+    pub dropout_prob: f64,
+    /// Probability that a reading is replaced by a uniform draw in `[0, range]`.
+    pub outlier_prob: f64,
+}
+
+impl SensorSettings {
+    /// rps V2's constants: range 1.2 m, 3 % error, dropout 0.035, outliers
+    /// 0.014; off.
+    pub const RPS_V2: SensorSettings = SensorSettings {
+        enabled: false,
+        range_m: 1.2,
+        error_frac: 0.03,
+        dropout_prob: 0.035,
+        outlier_prob: 0.014,
+    };
 }
 
 impl Scene {
