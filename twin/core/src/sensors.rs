@@ -200,9 +200,10 @@ impl Neighbourhoods {
         let laplacian = match network {
             Network::None | Network::DeltaDisk { .. } => Laplacian::empty(n),
             Network::Complete => Laplacian::complete(n),
-            // Sizes were checked when the scene was read.
-            Network::Cycle => Laplacian::cycle(n).unwrap_or_else(|_| Laplacian::complete(n)),
-            Network::Line => Laplacian::line(n).unwrap_or_else(|_| Laplacian::complete(n)),
+            // Sizes were checked when the scene was read; a scene built by
+            // hand with too few robots gets no edges rather than a panic.
+            Network::Cycle => Laplacian::cycle(n).unwrap_or_else(|_| Laplacian::empty(n)),
+            Network::Line => Laplacian::line(n).unwrap_or_else(|_| Laplacian::empty(n)),
             Network::Random { extra_edges, seed } => {
                 let mut rng = stream(*seed, Stream::Controller);
                 Laplacian::random_connected(n, *extra_edges, &mut rng)

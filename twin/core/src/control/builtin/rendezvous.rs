@@ -131,7 +131,15 @@ impl Rendezvous {
             let t = [2.0 * centroid[0] - p[0], 2.0 * centroid[1] - p[1]];
             return [t[0].clamp(x0, x1), t[1].clamp(y0, y1)];
         }
-        [self.rng.random_range(x0..x1), self.rng.random_range(y0..y1)]
+        // An arena narrower than twice the margin: its centre line.
+        let draw = |rng: &mut ChaCha8Rng, lo: f64, hi: f64| {
+            if lo < hi {
+                rng.random_range(lo..hi)
+            } else {
+                0.5 * (lo + hi)
+            }
+        };
+        [draw(&mut self.rng, x0, x1), draw(&mut self.rng, y0, y1)]
     }
 }
 
