@@ -38,11 +38,13 @@ fn robots(seed: u64) -> Vec<RobotState> {
     out
 }
 
-fn stats(mut v: Vec<f64>) -> (f64, f64, f64) {
+/// Mean, median, 95th percentile and minimum, milliseconds. On a shared machine the
+/// minimum is the best estimate of the uncontended cost.
+fn stats(mut v: Vec<f64>) -> (f64, f64, f64, f64) {
     v.sort_by(f64::total_cmp);
     let mean = v.iter().sum::<f64>() / v.len() as f64;
     let p = |q: f64| v[((v.len() - 1) as f64 * q).round() as usize];
-    (mean * 1e3, p(0.5) * 1e3, p(0.95) * 1e3)
+    (mean * 1e3, p(0.5) * 1e3, p(0.95) * 1e3, v[0] * 1e3)
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -111,8 +113,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "twin-track: {ROBOTS} robots + 4 reference markers, 1280 x 720, {FRAMES} frames x {REPEATS} repeats, {} OpenCV threads",
         opencv::core::get_num_threads()?
     );
-    println!("| stage | mean ms | median ms | p95 ms |");
-    println!("|---|---:|---:|---:|");
+    println!("| stage | mean ms | median ms | p95 ms | min ms |");
+    println!("|---|---:|---:|---:|---:|");
     type Row = (&'static str, fn(&StageTimes) -> f64);
     let rows: [Row; 7] = [
         ("convert (BGR -> grey)", |s| s.convert_s),
@@ -124,14 +126,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ("**total (sum of stages)**", |s| s.total_s()),
     ];
     for (name, get) in rows {
-        let (mean, med, p95) = stats(per_stage.iter().map(get).collect());
-        println!("| {name} | {mean:.2} | {med:.2} | {p95:.2} |");
+        let (mean, med, p95, min) = stats(per_stage.iter().map(get).collect());
+        println!("| {name} | {mean:.2} | {med:.2} | {p95:.2} | {min:.2} |");
     }
-    let (mean, med, p95) = stats(wall);
-    println!("| track() wall time | {mean:.2} | {med:.2} | {p95:.2} |");
-    let (bmean, bmed, bp95) = stats(baseline);
+    let (mean, med, p95, min) = stats(wall);
+    println!("| track() wall time | {mean:.2} | {med:.2} | {p95:.2} | {min:.2} |");
+    let (bmean, bmed, bp95, bmin) = stats(baseline);
     println!(
-        "| baseline: detect_markers, default parameters ({:.1} markers/frame) | {bmean:.2} | {bmed:.2} | {bp95:.2} |",
+        "| baseline: detect_markers, default parameters ({:.1} markers/frame) | {bmean:.2} | {bmed:.2} | {bp95:.2} | {bmin:.2} |",
         baseline_found as f64 / (FRAMES as usize * REPEATS) as f64
     );
     println!(

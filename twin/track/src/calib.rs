@@ -6,7 +6,8 @@
 //! 8, 12 or 14, OpenCV order `[k1, k2, p1, p2, k3, ...]`; the plumb-bob model is N = 5);
 //! `image_width` and `image_height` are optional and say at which size it was calibrated.
 //! Other keys (the calibration tools write a few) are ignored. YAML, XML and JSON
-//! FileStorage files all parse (OpenCV tells them apart by their first characters).
+//! FileStorage files all parse (OpenCV tells them apart by their first characters; YAML
+//! without the `%YAML:1.0` line is accepted too).
 
 use std::path::Path;
 
@@ -63,8 +64,20 @@ impl CameraCalibration {
         if text.trim().is_empty() {
             return Err(bad("file", "is empty".into()));
         }
+        // From memory OpenCV tells the formats apart by their first characters; a YAML
+        // file without its `%YAML:1.0` line (which OpenCV reads from disk by its
+        // extension) gets one.
+        let start = text.trim_start();
+        let text = if start.starts_with('<') || start.starts_with('{') || start.starts_with("%YAML")
+        {
+            text.to_string()
+        } else if start.starts_with("---") {
+            format!("%YAML:1.0\n{start}")
+        } else {
+            format!("%YAML:1.0\n---\n{text}")
+        };
         let flags = core::FileStorage_Mode::READ as i32 | core::FileStorage_Mode::MEMORY as i32;
-        let fs = FileStorage::new(text, flags, "").map_err(|e| {
+        let fs = FileStorage::new(&text, flags, "").map_err(|e| {
             bad(
                 "file",
                 format!("not an OpenCV FileStorage file: {}", e.message),

@@ -33,6 +33,8 @@
 //! - [`source`]: [`FrameSource`] over video files and cameras ([`VideoSource`]) and frames
 //!   rendered by `twin-render`'s camera view ([`RenderedSource`], feature `render`).
 //! - [`log`]: [`PoseLog`], poses to MCAP.
+//! - `bridge` (feature `hwbridge`): the camera pipeline as an `hwbridge::PoseSource`
+//!   (`camera_feed`, `CameraFeed`, `CameraPoseSource`) for mixed experiments.
 //!
 //! ## Conventions
 //! - Arena frame: metres, x right along the 3.2 m side, y along the 2 m side, origin at the
@@ -55,6 +57,8 @@
 //!   about 4 cm.
 //! - Time: a pose carries its frame's `t_s` (see [`VideoSource`] for each source's clock).
 
+#[cfg(feature = "hwbridge")]
+pub mod bridge;
 pub mod calib;
 pub mod config;
 mod decode;
@@ -67,6 +71,8 @@ mod refine;
 pub mod source;
 mod tracker;
 
+#[cfg(feature = "hwbridge")]
+pub use bridge::{CameraFeed, CameraPoseSource, camera_feed};
 pub use calib::CameraCalibration;
 pub use config::{Dictionary, ReferenceMarker, TrackerConfig, robotarium_reference_markers};
 pub use error::{Result, TrackError};

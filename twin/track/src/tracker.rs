@@ -130,7 +130,24 @@ impl Tracker {
                 None => (m, false),
             });
         }
-        for (pass, quad) in found.rejected {
+        // Rejected outlines worth a second reading: square-ish and, once some markers are
+        // found, of about their size (robot parts and quiet zones are neither).
+        let mut sides: Vec<f64> = out.iter().map(|(m, _)| mean_side(&m.corners_px)).collect();
+        sides.sort_by(f64::total_cmp);
+        let typical = sides.get(sides.len() / 2).copied();
+        let plausible = |q: &[[f64; 2]; 4]| {
+            let s: [f64; 4] = std::array::from_fn(|i| {
+                let (a, b) = (q[i], q[(i + 1) % 4]);
+                (a[0] - b[0]).hypot(a[1] - b[1])
+            });
+            let (lo, hi) = (
+                s.iter().copied().fold(f64::INFINITY, f64::min),
+                s.iter().copied().fold(0.0, f64::max),
+            );
+            let mean = s.iter().sum::<f64>() / 4.0;
+            hi <= 1.6 * lo && typical.is_none_or(|t| (0.6 * t..=1.6 * t).contains(&mean))
+        };
+        for (pass, quad) in found.rejected.into_iter().filter(|(_, q)| plausible(q)) {
             let centre = mean4(&quad);
             let taken = out.iter().any(|(m, _)| {
                 let c = mean4(&m.corners_px);
@@ -219,14 +236,7 @@ impl Tracker {
             .iter()
             .enumerate()
             .map(|(i, (m, refined))| {
-                let c = &m.corners_px;
-                let side_px = (0..4)
-                    .map(|k| {
-                        let (a, b) = (c[k], c[(k + 1) % 4]);
-                        (a[0] - b[0]).hypot(a[1] - b[1])
-                    })
-                    .sum::<f64>()
-                    / 4.0;
+                let side_px = mean_side(&m.corners_px);
                 Marker {
                     id: m.id,
                     corners_px: m.corners_px,
@@ -382,6 +392,16 @@ fn mean4(c: &[[f64; 2]; 4]) -> [f64; 2] {
         0.25 * (c[0][0] + c[1][0] + c[2][0] + c[3][0]),
         0.25 * (c[0][1] + c[1][1] + c[2][1] + c[3][1]),
     ]
+}
+
+fn mean_side(c: &[[f64; 2]; 4]) -> f64 {
+    (0..4)
+        .map(|i| {
+            let (a, b) = (c[i], c[(i + 1) % 4]);
+            (a[0] - b[0]).hypot(a[1] - b[1])
+        })
+        .sum::<f64>()
+        / 4.0
 }
 
 /// The projective centre of a quadrilateral: where its diagonals cross.

@@ -25,14 +25,24 @@ pub struct VideoSource {
 }
 
 impl VideoSource {
-    /// Opens a video file (any container and codec OpenCV's FFmpeg backend reads).
+    /// Opens a video file (any container and codec OpenCV's FFmpeg backend reads) or an
+    /// image sequence named by a printf pattern (`frames/%04d.png`).
     pub fn open_file(path: &Path) -> Result<VideoSource> {
         let name = path.display().to_string();
         let bad = |reason: String| TrackError::Source {
             source_name: name.clone(),
             reason,
         };
-        if !path.is_file() {
+        let pattern = path
+            .file_name()
+            .is_some_and(|f| f.to_string_lossy().contains('%'));
+        let dir_exists = path
+            .parent()
+            .is_none_or(|d| d.as_os_str().is_empty() || d.is_dir());
+        if pattern && !dir_exists {
+            return Err(bad("no such folder".into()));
+        }
+        if !pattern && !path.is_file() {
             return Err(bad("no such file".into()));
         }
         let path_str = path
@@ -40,7 +50,11 @@ impl VideoSource {
             .ok_or_else(|| bad("the path is not UTF-8".into()))?;
         let capture = VideoCapture::from_file(path_str, videoio::CAP_ANY)?;
         if !capture.is_opened()? {
-            return Err(bad("OpenCV cannot read it as a video".into()));
+            return Err(bad(if pattern {
+                "OpenCV finds no images matching the pattern".into()
+            } else {
+                "OpenCV cannot read it as a video".into()
+            }));
         }
         let fps = capture.get(videoio::CAP_PROP_FPS)?;
         Ok(VideoSource {
