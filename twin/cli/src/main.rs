@@ -2,6 +2,7 @@
 //!
 //! Thin: parses arguments and calls the subcommands in their own modules.
 
+mod barrier;
 mod check;
 mod report;
 mod run;
@@ -28,6 +29,9 @@ enum Command {
     Check(check::CheckArgs),
     /// List the bundled scenes.
     Scenes(scenes::ScenesArgs),
+    /// One barrier-certificate filter call: a JSON object on stdin, one on
+    /// stdout (see the README).
+    Barrier,
     /// Monte Carlo verification: expected damage and safety, and whether the
     /// scene may run without online barriers.
     Verify(verify::VerifyArgs),
@@ -63,6 +67,7 @@ fn main() -> ExitCode {
         Command::Run(args) => run::run(&args),
         Command::Check(args) => check::check(&args),
         Command::Scenes(args) => scenes::scenes(&args),
+        Command::Barrier => barrier::barrier(),
         Command::Verify(args) => verify::verify(&args),
     };
     match result {
