@@ -146,6 +146,10 @@ pub struct TrackerConfig {
     /// ArUco adaptive-threshold window, pixels (odd, >= 3): about half a marker's side
     /// in pixels suits small markers; one window means one thresholding pass.
     pub threshold_window_px: u32,
+    /// Search the whole frame every this many frames (and whenever the windows around
+    /// the last frame's markers lose one of them); in between a robot that was missing
+    /// is not looked for (see [`crate::Tracker::track`]). 1 searches every frame in full.
+    pub full_search_every: u32,
 }
 
 impl TrackerConfig {
@@ -161,6 +165,7 @@ impl TrackerConfig {
             marker_height_m,
             robot_ids: None,
             threshold_window_px: 7,
+            full_search_every: 10,
         }
     }
 
@@ -202,6 +207,9 @@ impl TrackerConfig {
                 "threshold_window_px",
                 format!("{} must be odd and >= 3", self.threshold_window_px),
             );
+        }
+        if self.full_search_every == 0 {
+            return bad("full_search_every", "must be >= 1".into());
         }
         let refs = &self.reference_markers;
         if refs.len() < 4 {

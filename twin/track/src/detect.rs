@@ -7,7 +7,7 @@
 //! refinement (the crate's own edge fit does that, see `refine`).
 
 use opencv::aruco::{self, DetectorParameters, PREDEFINED_DICTIONARY_NAME as Name};
-use opencv::core::{Mat, Point2f, Ptr, Vector};
+use opencv::core::{self, Mat, Point2f, Ptr, Rect, Scalar, Vector};
 use opencv::prelude::*;
 
 use crate::config::{Dictionary, TrackerConfig};
@@ -102,6 +102,64 @@ impl Detector {
     /// The codes of pass `pass`'s dictionary.
     pub fn codes(&self, pass: usize) -> &Codes {
         &self.codes[pass]
+    }
+
+    /// Markers inside `windows` only (pixels, inside the image): the windows are copied
+    /// into one small mosaic with white gaps, searched in one pass per dictionary, and the
+    /// corners moved back. About a twentieth of the pixels of a 1280 x 720 frame for 24
+    /// markers.
+    pub fn detect_near(&self, gray: &Mat, windows: &[Rect]) -> Result<Detections> {
+        const GAP_PX: i32 = 6;
+        let cell = windows
+            .iter()
+            .map(|w| w.width.max(w.height))
+            .max()
+            .unwrap_or(0)
+            + 2 * GAP_PX;
+        let cols = (windows.len() as f64).sqrt().ceil().max(1.0) as i32;
+        let rows = (windows.len() as i32 + cols - 1) / cols;
+        let mut mosaic = Mat::new_rows_cols_with_default(
+            rows * cell,
+            cols * cell,
+            core::CV_8UC1,
+            Scalar::all(255.0),
+        )?;
+        let mut origins = Vec::with_capacity(windows.len());
+        for (i, w) in windows.iter().enumerate() {
+            let at = Rect::new(
+                (i as i32 % cols) * cell + GAP_PX,
+                (i as i32 / cols) * cell + GAP_PX,
+                w.width,
+                w.height,
+            );
+            let src = Mat::roi(gray, *w)?;
+            let mut dst = Mat::roi_mut(&mut mosaic, at)?;
+            src.copy_to(&mut dst)?;
+            origins.push((at, *w));
+        }
+        let mut found = self.detect(&mosaic)?;
+        let back = |q: &mut [[f64; 2]; 4]| {
+            let c = [
+                0.25 * q.iter().map(|p| p[0]).sum::<f64>(),
+                0.25 * q.iter().map(|p| p[1]).sum::<f64>(),
+            ];
+            let (at, w) = origins.iter().find(|(at, _)| {
+                c[0] >= f64::from(at.x)
+                    && c[0] < f64::from(at.x + at.width)
+                    && c[1] >= f64::from(at.y)
+                    && c[1] < f64::from(at.y + at.height)
+            })?;
+            for p in q.iter_mut() {
+                p[0] += f64::from(w.x - at.x);
+                p[1] += f64::from(w.y - at.y);
+            }
+            Some(())
+        };
+        found
+            .accepted
+            .retain_mut(|m| back(&mut m.corners_px).is_some());
+        found.rejected.retain_mut(|(_, q)| back(q).is_some());
+        Ok(found)
     }
 
     /// Every marker found in `gray` (8-bit grey) and the rejected outlines, unsorted.

@@ -98,6 +98,9 @@ pub struct TrackedFrame {
     pub duplicate_ids: Vec<u32>,
     /// Reference marker ids seen this frame, sorted.
     pub references_seen: Vec<u32>,
+    /// Whether the whole frame was searched (else only windows around the last frame's
+    /// markers, see [`crate::Tracker::track`]).
+    pub full_search: bool,
     pub stage_time_s: StageTimes,
 }
 

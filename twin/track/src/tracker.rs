@@ -9,7 +9,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::time::Instant;
 
 use opencv::calib3d;
-use opencv::core::{self, Mat, Point2d, TermCriteria};
+use opencv::core::{self, Mat, Point2d, Rect, TermCriteria};
 use opencv::prelude::*;
 
 use crate::calib::CameraCalibration;
@@ -56,6 +56,11 @@ pub struct Tracker {
     frames_since_fit: u64,
     /// Robots seen so far (the expected set when the config names none).
     seen: BTreeSet<u32>,
+    /// Where the last frame's markers were (searched next, between full searches).
+    windows: Vec<Rect>,
+    frames_since_full: u32,
+    /// The last frame's missing robots.
+    last_missing: Vec<u32>,
 }
 
 impl Tracker {
@@ -70,6 +75,9 @@ impl Tracker {
             arena: None,
             frames_since_fit: 0,
             seen: BTreeSet::new(),
+            windows: Vec::new(),
+            frames_since_full: 0,
+            last_missing: Vec::new(),
         })
     }
 
@@ -81,23 +89,63 @@ impl Tracker {
     /// Tracks one frame. Errors only for a frame that is not an 8-bit image or whose
     /// aspect ratio does not match the calibration's; everything about markers is in the
     /// returned [`TrackedFrame`].
+    ///
+    /// Between full searches (every [`TrackerConfig::full_search_every`] frames) only
+    /// windows around the markers of the previous frame are searched; a frame in which
+    /// that loses a robot the previous frame saw, or the arena frame, is searched again
+    /// in full. A robot that was already missing (out of view, hidden) is looked for at
+    /// the next full search, at most `full_search_every - 1` frames later.
     pub fn track(&mut self, frame: &Frame) -> Result<TrackedFrame> {
         let mut times = StageTimes::default();
+        let clock = Instant::now();
+        let gray = frame.to_gray()?;
+        self.prepare_lens(frame)?;
+        times.convert_s = clock.elapsed().as_secs_f64();
+
+        let windowed =
+            !self.windows.is_empty() && self.frames_since_full + 1 < self.config.full_search_every;
+        let before = (self.arena, self.frames_since_fit);
+        let mut out = self.track_gray(frame, &gray, windowed, &mut times)?;
+        // Nothing the last frame saw may be lost to the windows.
+        let kept = out.missing.iter().all(|id| self.last_missing.contains(id))
+            && matches!(out.arena, ArenaStatus::Fitted { .. });
+        if windowed && !kept {
+            (self.arena, self.frames_since_fit) = before;
+            out = self.track_gray(frame, &gray, false, &mut times)?;
+        }
+        self.last_missing.clone_from(&out.missing);
+        self.frames_since_full = if out.full_search {
+            0
+        } else {
+            self.frames_since_full + 1
+        };
+        out.stage_time_s = times;
+        Ok(out)
+    }
+
+    /// The stages after `convert`, adding to `times`.
+    fn track_gray(
+        &mut self,
+        frame: &Frame,
+        gray: &Mat,
+        windowed: bool,
+        times: &mut StageTimes,
+    ) -> Result<TrackedFrame> {
         let mut clock = Instant::now();
         let mut lap = |slot: &mut f64| {
             let now = Instant::now();
-            *slot = (now - clock).as_secs_f64();
+            *slot += (now - clock).as_secs_f64();
             clock = now;
         };
 
-        let gray = frame.to_gray()?;
-        self.prepare_lens(frame)?;
-        lap(&mut times.convert_s);
-
-        let found = self.detector.detect(&gray)?;
+        let found = if windowed {
+            self.detector.detect_near(gray, &self.windows)?
+        } else {
+            self.detector.detect(gray)?
+        };
         lap(&mut times.detect_s);
 
-        let view = gray_view(&gray)?;
+        let view = gray_view(gray)?;
         let refined = self.refine(&view, found);
         lap(&mut times.refine_s);
 
@@ -108,8 +156,13 @@ impl Tracker {
         lap(&mut times.arena_s);
 
         let mut out = self.poses(frame, &markers, arena, references_seen);
+        out.full_search = !windowed;
+        let size = [view.width as i32, view.height as i32];
+        self.windows = markers
+            .iter()
+            .filter_map(|m| search_window(&m.corners_px, size))
+            .collect();
         lap(&mut times.poses_s);
-        out.stage_time_s = times;
         Ok(out)
     }
 
@@ -357,6 +410,7 @@ impl Tracker {
             missing,
             duplicate_ids,
             references_seen,
+            full_search: true,
             stage_time_s: StageTimes::default(),
         }
     }
@@ -392,6 +446,19 @@ fn mean4(c: &[[f64; 2]; 4]) -> [f64; 2] {
         0.25 * (c[0][0] + c[1][0] + c[2][0] + c[3][0]),
         0.25 * (c[0][1] + c[1][1] + c[2][1] + c[3][1]),
     ]
+}
+
+/// The window searched for a marker in the next frame: its bounding box grown by a side
+/// and 6 px (a robot at 0.2 m/s moves about 2 px a frame at 30 Hz), clipped to the image.
+fn search_window(c: &[[f64; 2]; 4], size_px: [i32; 2]) -> Option<Rect> {
+    let grow = mean_side(c) + 6.0;
+    let lo = |k: usize| c.iter().map(|p| p[k]).fold(f64::INFINITY, f64::min) - grow;
+    let hi = |k: usize| c.iter().map(|p| p[k]).fold(f64::NEG_INFINITY, f64::max) + grow;
+    let x0 = (lo(0).floor() as i32).max(0);
+    let y0 = (lo(1).floor() as i32).max(0);
+    let x1 = (hi(0).ceil() as i32).min(size_px[0]);
+    let y1 = (hi(1).ceil() as i32).min(size_px[1]);
+    (x1 - x0 >= 8 && y1 - y0 >= 8).then(|| Rect::new(x0, y0, x1 - x0, y1 - y0))
 }
 
 fn mean_side(c: &[[f64; 2]; 4]) -> f64 {

@@ -32,7 +32,11 @@ fn unseen_robots_are_missing_and_nothing_is_guessed() {
     no_marker.marker_id = None;
     let frame = cam
         .render(
-            &state(vec![robot(1, -0.5, 0.0, 0.3), robot(2, 0.5, 0.0, 1.0), no_marker]),
+            &state(vec![
+                robot(1, -0.5, 0.0, 0.3),
+                robot(2, 0.5, 0.0, 1.0),
+                no_marker,
+            ]),
             0,
         )
         .unwrap();
@@ -42,7 +46,9 @@ fn unseen_robots_are_missing_and_nothing_is_guessed() {
     assert_eq!(t.missing, vec![3, 4]);
     assert_eq!(t.pose(1).unwrap().t_s, 0.5);
     // Robot 2 leaves the view: missing in the next frame, not held at its old pose.
-    let frame = cam.render(&state(vec![robot(1, -0.5, 0.0, 0.3)]), 1).unwrap();
+    let frame = cam
+        .render(&state(vec![robot(1, -0.5, 0.0, 0.3)]), 1)
+        .unwrap();
     let t = tracker.track(&frame).unwrap();
     assert_eq!(t.missing, vec![2, 3, 4]);
     assert!(t.pose(2).is_none());
@@ -58,20 +64,26 @@ fn no_arena_frame_before_the_reference_markers_then_the_last_one_is_held() {
     let robots = || state(vec![robot(5, 0.3, -0.4, 2.0)]);
     let mut blind = RenderedCamera::new(&without, camera(), 1280, 720).unwrap();
     let mut seeing = RenderedCamera::new(&with_refs, camera(), 1280, 720).unwrap();
-    let mut tracker =
-        Tracker::new(seeing.calibration(), config_for_scene(&with_refs)).unwrap();
+    let mut tracker = Tracker::new(seeing.calibration(), config_for_scene(&with_refs)).unwrap();
 
     let t = tracker.track(&blind.render(&robots(), 0).unwrap()).unwrap();
     assert_eq!(t.arena, ArenaStatus::Unknown);
     assert!(t.poses.is_empty(), "no pose without an arena frame");
     assert_eq!(t.missing, vec![5]);
 
-    let t = tracker.track(&seeing.render(&robots(), 1).unwrap()).unwrap();
+    let t = tracker
+        .track(&seeing.render(&robots(), 1).unwrap())
+        .unwrap();
     assert!(matches!(t.arena, ArenaStatus::Fitted { .. }));
     let fitted = *t.pose(5).unwrap();
 
     let t = tracker.track(&blind.render(&robots(), 2).unwrap()).unwrap();
-    assert_eq!(t.arena, ArenaStatus::Held { frames_since_fit: 1 });
+    assert_eq!(
+        t.arena,
+        ArenaStatus::Held {
+            frames_since_fit: 1
+        }
+    );
     let held = t.pose(5).unwrap();
     assert!((held.x_m - fitted.x_m).abs() < 1e-9 && (held.y_m - fitted.y_m).abs() < 1e-9);
 }
@@ -84,7 +96,14 @@ fn an_id_seen_twice_is_reported_not_guessed() {
     let mut twin = robot(8, 0.6, 0.3, 0.0);
     twin.id = 9; // a different robot carrying marker 8
     let frame = cam
-        .render(&state(vec![robot(8, -0.6, 0.3, 0.0), twin, robot(7, 0.0, -0.5, 0.0)]), 0)
+        .render(
+            &state(vec![
+                robot(8, -0.6, 0.3, 0.0),
+                twin,
+                robot(7, 0.0, -0.5, 0.0),
+            ]),
+            0,
+        )
         .unwrap();
     let t = tracker.track(&frame).unwrap();
     assert_eq!(t.duplicate_ids, vec![8]);
@@ -115,9 +134,15 @@ fn the_height_correction_is_what_makes_corner_robots_right() {
     assert!(good < 2e-3, "corrected: {good} m");
     // 1.82 m from the nadir, 6 cm up, camera 3 m up: 3.6 cm of parallax.
     let want = 1.54f64.hypot(0.94) * ROBOT_TOP_M / 3.0;
-    assert!((bad - want).abs() < 3e-3, "uncorrected: {bad} m, expected about {want}");
+    assert!(
+        (bad - want).abs() < 3e-3,
+        "uncorrected: {bad} m, expected about {want}"
+    );
     // The camera centre recovered from the four floor markers.
-    assert!(centre[0].abs() < 0.01 && centre[1].abs() < 0.01, "{centre:?}");
+    assert!(
+        centre[0].abs() < 0.01 && centre[1].abs() < 0.01,
+        "{centre:?}"
+    );
     assert!((centre[2] - 3.0).abs() < 0.01, "{centre:?}");
 }
 
@@ -135,7 +160,9 @@ fn the_pose_log_reads_back_with_the_mcap_reader() {
             time_s: f64::from(k) / 30.0,
             robots: vec![robot(4, -0.2 + 0.01 * f64::from(k), 0.1, 0.0)],
         };
-        let t = tracker.track(&cam.render(&s, u64::from(k)).unwrap()).unwrap();
+        let t = tracker
+            .track(&cam.render(&s, u64::from(k)).unwrap())
+            .unwrap();
         log.write(&t).unwrap();
     }
     assert_eq!(log.finish().unwrap(), 3);
@@ -157,6 +184,63 @@ fn the_pose_log_reads_back_with_the_mcap_reader() {
     let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
     assert_eq!(v["frame"], 2);
     assert_eq!(v["arena"], "fitted");
-    assert!((v["poses"]["4"]["x"].as_f64().unwrap() + 0.18).abs() < 2e-3, "{v}");
+    assert!(
+        (v["poses"]["4"]["x"].as_f64().unwrap() + 0.18).abs() < 2e-3,
+        "{v}"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn windowed_frames_give_the_full_searchs_poses_and_lose_nothing() {
+    let scene = scene();
+    let mut cam = RenderedCamera::new(&scene, camera(), 1280, 720).unwrap();
+    let mut full_config = config_for_scene(&scene);
+    full_config.full_search_every = 1;
+    let mut full = Tracker::new(cam.calibration(), full_config).unwrap();
+    let mut windowed = Tracker::new(cam.calibration(), config_for_scene(&scene)).unwrap();
+    // Robots 0-5 drive; robot 5 leaves at frame 6; robot 6 arrives at frame 8.
+    let mut windowed_frames = 0;
+    for k in 0..20u32 {
+        let t = f64::from(k) / 30.0;
+        let mut robots: Vec<RobotState> = (0..6)
+            .filter(|&i| i != 5 || k < 6)
+            .map(|i| {
+                robot(
+                    i,
+                    -1.2 + 0.4 * f64::from(i) + 0.15 * t,
+                    0.3 - 0.1 * t,
+                    1.0 * t,
+                )
+            })
+            .collect();
+        if k >= 8 {
+            robots.push(robot(6, 0.5, -0.6, 0.0));
+        }
+        let state = FrameState { time_s: t, robots };
+        let frame = cam.render(&state, u64::from(k)).unwrap();
+        let a = full.track(&frame).unwrap();
+        let b = windowed.track(&frame).unwrap();
+        windowed_frames += usize::from(!b.full_search);
+        assert!(a.full_search);
+        if k == 6 {
+            assert!(b.full_search, "losing robot 5 forces a full search");
+            assert_eq!(b.missing, vec![5]);
+        }
+        // Robot 6 is new at frame 8: found at the next full search, frame 16 (the full
+        // search at frame 6, when robot 5 was lost, restarted the count of 10).
+        assert_eq!(b.pose(6).is_some(), k >= 16, "frame {k}");
+        for p in &b.poses {
+            let q = a.pose(p.id).unwrap();
+            assert!(
+                (p.x_m - q.x_m).abs() < 1e-6 && (p.theta_rad - q.theta_rad).abs() < 1e-6,
+                "frame {k} robot {}: windowed {p:?} vs full {q:?}",
+                p.id
+            );
+        }
+    }
+    assert!(
+        windowed_frames >= 12,
+        "only {windowed_frames} windowed frames"
+    );
 }
