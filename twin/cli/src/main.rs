@@ -7,6 +7,7 @@ mod check;
 mod report;
 mod run;
 mod scenes;
+mod track;
 mod verify;
 
 use std::process::ExitCode;
@@ -35,6 +36,8 @@ enum Command {
     /// Monte Carlo verification: expected damage and safety, and whether the
     /// scene may run without online barriers.
     Verify(verify::VerifyArgs),
+    /// Track robots' ArUco markers in a video or camera (OpenCV).
+    Track(track::TrackArgs),
 }
 
 /// An error for the user: printed once, with the exit code it deserves.
@@ -69,6 +72,7 @@ fn main() -> ExitCode {
         Command::Scenes(args) => scenes::scenes(&args),
         Command::Barrier => barrier::barrier(),
         Command::Verify(args) => verify::verify(&args),
+        Command::Track(args) => track::track(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
