@@ -214,9 +214,15 @@ impl<'a> Cursor<'a> {
             self.digits()?;
         }
         // Only ASCII bytes were consumed, so these are char boundaries.
-        Ok(Value::Number(
-            self.s.get(start..self.i).ok_or(JsonError::Malformed)?,
-        ))
+        let text = self.s.get(start..self.i).ok_or(JsonError::Malformed)?;
+        // A number whose magnitude overflows f64 (`4E998`) is not a JSON value any
+        // standard reader accepts (serde_json: "number out of range"), so the
+        // document is rejected rather than some field later reading it as infinite.
+        // Underflow (`1e-999`) reads as zero, as it does elsewhere.
+        match text.parse::<f64>() {
+            Ok(x) if x.is_finite() => Ok(Value::Number(text)),
+            _ => Err(JsonError::Malformed),
+        }
     }
 
     /// The rest of a string whose opening quote was consumed.
@@ -281,6 +287,9 @@ mod tests {
             other => panic!("{other:?}"),
         }
         assert!(parse_object(b"{}").unwrap().is_empty());
+        // Underflow reads as zero, as serde_json does; only overflow is rejected.
+        let o = parse_object(br#"{"v": 1e-999, "w": 1.7e308}"#).unwrap();
+        assert_eq!(o.get("v"), Some(Value::Number("1e-999")));
     }
 
     #[test]
@@ -317,6 +326,8 @@ mod tests {
             (b"{\"v\": \"\\x\"}", Malformed),
             (b"{\"v\": \"\\udc00\"}", Malformed),
             (b"{\"v\": 1,}", Malformed),
+            (b"{\"v\": 4E998}", Malformed),
+            (b"{\"v\": -1e309}", Malformed),
             (b"{\"a\": \"\xff\"}", Malformed),
             (b"{\"v\": {\"w\": 1}}", Nested),
             (b"{\"v\": [1]}", Nested),
