@@ -11,7 +11,7 @@ APT_PACKAGES=(
 )
 # Independent readers used by the tests: the MCAP Python reader and rerun's own CLI,
 # at the same version as the rerun crate.
-PIP_PACKAGES=(mcap==1.6.0 rerun-sdk==0.36.3)
+PIP_PACKAGES=(mcap==1.6.0 rerun-sdk==0.36.3 protobuf==7.37.0)
 
 missing=()
 for p in "${APT_PACKAGES[@]}"; do

@@ -41,9 +41,9 @@ pub mod events;
 #[cfg(feature = "twin")]
 mod fleet;
 mod io;
-mod net;
 pub mod latency;
 pub mod link;
+mod net;
 pub mod pose;
 pub mod registry;
 pub mod replay;

@@ -3,7 +3,9 @@
 //! Thin: parses arguments and calls the subcommands in their own modules.
 
 mod barrier;
+mod bridge;
 mod check;
+mod replay;
 mod report;
 mod run;
 mod scenes;
@@ -33,6 +35,8 @@ enum Command {
     /// One barrier-certificate filter call: a JSON object on stdin, one on
     /// stdout (see the README).
     Barrier,
+    /// Convert a run's MCAP log into a rerun recording (no simulation).
+    Replay(replay::ReplayArgs),
     /// Monte Carlo verification: expected damage and safety, and whether the
     /// scene may run without online barriers.
     Verify(verify::VerifyArgs),
@@ -71,6 +75,7 @@ fn main() -> ExitCode {
         Command::Check(args) => check::check(&args),
         Command::Scenes(args) => scenes::scenes(&args),
         Command::Barrier => barrier::barrier(),
+        Command::Replay(args) => replay::replay(&args),
         Command::Verify(args) => verify::verify(&args),
         Command::Track(args) => track::track(&args),
     };

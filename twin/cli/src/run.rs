@@ -1,13 +1,16 @@
 //! `twin run <scene>`: run a scene end to end.
 
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use twin_core::control::ControllerRegistry;
 use twin_core::pipeline::Twin;
 use twin_core::scene::Scene;
+use twin_record::LogOptions;
+use twin_record::schema::RunInfo;
+use twin_rerun::{RunRecorder, Targets};
 
 use crate::{Failure, report};
 
@@ -28,6 +31,22 @@ pub struct RunArgs {
     /// (default: the certificate `twin verify` stored for its content).
     #[arg(long)]
     verification: Option<PathBuf>,
+    /// Do not write the MCAP log (`<out>/run.mcap`).
+    #[arg(long)]
+    no_log: bool,
+    /// Save a rerun recording of the run to this `.rrd` file.
+    #[arg(long, value_name = "FILE")]
+    rrd: Option<PathBuf>,
+    /// Stream the run live to a rerun viewer spawned for it.
+    #[arg(long)]
+    spawn: bool,
+    /// Stream the run live to a running rerun viewer.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1,
+          default_missing_value = twin_rerun::DEFAULT_VIEWER)]
+    connect: Option<String>,
+    /// Drive the scene's physical robots through this hwbridge config (a mixed experiment).
+    #[arg(long, value_name = "FILE")]
+    bridge: Option<PathBuf>,
 }
 
 pub fn run(args: &RunArgs) -> Result<(), Failure> {
@@ -36,8 +55,8 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         crate::verify::bypass_allowed(&scene, args.verification.as_deref())?;
     }
     let seed = args.seed.unwrap_or(scene.seed);
-    let mut twin =
-        Twin::new(&scene, &ControllerRegistry::builtin(), seed).map_err(Failure::input)?;
+    let twin = Twin::new(&scene, &ControllerRegistry::builtin(), seed).map_err(Failure::input)?;
+    let (mut twin, bridge) = crate::bridge::attach(twin, &scene, args.bridge.as_deref())?;
     let out = args
         .out
         .clone()
@@ -49,25 +68,63 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         ))
     })?;
 
+    let (mut recorder, mut files) = recorder(args, &scene, &twin, seed, &out)?;
     let bar = progress_bar(scene.steps());
-    let summary = twin.run(|r| {
+    while !twin.is_finished() {
+        let r = twin.step();
         if r.step % 64 == 0 {
             bar.set_position(r.step);
         }
-    });
+        recorder.record(r).map_err(Failure::run)?;
+    }
     bar.finish_and_clear();
+    twin.finish();
+    let summary = twin.summary();
+    recorder.finish(&summary).map_err(Failure::run)?;
 
     let json = serde_json::to_string_pretty(&summary).expect("summaries serialize");
     let summary_path = out.join("summary.json");
     std::fs::write(&summary_path, &json)
         .map_err(|e| Failure::run(format!("cannot write {}: {e}", summary_path.display())))?;
+    files.extend(crate::bridge::write_report(bridge.as_ref(), &out)?);
     if args.json {
         println!("{json}");
     } else {
         print!("{}", report::text(&summary));
-        println!("  files: {}", summary_path.display());
+        files.insert(0, summary_path);
+        let files: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
+        println!("  files: {}", files.join(", "));
     }
     Ok(())
+}
+
+/// The run's recorders (the MCAP log unless `--no-log`, rerun if asked)
+/// and the files they write.
+fn recorder(
+    args: &RunArgs,
+    scene: &Scene,
+    twin: &Twin,
+    seed: u64,
+    out: &Path,
+) -> Result<(RunRecorder, Vec<PathBuf>), Failure> {
+    let info = RunInfo::new(scene, twin.model(), seed);
+    let mut recorder = RunRecorder::new(info);
+    let mut files = Vec::new();
+    if !args.no_log {
+        let path = out.join("run.mcap");
+        recorder = recorder
+            .with_log(&path, scene, LogOptions::default())
+            .map_err(Failure::run)?;
+        files.push(path);
+    }
+    let targets = Targets {
+        rrd: args.rrd.clone(),
+        spawn: args.spawn,
+        connect: args.connect.clone(),
+    };
+    recorder = recorder.with_rerun(&targets, scene).map_err(Failure::run)?;
+    files.extend(args.rrd.clone());
+    Ok((recorder, files))
 }
 
 /// A progress bar on stderr, only when stderr is a terminal.

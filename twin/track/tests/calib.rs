@@ -26,7 +26,10 @@ fn the_published_calibration_is_the_renderers() {
     assert_eq!(c.distortion, vec![d.k1, d.k2, d.p1, d.p2, d.k3]);
     assert_eq!(c.image_size_px, Some([1280, 720]));
     // And the file on disk is the same text.
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/data/camera_calib_1280x720.yml");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/data/camera_calib_1280x720.yml"
+    );
     assert_eq!(CameraCalibration::load(path.as_ref()).unwrap(), c);
 }
 
@@ -67,13 +70,18 @@ fn bad_files_name_the_field() {
     let negative = GOOD_K.replace("900., 0., 640.", "-900., 0., 640.");
     assert_eq!(field_of(&format!("{negative}{GOOD_D}")), "camera_matrix");
     let d3 = "distortion_coefficients: !!opencv-matrix\n   rows: 1\n   cols: 3\n   dt: d\n   data: [ 0.1, 0., 0. ]\n";
-    assert_eq!(field_of(&format!("{GOOD_K}{d3}")), "distortion_coefficients");
+    assert_eq!(
+        field_of(&format!("{GOOD_K}{d3}")),
+        "distortion_coefficients"
+    );
     assert_eq!(
         field_of(&format!("{GOOD_K}{GOOD_D}image_width: 1280\n")),
         "image_height"
     );
     assert_eq!(
-        field_of(&format!("{GOOD_K}{GOOD_D}image_width: 12.5\nimage_height: 720\n")),
+        field_of(&format!(
+            "{GOOD_K}{GOOD_D}image_width: 12.5\nimage_height: 720\n"
+        )),
         "image_width"
     );
     assert_eq!(field_of("camera_matrix: 3\n"), "camera_matrix");

@@ -38,7 +38,11 @@ fn track_all(
     while let Some(frame) = source.next_frame().unwrap() {
         let t = tracker.track(&frame).unwrap();
         let want = &truth[frame.index as usize];
-        assert!((frame.t_s - want.time_s).abs() < 1e-6, "time stamp of frame {}", frame.index);
+        assert!(
+            (frame.t_s - want.time_s).abs() < 1e-6,
+            "time stamp of frame {}",
+            frame.index
+        );
         for r in &want.robots {
             if let Some(p) = t.pose(r.id) {
                 found += 1;
@@ -82,9 +86,7 @@ fn a_video_file_and_an_image_sequence_are_sources() {
     )
     .unwrap();
     assert!(writer.is_opened().unwrap());
-    writer
-        .set(videoio::VIDEOWRITER_PROP_QUALITY, 95.0)
-        .unwrap();
+    writer.set(videoio::VIDEOWRITER_PROP_QUALITY, 95.0).unwrap();
     for (k, s) in truth.iter().enumerate() {
         let frame = cam.render(s, k as u64).unwrap();
         writer.write(&frame.image).unwrap();
@@ -123,7 +125,9 @@ fn missing_cameras_and_files_are_errors_that_name_them() {
         Err(other) => panic!("{other}"),
         Ok(_) => panic!("there is no camera 97"),
     }
-    let err = VideoSource::open_file("/nonexistent/run.mp4".as_ref()).err().unwrap();
+    let err = VideoSource::open_file("/nonexistent/run.mp4".as_ref())
+        .err()
+        .unwrap();
     assert!(err.to_string().contains("/nonexistent/run.mp4"), "{err}");
     let dir = temp_dir("notvideo");
     let junk = dir.join("junk.mp4");
@@ -179,5 +183,8 @@ fn other_frame_sizes_use_the_rescaled_calibration_or_are_refused() {
         t_s: 0.1,
         image: square,
     });
-    assert!(matches!(refused, Err(TrackError::Frame { index: 3, .. })), "{refused:?}");
+    assert!(
+        matches!(refused, Err(TrackError::Frame { index: 3, .. })),
+        "{refused:?}"
+    );
 }

@@ -69,9 +69,20 @@ impl ControllerRegistry {
             .map(|(k, (s, _))| (k.as_str(), s.as_str()))
     }
 
-    /// Builds the controller the scene names, checking its parameters.
+    /// Builds the controller the scene names, checking its parameters; its
+    /// random draws come from the scene's seed.
     pub fn build(&self, scene: &Scene) -> Result<Box<dyn Controller>, SceneError> {
-        let params = ControllerParams { scene };
+        self.build_seeded(scene, scene.seed)
+    }
+
+    /// Builds the controller for a run with seed `run_seed` (each Monte
+    /// Carlo run draws its own controller randomness).
+    pub fn build_seeded(
+        &self,
+        scene: &Scene,
+        run_seed: u64,
+    ) -> Result<Box<dyn Controller>, SceneError> {
+        let params = ControllerParams { scene, run_seed };
         let Some((_, factory)) = self.entries.get(&scene.controller.name) else {
             let known: Vec<&str> = self.entries.keys().map(String::as_str).collect();
             return Err(params.error(format!(
@@ -88,6 +99,7 @@ impl ControllerRegistry {
 /// the rest of the scene.
 pub struct ControllerParams<'a> {
     scene: &'a Scene,
+    run_seed: u64,
 }
 
 impl<'a> ControllerParams<'a> {
@@ -97,11 +109,11 @@ impl<'a> ControllerParams<'a> {
         self.scene
     }
 
-    /// A seed for the controller's own random draws, derived from the
-    /// scene's seed.
+    /// A seed for the controller's own random draws, derived from the run's
+    /// seed (the scene's, or `twin run --seed`, or a Monte Carlo run's).
     #[must_use]
     pub fn seed(&self) -> u64 {
-        crate::noise::derive_seed(self.scene.seed, crate::noise::Stream::Controller as u64)
+        crate::noise::derive_seed(self.run_seed, crate::noise::Stream::Controller as u64)
     }
 
     /// Reads the parameters into `T` (use `#[serde(deny_unknown_fields)]`).

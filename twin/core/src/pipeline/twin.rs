@@ -74,7 +74,7 @@ impl Twin {
     /// A run of `scene` with the controller its `[controller.<name>]` names,
     /// looked up in `registry`, and the random draws of `seed`.
     pub fn new(scene: &Scene, registry: &ControllerRegistry, seed: u64) -> Result<Self, TwinError> {
-        let controller = registry.build(scene)?;
+        let controller = registry.build_seeded(scene, seed)?;
         Self::with_controller(scene, controller, seed)
     }
 

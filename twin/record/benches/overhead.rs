@@ -1,0 +1,181 @@
+//! Recording overhead: 100 robots over 60 s of simulated time (barriers
+//! off), run without recording, with the MCAP log (as `twin run` writes it:
+//! encoded in the step loop, written on its own thread), and with the MCAP
+//! log and a rerun `.rrd`, measured in the same process; ratios are against
+//! the run without recording. Each mode runs `REPEATS` times, interleaved.
+//!
+//! Columns: wall-clock time of the run (fastest repeat: the least disturbed
+//! by other work on the machine); CPU time of the step loop's thread (what
+//! the run waits for when the writer thread has a core of its own); CPU
+//! time of the whole process (all the work recording adds, every thread).
+//!
+//! `cargo bench -p twin-record --bench overhead`
+
+use std::path::Path;
+use std::time::Instant;
+
+use twin_core::control::ControllerRegistry;
+use twin_core::pipeline::Twin;
+use twin_core::scene::Scene;
+use twin_record::LogOptions;
+use twin_record::schema::RunInfo;
+use twin_rerun::{RunRecorder, Targets};
+
+const ROBOTS: usize = 100;
+const DURATION_S: f64 = 60.0;
+const REPEATS: usize = 5;
+
+/// `n` robots on a grid, each driving to the mirror of its start (they
+/// cross, collide and push: barriers are off), as in twin-core's bench.
+fn scene(n: usize) -> String {
+    let cols = ((n as f64 * 1.6).sqrt().ceil() as usize).max(1);
+    let rows = n.div_ceil(cols);
+    let (w, h) = (0.25 * cols as f64, 0.25 * rows as f64);
+    let mut robots = String::new();
+    let mut goals = Vec::new();
+    for i in 0..n {
+        let (c, r) = (i % cols, i / cols);
+        let x = -w / 2.0 + w * (c as f64 + 0.5) / cols as f64;
+        let y = -h / 2.0 + h * (r as f64 + 0.5) / rows as f64;
+        robots.push_str(&format!(
+            "[[robots]]\nid = {i}\npose = [{x}, {y}, {}]\n",
+            i as f64 * 0.7
+        ));
+        goals.push(format!("[{}, {}]", -x, -y));
+    }
+    format!(
+        "name = \"overhead\"\nduration_s = {DURATION_S}\nseed = 1\n[arena]\nboundary = [{}, {}, {}, {}]\n\
+         [safety]\nenabled = false\n{robots}\n[controller.go_to]\ngoals = [{}]\n",
+        -w / 2.0 - 0.1,
+        w / 2.0 + 0.1,
+        -h / 2.0 - 0.1,
+        h / 2.0 + 0.1,
+        goals.join(", ")
+    )
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum Mode {
+    Bare,
+    Mcap,
+    McapRrd,
+}
+
+impl Mode {
+    fn name(self) -> &'static str {
+        match self {
+            Mode::Bare => "no recording",
+            Mode::Mcap => "MCAP log",
+            Mode::McapRrd => "MCAP log + .rrd",
+        }
+    }
+}
+
+/// CPU seconds of `clock` (a `CLOCK_*_CPUTIME_ID`).
+fn cpu_s(clock: libc::clockid_t) -> f64 {
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `t` is a valid timespec to write to.
+    unsafe { libc::clock_gettime(clock, &mut t) };
+    t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9
+}
+
+/// Wall, step-loop thread CPU and process CPU seconds of one run.
+#[derive(Clone, Copy, Default)]
+struct Times {
+    wall: f64,
+    thread: f64,
+    process: f64,
+}
+
+/// One run, end to end (files closed): its times and the bytes written.
+fn run(scene: &Scene, mode: Mode, dir: &Path) -> (Times, u64) {
+    let mcap = dir.join("run.mcap");
+    let rrd = dir.join("run.rrd");
+    let (thread0, process0) = (
+        cpu_s(libc::CLOCK_THREAD_CPUTIME_ID),
+        cpu_s(libc::CLOCK_PROCESS_CPUTIME_ID),
+    );
+    let t = Instant::now();
+    let mut twin = Twin::new(scene, &ControllerRegistry::builtin(), scene.seed).unwrap();
+    let mut recorder = RunRecorder::new(RunInfo::new(scene, twin.model(), scene.seed));
+    if mode != Mode::Bare {
+        recorder = recorder
+            .with_log(&mcap, scene, LogOptions::default())
+            .unwrap();
+    }
+    if mode == Mode::McapRrd {
+        recorder = recorder.with_rerun(&Targets::rrd(&rrd), scene).unwrap();
+    }
+    while !twin.is_finished() {
+        recorder.record(twin.step()).unwrap();
+    }
+    recorder.finish(&twin.summary()).unwrap();
+    let times = Times {
+        wall: t.elapsed().as_secs_f64(),
+        thread: cpu_s(libc::CLOCK_THREAD_CPUTIME_ID) - thread0,
+        process: cpu_s(libc::CLOCK_PROCESS_CPUTIME_ID) - process0,
+    };
+    let size = |p: &Path| std::fs::metadata(p).map_or(0, |m| m.len());
+    let bytes = match mode {
+        Mode::Bare => 0,
+        Mode::Mcap => size(&mcap),
+        Mode::McapRrd => size(&mcap) + size(&rrd),
+    };
+    (times, bytes)
+}
+
+fn min(v: impl Iterator<Item = f64>) -> f64 {
+    v.fold(f64::INFINITY, f64::min)
+}
+
+fn main() {
+    let scene = Scene::parse(&scene(ROBOTS), "overhead.toml").unwrap();
+    let dir = std::env::temp_dir().join(format!("twin-overhead-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    println!(
+        "recording overhead: {ROBOTS} robots, {DURATION_S} s simulated ({} steps), barriers off, \
+         best of {REPEATS} (release build)\n",
+        scene.steps()
+    );
+    let modes = [Mode::Bare, Mode::Mcap, Mode::McapRrd];
+    // Warm-up (page cache, allocator), then interleaved repeats.
+    let _ = run(&scene, Mode::Mcap, &dir);
+    let mut times = vec![Vec::new(); modes.len()];
+    let mut bytes = vec![0; modes.len()];
+    for _ in 0..REPEATS {
+        for (i, m) in modes.iter().enumerate() {
+            let (t, b) = run(&scene, *m, &dir);
+            times[i].push(t);
+            bytes[i] = b;
+        }
+    }
+    let best = |i: usize| Times {
+        wall: min(times[i].iter().map(|t| t.wall)),
+        thread: min(times[i].iter().map(|t| t.thread)),
+        process: min(times[i].iter().map(|t| t.process)),
+    };
+    let base = best(0);
+    println!(
+        "{:<17} {:>7} {:>7} {:>10} {:>7} {:>10} {:>7} {:>6}",
+        "mode", "wall s", "ratio", "loop cpu s", "ratio", "proc cpu s", "ratio", "MB"
+    );
+    for (i, m) in modes.iter().enumerate() {
+        let t = best(i);
+        println!(
+            "{:<17} {:>7.3} {:>7.3} {:>10.3} {:>7.3} {:>10.3} {:>7.3} {:>6.1}",
+            m.name(),
+            t.wall,
+            t.wall / base.wall,
+            t.thread,
+            t.thread / base.thread,
+            t.process,
+            t.process / base.process,
+            bytes[i] as f64 / 1e6
+        );
+    }
+    println!("\ntarget: the MCAP log adds at most 15 % to the run time (ratio <= 1.15)");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -1,0 +1,69 @@
+//! One step's messages encoded (protobuf), back to back in one buffer:
+//! what the step loop hands to the writer, so that encoding and writing can
+//! happen on different threads.
+
+use crate::channels::Slot;
+use crate::frame::StepMessages;
+use crate::proto::{Encoder, codec};
+
+/// The per-step channels, in the order they are written.
+pub(crate) const STEP_SLOTS: [Slot; 9] = [
+    Slot::TruePoses,
+    Slot::ObservedPoses,
+    Slot::State,
+    Slot::Commands,
+    Slot::Barrier,
+    Slot::Contacts,
+    Slot::Damage,
+    Slot::Checks,
+    Slot::Timing,
+];
+
+/// A step's encoded messages.
+#[derive(Debug, Default)]
+pub struct EncodedStep {
+    pub(crate) step: u64,
+    pub(crate) log_time_ns: u64,
+    enc: Encoder,
+    /// `(start, end)` of each [`STEP_SLOTS`] message in the buffer; `None`
+    /// when the step has none on that channel (no stage timings).
+    spans: [Option<(usize, usize)>; 9],
+}
+
+impl EncodedStep {
+    /// Encodes `m` (reusing this buffer); stage timings only if
+    /// `stage_times`.
+    pub fn encode(&mut self, m: &StepMessages<'_>, stage_times: bool) {
+        self.step = m.step;
+        self.log_time_ns = m.log_time_ns;
+        self.enc.buf.clear();
+        let e = &mut self.enc;
+        let span = |e: &mut Encoder, f: &dyn Fn(&mut Encoder)| {
+            let start = e.buf.len();
+            f(e);
+            Some((start, e.buf.len()))
+        };
+        self.spans = [
+            span(e, &|e| codec::encode_poses(e, &m.true_poses)),
+            span(e, &|e| codec::encode_poses(e, &m.observed_poses)),
+            span(e, &|e| codec::encode_state(e, &m.state)),
+            span(e, &|e| codec::encode_commands(e, &m.commands)),
+            span(e, &|e| codec::encode_barrier(e, &m.barrier)),
+            span(e, &|e| codec::encode_contacts(e, &m.contacts)),
+            span(e, &|e| codec::encode_damage(e, &m.damage)),
+            span(e, &|e| codec::encode_checks(e, &m.checks)),
+            match (&m.stage_times, stage_times) {
+                (Some(st), true) => span(e, &|e| codec::encode_stage_times(e, st)),
+                _ => None,
+            },
+        ];
+    }
+
+    /// The encoded messages: channel and bytes.
+    pub(crate) fn messages(&self) -> impl Iterator<Item = (Slot, &[u8])> {
+        STEP_SLOTS
+            .iter()
+            .zip(&self.spans)
+            .filter_map(|(slot, span)| span.map(|(a, b)| (*slot, &self.enc.buf[a..b])))
+    }
+}
