@@ -77,6 +77,10 @@ pub struct BarrierConfigBuilder {
     planar_singletons: bool,
     neighbour_radius_m: Option<f64>,
     drive_limits: Option<DriveLimits>,
+    gap: Option<[f64; 3]>,
+    step_s: Option<f64>,
+    relax_infeasible: bool,
+    state_resolution_m: f64,
 }
 
 impl BarrierConfigBuilder {
@@ -95,6 +99,10 @@ impl BarrierConfigBuilder {
             planar_singletons: true,
             neighbour_radius_m: None,
             drive_limits: None,
+            gap: None,
+            step_s: None,
+            relax_infeasible: false,
+            state_resolution_m: 0.0,
         }
     }
     /// Centralized (default) or decentralized.
@@ -175,6 +183,46 @@ impl BarrierConfigBuilder {
         self
     }
 
+    /// Unicycles: the robot moves with `x' = a1 v cos th, y' = a2 v sin th,
+    /// th' = a3 omega` (the sim-to-hardware gap). The filter maps commands
+    /// to projection-point velocities and back through this model, so a
+    /// certified point velocity is the one the robot achieves. Default
+    /// `[1, 1, 1]` (the ideal unicycle, the profiles' map).
+    pub fn unicycle_gap(mut self, gap: [f64; 3]) -> Self {
+        self.gap = Some(gap);
+        self
+    }
+    /// Unicycles: commands are held for `dt` seconds and the robot's axle
+    /// moves by an Euler step while its heading turns exactly; the map is
+    /// then the exact one-step displacement of the projection point (see
+    /// `motion`), so the discrete-time safety argument holds. Default: the
+    /// continuous-time map.
+    pub fn step_s(mut self, dt: f64) -> Self {
+        self.step_s = Some(dt);
+        self
+    }
+    /// `true`: a QP made infeasible by barriers already violated (`h < 0`,
+    /// pushed there by the world, not by the filter) is solved again with
+    /// every violated row's separation demand `b < 0` relaxed to `b = 0`
+    /// ("do not get closer"), which `u = 0` meets, so it is feasible; the
+    /// call's status is `relaxed` and the stats count it. Rows of coincident
+    /// robots (no direction to separate in) still brake. Default `false`:
+    /// infeasible clusters brake (the profiles' behaviour).
+    pub fn relax_infeasible(mut self, on: bool) -> Self {
+        self.relax_infeasible = on;
+        self
+    }
+
+    /// Positions are only known to within `r` metres (the caller's state
+    /// resolution: say a single-precision physics world): a pair, wall or
+    /// obstacle violated by at most `r` counts as exactly on its boundary
+    /// (`h = 0`: "do not get closer") rather than as a violation that asks
+    /// for separation. Default 0 (only `1e-12 m^2` of rounding is forgiven).
+    pub fn state_resolution_m(mut self, r: f64) -> Self {
+        self.state_resolution_m = r;
+        self
+    }
+
     /// Validate and freeze.
     ///
     /// # Errors
@@ -214,6 +262,30 @@ impl BarrierConfigBuilder {
                 "drive_limits.wheel_speed_limit_mps",
                 l.wheel_speed_limit_mps,
             )?;
+        }
+        let gap = self.gap.unwrap_or([1.0; 3]);
+        if self.gap.is_some() || self.step_s.is_some() {
+            if !self.unicycle {
+                return Err(ConfigError::UnicycleOnly {
+                    field: if self.gap.is_some() {
+                        "unicycle_gap"
+                    } else {
+                        "step_s"
+                    },
+                });
+            }
+            for g in gap {
+                positive("unicycle_gap", g)?;
+            }
+            if let Some(dt) = self.step_s {
+                positive("step_s", dt)?;
+            }
+        }
+        if !(self.state_resolution_m >= 0.0 && self.state_resolution_m.is_finite()) {
+            return Err(ConfigError::NotPositive {
+                field: "state_resolution_m",
+                value: self.state_resolution_m,
+            });
         }
         let d = match dynamics {
             Dynamics::SingleIntegrator => 0.0,
@@ -287,6 +359,10 @@ impl BarrierConfigBuilder {
             planar_singletons: self.planar_singletons,
             neighbour_radius_m,
             drive_limits: self.drive_limits,
+            gap,
+            step_s: self.step_s,
+            relax_infeasible: self.relax_infeasible,
+            state_resolution_m: self.state_resolution_m,
             si_safety_distance_m: si_ds,
             speed_set,
             prune_radius_m,

@@ -139,6 +139,15 @@ pub struct BarrierConfig {
     pub(crate) planar_singletons: bool,
     pub(crate) neighbour_radius_m: f64,
     pub(crate) drive_limits: Option<DriveLimits>,
+    /// Unicycles: the robot's gap `[a1, a2, a3]` (`[1, 1, 1]`: ideal).
+    pub(crate) gap: [f64; 3],
+    /// Unicycles: the zero-order-hold step the point map is exact for.
+    pub(crate) step_s: Option<f64>,
+    /// An infeasible QP is re-solved with its violated rows relaxed to
+    /// "do not get closer" instead of braking (see [`BarrierConfigBuilder::relax_infeasible`]).
+    pub(crate) relax_infeasible: bool,
+    /// Violations up to this distance (m) count as on the boundary.
+    pub(crate) state_resolution_m: f64,
     // Derived once.
     pub(crate) si_safety_distance_m: f64,
     pub(crate) speed_set: SpeedSet,
@@ -222,6 +231,29 @@ impl BarrierConfig {
         self.drive_limits
     }
     /// Projection distance `d` (0 for single integrators).
+    /// The command <-> point-velocity map of unicycles.
+    pub(crate) fn motion(&self) -> crate::motion::UnicycleMotion {
+        crate::motion::UnicycleMotion {
+            d: self.projection_distance_m(),
+            gap: self.gap,
+            step_s: self.step_s,
+        }
+    }
+    /// The unicycles' gap coefficients the map compensates (`[1, 1, 1]`: none).
+    #[must_use]
+    pub fn unicycle_gap(&self) -> [f64; 3] {
+        self.gap
+    }
+    /// The step the unicycle map is exact for, if set.
+    #[must_use]
+    pub fn step_s(&self) -> Option<f64> {
+        self.step_s
+    }
+    /// Whether infeasible QPs are relaxed instead of braking their robots.
+    #[must_use]
+    pub fn relax_infeasible(&self) -> bool {
+        self.relax_infeasible
+    }
     pub(crate) fn projection_distance_m(&self) -> f64 {
         match self.dynamics {
             Dynamics::SingleIntegrator => 0.0,

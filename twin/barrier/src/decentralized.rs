@@ -41,7 +41,7 @@ pub(crate) fn run(cfg: &BarrierConfig, ws: &mut Workspace) {
         ws.stats.clusters_solved += 1;
         ws.local_members.clear();
         ws.local_members.push(i);
-        let outcome = ws.solve_local(true);
+        let outcome = ws.solve_local(true, cfg.relax_infeasible);
         ws.apply_local(outcome);
     }
     ws.stats.timings.solve_s = t.elapsed().as_secs_f64();

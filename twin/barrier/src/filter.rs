@@ -3,7 +3,7 @@
 
 use std::time::Instant;
 
-use twin_control::mapping::{projection_point, si_to_uni, uni_to_si};
+use twin_control::mapping::projection_point;
 
 use crate::cluster::Clusters;
 use crate::config::{BarrierConfig, Dynamics, Mode};
@@ -117,7 +117,33 @@ impl Workspace {
     /// (local indices; `local_u_hat` and `local_limits` filled). Uses the exact
     /// planar projection for one robot when `planar` (clarabel if it fails),
     /// clarabel otherwise. On success `local_u` holds `u*`.
-    pub(crate) fn solve_local(&mut self, planar: bool) -> QpOutcome {
+    ///
+    /// With `relax`, an infeasible problem with violated rows (`b < 0`, none
+    /// of them a zero row) is solved again with those rows at `b = 0`: `u = 0`
+    /// meets every relaxed row and the speed and wheel rows, so it is
+    /// feasible; it then counts as relaxed, not infeasible.
+    pub(crate) fn solve_local(&mut self, planar: bool, relax: bool) -> QpOutcome {
+        let outcome = self.solve_local_once(planar);
+        let relaxable = relax
+            && outcome == QpOutcome::Infeasible
+            && self.local_rows.iter().any(|r| r.b < 0.0)
+            && !self.local_rows.iter().any(|r| r.is_zero() && r.b < 0.0);
+        if !relaxable {
+            return outcome;
+        }
+        for r in &mut self.local_rows {
+            r.b = r.b.max(0.0);
+        }
+        let outcome = self.solve_local_once(planar);
+        if outcome == QpOutcome::Solved {
+            self.stats.infeasible_problems -= 1;
+            self.stats.relaxed_problems += 1;
+            self.status = self.status.worst(FilterStatus::Relaxed);
+        }
+        outcome
+    }
+
+    fn solve_local_once(&mut self, planar: bool) -> QpOutcome {
         if self.local_rows.iter().any(|r| r.is_zero() && r.b < 0.0) {
             self.stats.infeasible_problems += 1;
             return QpOutcome::Infeasible;
@@ -325,13 +351,14 @@ impl SafetyFilter {
         ws.brake.clear();
         ws.brake.resize(n, None);
         let d = self.config.projection_distance_m();
+        let motion = self.config.motion();
         for (i, &cmd) in commands.iter().enumerate() {
             let pose = pose_of(i);
             let (p, u_hat, heading_ok) = match self.config.dynamics {
                 Dynamics::SingleIntegrator => ([pose[0], pose[1]], cmd, true),
                 Dynamics::Unicycle { .. } => (
                     projection_point(pose, d),
-                    uni_to_si(cmd, pose, d),
+                    motion.forward(cmd, pose),
                     pose[2].is_finite(),
                 ),
             };
@@ -354,7 +381,7 @@ impl SafetyFilter {
     /// Stage "finish": map back to the input's command space, flags, counters.
     fn finish(&mut self, commands: &[[f64; 2]]) {
         let (ws, out, cfg) = (&mut self.ws, &mut self.output, &self.config);
-        let d = cfg.projection_distance_m();
+        let motion = cfg.motion();
         out.commands.clear();
         out.modified.clear();
         out.deviation_mps.clear();
@@ -367,7 +394,7 @@ impl SafetyFilter {
             } else if ws.solved[i] && dev > MODIFIED_TOL_MPS {
                 let cmd = match cfg.dynamics {
                     Dynamics::SingleIntegrator => u,
-                    Dynamics::Unicycle { .. } => si_to_uni(u, ws.poses[i], d),
+                    Dynamics::Unicycle { .. } => motion.inverse(u, ws.poses[i], cfg.drive_limits),
                 };
                 (cmd, true, dev)
             } else {
@@ -414,6 +441,7 @@ impl SafetyFilter {
             t.deviation_max_mps = t.deviation_max_mps.max(dev);
         }
         c.infeasible_problems += out.stats.infeasible_problems as u64;
+        c.relaxed_problems += out.stats.relaxed_problems as u64;
         c.solver_failures += out.stats.failed_solves as u64;
     }
 }

@@ -128,6 +128,7 @@ mod decentralized;
 pub mod filter;
 mod grid;
 pub mod json;
+mod motion;
 pub mod output;
 mod planar;
 mod polish;

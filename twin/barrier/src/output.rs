@@ -86,6 +86,10 @@ pub enum FilterStatus {
     /// Every robot got a certified command.
     #[default]
     Solved,
+    /// Some QP was infeasible because barriers were already violated, and
+    /// was solved with those rows relaxed to "do not get closer"
+    /// ([`relax_infeasible`](crate::BarrierConfigBuilder::relax_infeasible)).
+    Relaxed,
     /// Some states or commands were not finite; those robots braked.
     NonFiniteInput,
     /// Some QP was infeasible; its robots braked.
@@ -98,9 +102,10 @@ impl FilterStatus {
     fn severity(self) -> u8 {
         match self {
             Self::Solved => 0,
-            Self::NonFiniteInput => 1,
-            Self::Infeasible => 2,
-            Self::SolverFailed(_) => 3,
+            Self::Relaxed => 1,
+            Self::NonFiniteInput => 2,
+            Self::Infeasible => 3,
+            Self::SolverFailed(_) => 4,
         }
     }
     /// Keep the more severe of `self` and `other`.
@@ -116,6 +121,7 @@ impl FilterStatus {
     pub fn name(self) -> &'static str {
         match self {
             Self::Solved => "solved",
+            Self::Relaxed => "relaxed",
             Self::NonFiniteInput => "non_finite_input",
             Self::Infeasible => "infeasible",
             Self::SolverFailed(_) => "solver_failed",
@@ -168,8 +174,11 @@ pub struct FilterStats {
     pub planar_solves: usize,
     /// Robots commanded to zero.
     pub braked_robots: usize,
-    /// Infeasible QPs (clusters, or robots in decentralized mode).
+    /// Infeasible QPs (clusters, or robots in decentralized mode), after
+    /// any relaxation.
     pub infeasible_problems: usize,
+    /// QPs solved only with their violated rows relaxed.
+    pub relaxed_problems: usize,
     /// Failed solves (after the decentralized fallback to clarabel).
     pub failed_solves: usize,
     /// Pairs already closer than the safety distance.
@@ -196,6 +205,8 @@ pub struct Counters {
     pub non_finite_states: u64,
     /// Infeasible QPs (clusters or decentralized robots).
     pub infeasible_problems: u64,
+    /// QPs solved only with their violated rows relaxed.
+    pub relaxed_problems: u64,
     /// Failed solves.
     pub solver_failures: u64,
     /// Calls into clarabel.

@@ -16,6 +16,17 @@ fn forgive_rounding(h: f64) -> f64 {
     if h < 0.0 && h > -ROUNDING { 0.0 } else { h }
 }
 
+/// A violation of at most `cfg.state_resolution_m` (a distance `D` or a
+/// wall margin short by that much) counts as on the boundary: `h` (pairs
+/// and obstacles at distance `r`, `h ~ 2 r delta`) or the margin becomes 0.
+fn forgive_resolution(h: f64, scale: f64, cfg: &BarrierConfig) -> f64 {
+    if h < 0.0 && h >= -scale * cfg.state_resolution_m {
+        0.0
+    } else {
+        h
+    }
+}
+
 /// `gamma h` (paper) or `gamma h^3` (rps) for pair and obstacle rows.
 #[must_use]
 pub(crate) fn pair_rate(profile: Profile, gain: f64, h_m2: f64) -> f64 {
@@ -186,7 +197,7 @@ pub(crate) fn pair_row(cfg: &BarrierConfig, i: usize, j: usize, p: &[[f64; 2]]) 
     let e = [p[i][0] - p[j][0], p[i][1] - p[j][1]];
     let (n, dist) = unit(e);
     let d = cfg.si_safety_distance_m;
-    let h = dist * dist - d * d;
+    let h = forgive_resolution(dist * dist - d * d, 2.0 * d, cfg);
     let rate = pair_rate(cfg.profile, cfg.gain, h);
     let h = forgive_rounding(h);
     // For e = 0 keep the sign of the rate: a zero row with b < 0 is infeasible.
@@ -218,6 +229,7 @@ pub(crate) fn wall_rows(cfg: &BarrierConfig, i: usize, p_i: [f64; 2], out: &mut 
         (Wall::YMax, [0.0, 1.0], bd.y_max_m - half - p_i[1]),
         (Wall::YMin, [0.0, -1.0], p_i[1] - bd.y_min_m - half),
     ] {
+        let margin = forgive_resolution(margin, 1.0, cfg);
         violated += usize::from(forgive_rounding(margin) < 0.0);
         out.push(Row {
             kind: ConstraintKind::Boundary { robot: i, wall },
@@ -260,7 +272,7 @@ pub(crate) fn obstacle_rows(
             }
         };
         let (n, dist) = unit([p_i[0] - c[0], p_i[1] - c[1]]);
-        let h = dist * dist - r * r;
+        let h = forgive_resolution(dist * dist - r * r, 2.0 * r, cfg);
         violated += usize::from(forgive_rounding(h) < 0.0);
         let rate = pair_rate(cfg.profile, cfg.gain, h);
         out.push(Row {
@@ -302,8 +314,19 @@ impl LimitRows {
             // v = c^T u, omega = n^T u / d with c = heading, n = its left normal.
             let (s, c) = theta_rad.sin_cos();
             let k = dl.base_length_m / (2.0 * cfg.projection_distance_m());
+            // With a gap, v = m_v^T u and omega = m_w^T u (see `motion`).
+            let ideal = cfg.gap == [1.0; 3];
+            let (mv, mw) = cfg.motion().inverse_rows(theta_rad);
+            let half = 0.5 * dl.base_length_m;
             for (sv, sw) in [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)] {
-                let a = [sv * c - sw * k * s, sv * s + sw * k * c];
+                let a = if ideal {
+                    [sv * c - sw * k * s, sv * s + sw * k * c]
+                } else {
+                    [
+                        sv * mv[0] + sw * half * mw[0],
+                        sv * mv[1] + sw * half * mw[1],
+                    ]
+                };
                 let (n, norm) = unit(a);
                 rows[len] = (n, dl.wheel_speed_limit_mps / norm, true);
                 len += 1;

@@ -103,7 +103,7 @@ fn solve_clusters(cfg: &BarrierConfig, ws: &mut Workspace, clusters: &[usize], l
     loop {
         localize(cfg, ws, clusters);
         let planar = cfg.pruning && cfg.planar_singletons;
-        let outcome = ws.solve_local(planar);
+        let outcome = ws.solve_local(planar, cfg.relax_infeasible);
         if outcome == QpOutcome::Solved && !everything {
             for (k, &i) in ws.local_members.iter().enumerate() {
                 ws.u[i] = ws.local_u[k];

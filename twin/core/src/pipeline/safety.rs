@@ -161,6 +161,19 @@ impl SafetyStage {
                 wheel_speed_limit_mps: model.wheel_radius_m * model.max_wheel_speed_radps,
             });
         }
+        // The robot as the twin moves it: the model's gap on the rates, the
+        // command held for one step (axle Euler step, exact rotation), so a
+        // certified point velocity is the one achieved; and a barrier the
+        // world pushed us past is recovered from (relaxed, counted), not
+        // a deadlock of braked robots.
+        b = b
+            .unicycle_gap(model.gap)
+            .step_s(scene.dt_s)
+            .relax_infeasible(true)
+            // The contact world is single precision: a step's rounding moves
+            // a robot by up to ~2e-7 m (f32 ulp at 2 m), measured worst pair
+            // deficit 9e-7 m over a 15 s run; 1e-5 m leaves 10x room.
+            .state_resolution_m(1e-5);
         let config = b.build()?;
         let effective = EffectiveSafety {
             safety_distance_m: config.safety_distance_m(),
