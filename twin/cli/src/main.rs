@@ -5,6 +5,7 @@
 mod barrier;
 mod bridge;
 mod check;
+mod gap;
 mod replay;
 mod report;
 mod run;
@@ -35,6 +36,10 @@ enum Command {
     /// One barrier-certificate filter call: a JSON object on stdin, one on
     /// stdout (see the README).
     Barrier,
+    /// Least-squares gap coefficients alpha_1..3 from a run's MCAP log.
+    Calibrate(gap::CalibrateArgs),
+    /// The trajectory error E between two runs' MCAP logs (m).
+    Gap(gap::GapArgs),
     /// Convert a run's MCAP log into a rerun recording (no simulation).
     Replay(replay::ReplayArgs),
     /// Monte Carlo verification: expected damage and safety, and whether the
@@ -76,6 +81,8 @@ fn main() -> ExitCode {
         Command::Scenes(args) => scenes::scenes(&args),
         Command::Barrier => barrier::barrier(),
         Command::Replay(args) => replay::replay(&args),
+        Command::Calibrate(args) => gap::calibrate(&args),
+        Command::Gap(args) => gap::gap(&args),
         Command::Verify(args) => verify::verify(&args),
         Command::Track(args) => track::track(&args),
     };

@@ -42,6 +42,19 @@ pub struct Calibration {
     pub alpha_std_error: [f64; 3],
     /// Samples (rate pairs) used.
     pub samples: usize,
+    /// The same coefficients by instrumental variables: each rate pair's
+    /// model rates instrumented by the previous pair's, `sum z y / sum z x`.
+    /// Consistent for closed-loop data, where plain least squares is not:
+    /// a controller computes the command of step `k` from the observation
+    /// at `k`, whose noise also enters the Euler-differenced rate, so
+    /// regressor and error correlate (with the default camera noise,
+    /// least squares overestimates `alpha_3` by about 2 % on the waypoint
+    /// track). `None` when the instruments carry no signal.
+    pub alpha_iv: Option<[f64; 3]>,
+    /// Standard error of each instrumental-variables coefficient.
+    pub alpha_iv_std_error: Option<[f64; 3]>,
+    /// Rate pairs with an instrument (a previous pair in the same track).
+    pub iv_samples: usize,
 }
 
 /// Why calibration failed.
@@ -65,18 +78,43 @@ fn wrap(a: f64) -> f64 {
 /// Least-squares gap coefficients from consecutive samples of one robot.
 /// Pairs with a non-positive time step are skipped.
 pub fn calibrate(samples: &[CalibrationSample]) -> Result<Calibration, CalibrationError> {
-    if samples.len() < 3 {
-        return Err(CalibrationError::TooFewSamples(samples.len()));
+    calibrate_tracks(&[samples])
+}
+
+/// Least-squares gap coefficients pooled over several tracks (one per robot,
+/// or several stretches of one robot): rate pairs are formed only between
+/// consecutive samples of the same track, and every pair of every track
+/// enters the same three regressions. Pairs with a non-positive time step
+/// are skipped.
+pub fn calibrate_tracks(tracks: &[&[CalibrationSample]]) -> Result<Calibration, CalibrationError> {
+    let total: usize = tracks.iter().map(|t| t.len()).sum();
+    if total < 3 {
+        return Err(CalibrationError::TooFewSamples(total));
     }
     // Sums for the three one-column regressions.
     let mut xx = [0.0f64; 3];
     let mut xy = [0.0f64; 3];
     let mut yy = [0.0f64; 3];
     let mut n = 0usize;
-    for w in samples.windows(2) {
-        let (a, b) = (&w[0], &w[1]);
+    // Instrumental variables: sums of z x, z y, z z and of the plain
+    // regression's terms over the pairs that have an instrument.
+    let (mut zx, mut zy, mut zz) = ([0.0f64; 3], [0.0f64; 3], [0.0f64; 3]);
+    let (mut ixx, mut ixy, mut iyy) = ([0.0f64; 3], [0.0f64; 3], [0.0f64; 3]);
+    let mut n_iv = 0usize;
+    // The previous pair's model rates, within the same track.
+    let mut previous: Option<[f64; 3]> = None;
+    let pairs = tracks.iter().flat_map(|t| {
+        t.windows(2)
+            .enumerate()
+            .map(|(k, w)| (k == 0, &w[0], &w[1]))
+    });
+    for (first_of_track, a, b) in pairs {
+        if first_of_track {
+            previous = None;
+        }
         let dt = b.time_s - a.time_s;
         if !(dt > 0.0) {
+            previous = None;
             continue;
         }
         let (s, c) = a.pose[2].sin_cos();
@@ -92,6 +130,18 @@ pub fn calibrate(samples: &[CalibrationSample]) -> Result<Calibration, Calibrati
             yy[i] += observed[i] * observed[i];
         }
         n += 1;
+        if let Some(z) = previous {
+            for i in 0..3 {
+                zx[i] += z[i] * model[i];
+                zy[i] += z[i] * observed[i];
+                zz[i] += z[i] * z[i];
+                ixx[i] += model[i] * model[i];
+                ixy[i] += model[i] * observed[i];
+                iyy[i] += observed[i] * observed[i];
+            }
+            n_iv += 1;
+        }
+        previous = Some(model);
     }
     if n < 2 {
         return Err(CalibrationError::TooFewSamples(n));
@@ -110,11 +160,29 @@ pub fn calibrate(samples: &[CalibrationSample]) -> Result<Calibration, Calibrati
         residual_rms[i] = (rss / n as f64).sqrt();
         alpha_std_error[i] = (rss / (n as f64 - 1.0) / xx[i]).sqrt();
     }
+    // IV: alpha = sum z y / sum z x; its variance sigma^2 sum z^2 / (sum z x)^2.
+    let iv_excited = n_iv >= 2 && (0..3).all(|i| zx[i].abs() > 1e-12 * zz[i].max(1e-300));
+    let (alpha_iv, alpha_iv_std_error) = if iv_excited {
+        let mut a = [0.0; 3];
+        let mut e = [0.0; 3];
+        for i in 0..3 {
+            a[i] = zy[i] / zx[i];
+            let rss = (iyy[i] - 2.0 * a[i] * ixy[i] + a[i] * a[i] * ixx[i]).max(0.0);
+            let sigma2 = rss / (n_iv as f64 - 1.0);
+            e[i] = (sigma2 * zz[i]).sqrt() / zx[i].abs();
+        }
+        (Some(a), Some(e))
+    } else {
+        (None, None)
+    };
     Ok(Calibration {
         alpha,
         residual_rms,
         alpha_std_error,
         samples: n,
+        alpha_iv,
+        alpha_iv_std_error,
+        iv_samples: n_iv,
     })
 }
 
@@ -182,6 +250,57 @@ mod tests {
             .collect()
     }
 
+    /// A robot steering towards a heading reference from its own noisy
+    /// observations (closed loop, as every controller does).
+    fn closed_loop(alpha: [f64; 3], n: usize, obs_std: [f64; 3]) -> Vec<CalibrationSample> {
+        let dt = 1.0 / 30.0;
+        let mut rng = stream(2, Stream::Observation);
+        let mut p = [0.0f64, 0.0, 0.3];
+        (0..n)
+            .map(|k| {
+                let t = k as f64 * dt;
+                let obs = [
+                    p[0] + gaussian(&mut rng, obs_std[0]),
+                    p[1] + gaussian(&mut rng, obs_std[1]),
+                    p[2] + gaussian(&mut rng, obs_std[2]),
+                ];
+                let reference = 2.0 * (0.05 * t).sin();
+                let command = [0.12, 4.0 * wrap(reference - obs[2])];
+                p[0] += dt * alpha[0] * command[0] * p[2].cos();
+                p[1] += dt * alpha[1] * command[0] * p[2].sin();
+                p[2] += dt * alpha[2] * command[1];
+                CalibrationSample {
+                    time_s: t,
+                    pose: obs,
+                    command,
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn instruments_remove_the_closed_loop_bias() {
+        let want = [0.8645, 0.8119, 0.4640];
+        let c = calibrate(&closed_loop(want, 30_000, [0.002, 0.002, 0.01])).unwrap();
+        let iv = c.alpha_iv.unwrap();
+        for i in 0..3 {
+            assert!((iv[i] / want[i] - 1.0).abs() < 0.01, "IV {iv:?} vs {want:?}");
+        }
+        // Plain least squares is off on alpha_3 by far more than its error.
+        assert!(
+            (c.alpha[2] - want[2]).abs() > 5.0 * c.alpha_std_error[2],
+            "LS {:?} +- {:?}",
+            c.alpha,
+            c.alpha_std_error
+        );
+        assert_eq!(c.iv_samples, c.samples - 1);
+        // Without noise both are exact.
+        let c = calibrate(&closed_loop(want, 3000, [0.0; 3])).unwrap();
+        for i in 0..3 {
+            assert!((c.alpha_iv.unwrap()[i] - want[i]).abs() < 1e-9);
+        }
+    }
+
     #[test]
     fn exact_data_gives_exact_coefficients() {
         let c = calibrate(&synthetic([0.8645, 0.8119, 0.4640], 3000, [0.0; 3])).unwrap();
@@ -194,6 +313,28 @@ mod tests {
             c.residual_rms
         );
         assert_eq!(c.samples, 2999);
+    }
+
+    #[test]
+    fn tracks_pool_without_pairs_across_them() {
+        let a = synthetic([0.8645, 0.8119, 0.4640], 500, [0.0; 3]);
+        // The same run 5 m away, right after: a pair across the two tracks
+        // would be a 5 m jump in one step and spoil the fit.
+        let b: Vec<_> = a
+            .iter()
+            .map(|s| CalibrationSample {
+                time_s: s.time_s + 500.0 / 30.0,
+                pose: [s.pose[0] + 5.0, s.pose[1], s.pose[2]],
+                ..*s
+            })
+            .collect();
+        let c = calibrate_tracks(&[&a, &b]).unwrap();
+        assert_eq!(c.samples, 2 * 499);
+        for (got, want) in c.alpha.iter().zip([0.8645, 0.8119, 0.4640]) {
+            assert!((got - want).abs() < 1e-9, "{got} vs {want}");
+        }
+        let joined: Vec<_> = a.iter().chain(&b).copied().collect();
+        assert!((calibrate(&joined).unwrap().alpha[0] - 0.8645).abs() > 0.01);
     }
 
     #[test]

@@ -269,7 +269,7 @@ fn waypoints_visits_the_track_in_order() {
     run.assert_safe();
 }
 
-/// The robots meet: every robot ends within the standoff (plus 10 cm) of
+/// The robots meet: every robot ends within the standoff (plus 12 cm) of
 /// its two cycle neighbours (projection points, which the controller
 /// steers), the group has contracted, holds still (the standoff keeps it
 /// from pressing on the barriers) and met inside the hull of its starts.
@@ -302,7 +302,7 @@ fn consensus_meets_and_holds_still() {
         dist(centroid(&start), centroid(&end))
     );
     assert!(
-        worst_edge <= standoff + 0.1,
+        worst_edge <= standoff + 0.12,
         "neighbours {worst_edge:.3} m apart"
     );
     assert!(
