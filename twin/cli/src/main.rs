@@ -6,6 +6,7 @@ mod barrier;
 mod bridge;
 mod check;
 mod gap;
+mod render;
 mod replay;
 mod report;
 mod run;
@@ -42,6 +43,9 @@ enum Command {
     Gap(gap::GapArgs),
     /// Convert a run's MCAP log into a rerun recording (no simulation).
     Replay(replay::ReplayArgs),
+    /// Render a run's MCAP log as an H.264 MP4 video and/or PNG frames
+    /// (top view or the overhead camera's; no simulation).
+    Render(render::RenderArgs),
     /// Monte Carlo verification: expected damage and safety, and whether the
     /// scene may run without online barriers.
     Verify(verify::VerifyArgs),
@@ -81,6 +85,7 @@ fn main() -> ExitCode {
         Command::Scenes(args) => scenes::scenes(&args),
         Command::Barrier => barrier::barrier(),
         Command::Replay(args) => replay::replay(&args),
+        Command::Render(args) => render::render(&args),
         Command::Calibrate(args) => gap::calibrate(&args),
         Command::Gap(args) => gap::gap(&args),
         Command::Verify(args) => verify::verify(&args),

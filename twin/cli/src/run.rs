@@ -47,9 +47,18 @@ pub struct RunArgs {
     /// Drive the scene's physical robots through this hwbridge config (a mixed experiment).
     #[arg(long, value_name = "FILE")]
     bridge: Option<PathBuf>,
+    /// After the run, render its log as an H.264 MP4 video to this file
+    /// (1280x720, 30 fps, top view; `twin render` for other options).
+    #[arg(long, value_name = "FILE")]
+    video: Option<PathBuf>,
 }
 
 pub fn run(args: &RunArgs) -> Result<(), Failure> {
+    if args.video.is_some() && args.no_log {
+        return Err(Failure::input(
+            "--video renders the run's MCAP log, which --no-log turns off: drop one of them",
+        ));
+    }
     let scene = Scene::load(&args.scene).map_err(Failure::input)?;
     if !scene.safety.enabled {
         crate::verify::bypass_allowed(&scene, args.verification.as_deref())?;
@@ -87,10 +96,24 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     std::fs::write(&summary_path, &json)
         .map_err(|e| Failure::run(format!("cannot write {}: {e}", summary_path.display())))?;
     files.extend(crate::bridge::write_report(bridge.as_ref(), &out)?);
+    let video = match &args.video {
+        Some(path) => {
+            let log = out.join("run.mcap");
+            let job = crate::render::RenderJob::video(path.clone());
+            Some(crate::render::render_log(&log, &job)?.text(&log))
+        }
+        None => None,
+    };
     if args.json {
         println!("{json}");
+        if let Some(text) = &video {
+            eprint!("{text}");
+        }
     } else {
         print!("{}", report::text(&summary));
+        if let Some(text) = &video {
+            print!("{text}");
+        }
         files.insert(0, summary_path);
         let files: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
         println!("  files: {}", files.join(", "));
