@@ -17,7 +17,10 @@ fn calibration_scene(dir: &Path) -> PathBuf {
     let base = std::fs::read_to_string(root().join("scenes/waypoints.toml")).unwrap();
     let mut text = base
         .replace("duration_s = 50.0", "duration_s = 1000.0")
-        .replace("max_speed_mps = 0.15", "max_speed_mps = 0.15\nrepeat = true");
+        .replace(
+            "max_speed_mps = 0.15",
+            "max_speed_mps = 0.15\nrepeat = true",
+        );
     assert_ne!(text, base);
     text.push_str(&format!(
         "\n[model]\ngap = [{}, {}, {}]\n\n[noise]\nenabled = true\ngap_std = [0.0, 0.0, 0.0]\n",
@@ -113,14 +116,27 @@ fn gap_is_zero_for_identical_runs_and_the_offset_for_a_shifted_one() {
     let a = run(&line_scene(&dir, 0.0), &dir.join("a"), "3");
     let again = run(&line_scene(&dir, 0.0), &dir.join("again"), "3");
     let shifted = run(&line_scene(&dir, 0.1), &dir.join("shifted"), "3");
-    let same = json(&["gap", a.to_str().unwrap(), again.to_str().unwrap(), "--json"]);
+    let same = json(&[
+        "gap",
+        a.to_str().unwrap(),
+        again.to_str().unwrap(),
+        "--json",
+    ]);
     assert_eq!(same["mean_m"].as_f64(), Some(0.0), "{same}");
-    let v = json(&["gap", a.to_str().unwrap(), shifted.to_str().unwrap(), "--json"]);
+    let v = json(&[
+        "gap",
+        a.to_str().unwrap(),
+        shifted.to_str().unwrap(),
+        "--json",
+    ]);
     let e = v["mean_m"].as_f64().unwrap();
     assert!((e - 0.1).abs() < 1e-4, "E = {e} for a 0.1 m shift: {v}");
     assert_eq!(v["robots"][0]["id"], 0);
     let text = twin_ok(&["gap", a.to_str().unwrap(), shifted.to_str().unwrap()]);
-    assert!(text.contains("mean 0.1000") || text.contains("mean 0.0999"), "{text}");
+    assert!(
+        text.contains("mean 0.1000") || text.contains("mean 0.0999"),
+        "{text}"
+    );
 }
 
 #[test]

@@ -219,7 +219,11 @@ fn calibration_text(r: &CalibrationReport<'_>) -> String {
             );
         }
     };
-    let _ = writeln!(s, "  {:<8} {:>10} {:>10} {:>10}", "", "alpha_1", "alpha_2", "alpha_3");
+    let _ = writeln!(
+        s,
+        "  {:<8} {:>10} {:>10} {:>10}",
+        "", "alpha_1", "alpha_2", "alpha_3"
+    );
     row(&mut s, "all", p);
     if r.robots.len() > 1 {
         for robot in &r.robots {
@@ -250,11 +254,7 @@ fn calibration_text(r: &CalibrationReport<'_>) -> String {
     };
     let _ = writeln!(s, "# for a scene file ({how}):");
     let _ = writeln!(s, "[model]");
-    let _ = writeln!(
-        s,
-        "gap = [{:.4}, {:.4}, {:.4}]",
-        best[0], best[1], best[2]
-    );
+    let _ = writeln!(s, "gap = [{:.4}, {:.4}, {:.4}]", best[0], best[1], best[2]);
     s
 }
 

@@ -284,7 +284,10 @@ mod tests {
         let c = calibrate(&closed_loop(want, 30_000, [0.002, 0.002, 0.01])).unwrap();
         let iv = c.alpha_iv.unwrap();
         for i in 0..3 {
-            assert!((iv[i] / want[i] - 1.0).abs() < 0.01, "IV {iv:?} vs {want:?}");
+            assert!(
+                (iv[i] / want[i] - 1.0).abs() < 0.01,
+                "IV {iv:?} vs {want:?}"
+            );
         }
         // Plain least squares is off on alpha_3 by far more than its error.
         assert!(
