@@ -31,8 +31,12 @@ fn barrier(input: &str) -> (Option<i32>, String, String) {
 
 #[test]
 fn two_robots_head_on_are_slowed_and_far_ones_untouched() {
+    // 0.16 m apart, closing at 0.2 m/s, D_s 0.15 m: h = 0.16^2 - 0.15^2 =
+    // 0.0031, and the pair row -2 e^T u_0 + 2 e^T u_1 <= gamma h with
+    // e = x_0 - x_1 = (-0.16, 0) reads 0.32 u_0x - 0.32 u_1x <= 0.031, which
+    // the nominal commands (0.064) violate.
     let input = r#"{"profile": "paper", "dynamics": "single_integrator",
-        "states": [[-0.1, 0.0], [0.1, 0.0], [1.0, 0.8]],
+        "states": [[-0.08, 0.0], [0.08, 0.0], [1.0, 0.8]],
         "commands": [[0.1, 0.0], [-0.1, 0.0], [0.05, 0.0]],
         "safety_distance": 0.15, "gain": 10, "speed_limit": 0.2,
         "boundary": [-1.6, 1.6, -1.0, 1.0]}"#;
@@ -42,11 +46,12 @@ fn two_robots_head_on_are_slowed_and_far_ones_untouched() {
     assert_eq!(v["status"], "solved");
     assert_eq!(v["modified"], serde_json::json!([true, true, false]));
     let c = v["commands"].as_array().unwrap();
-    // Row: 2 (x_i - x_j)(u_j - u_i) <= gamma h  =>  0.4 (u_1x - u_0x) >= -10 * (0.04 - 0.0225)
-    // closing speed at most 0.4375 m/s... here 0.2 m/s closing is allowed? h = 0.0175:
-    // -2 (x0 - x1) . u0 + 2 (x0 - x1) . u1 <= gamma h  ->  0.4 u0x - 0.4 u1x <= 0.175.
     let (u0, u1) = (c[0][0].as_f64().unwrap(), c[1][0].as_f64().unwrap());
-    assert!(0.4 * u0 - 0.4 * u1 <= 0.175 + 1e-6, "{u0} {u1}");
+    // The closest commands meeting the row with equality, both giving way
+    // equally: 0.64 u = 0.031, u = 0.0484375 m/s.
+    assert!((u0 - 0.0484375).abs() < 1e-6 && (u1 + 0.0484375).abs() < 1e-6, "{u0} {u1}");
+    assert_eq!(c[0][1].as_f64(), Some(0.0));
+    assert_eq!(v["active_constraints"].as_array().map(Vec::len), Some(1), "{v}");
     // By symmetry both give way equally; the third robot is unchanged, exactly.
     assert!((u0 + u1).abs() < 1e-6);
     assert_eq!(c[2], serde_json::json!([0.05, 0.0]));
