@@ -49,9 +49,16 @@ fn two_robots_head_on_are_slowed_and_far_ones_untouched() {
     let (u0, u1) = (c[0][0].as_f64().unwrap(), c[1][0].as_f64().unwrap());
     // The closest commands meeting the row with equality, both giving way
     // equally: 0.64 u = 0.031, u = 0.0484375 m/s.
-    assert!((u0 - 0.0484375).abs() < 1e-6 && (u1 + 0.0484375).abs() < 1e-6, "{u0} {u1}");
+    assert!(
+        (u0 - 0.0484375).abs() < 1e-6 && (u1 + 0.0484375).abs() < 1e-6,
+        "{u0} {u1}"
+    );
     assert_eq!(c[0][1].as_f64(), Some(0.0));
-    assert_eq!(v["active_constraints"].as_array().map(Vec::len), Some(1), "{v}");
+    assert_eq!(
+        v["active_constraints"].as_array().map(Vec::len),
+        Some(1),
+        "{v}"
+    );
     // By symmetry both give way equally; the third robot is unchanged, exactly.
     assert!((u0 + u1).abs() < 1e-6);
     assert_eq!(c[2], serde_json::json!([0.05, 0.0]));

@@ -32,7 +32,7 @@ fn calibration_scene(dir: &Path) -> PathBuf {
 }
 
 fn run(scene: &Path, out: &Path, seed: &str) -> PathBuf {
-    twin_ok(&[
+    let _summary = twin_ok(&[
         "run",
         scene.to_str().unwrap(),
         "--seed",

@@ -5,10 +5,14 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::OnceLock;
 
-/// The workspace root.
+/// The workspace root: from `CARGO_MANIFEST_DIR` as cargo sets it when it
+/// runs the tests (a build reused from another checkout of the same target
+/// folder must not read that checkout's files), else as it was at build time.
 #[must_use]
 pub fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
+    let manifest = std::env::var_os("CARGO_MANIFEST_DIR")
+        .map_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")), PathBuf::from);
+    manifest
         .parent()
         .expect("tests/ is in the workspace")
         .to_path_buf()

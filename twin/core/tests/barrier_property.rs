@@ -134,7 +134,10 @@ fn check(
             "{statuses:?}"
         );
         let relaxed = statuses.get("relaxed").copied().unwrap_or(0);
-        prop_assert!(relaxed <= 10, "{relaxed} relaxed steps without noise: {statuses:?}");
+        prop_assert!(
+            relaxed <= 10,
+            "{relaxed} relaxed steps without noise: {statuses:?}"
+        );
     }
     Ok(())
 }

@@ -1,7 +1,9 @@
-//! The log written on its own thread: the step loop encodes each step
-//! (protobuf, a few microseconds) and hands the bytes over; the MCAP
-//! records, chunks and file writes happen beside it. The file is the same
-//! as [`LogWriter`]'s.
+//! The log written on its own thread. The step loop either hands over a
+//! copy of the step record ([`BackgroundWriter::write_record`]: the copy
+//! is all it pays, the conversion, protobuf encoding, MCAP records, chunks
+//! and file writes happen beside it) or encodes messages it already built
+//! ([`BackgroundWriter::write_step`]). The file is the same as
+//! [`LogWriter`]'s.
 
 use std::io::{Seek, Write};
 use std::sync::mpsc::{Receiver, Sender, SyncSender, channel, sync_channel};
@@ -15,11 +17,16 @@ use crate::frame::StepMessages;
 use crate::schema::RunInfo;
 use crate::writer::LogWriter;
 
-/// Steps that may wait for the writer thread before the run waits for it.
-const QUEUE_STEPS: usize = 128;
+/// Steps handed to the writer thread at once: waking it costs the step loop
+/// a few microseconds (a futex wake and a context switch on a busy core), so
+/// not every step.
+const BATCH_STEPS: usize = 16;
+/// Batches that may wait for the writer thread before the run waits for it.
+const QUEUE_BATCHES: usize = 8;
 
 enum Job {
     Step(Box<EncodedStep>),
+    Record(Box<StepRecord>),
     Finish(Box<RunSummary>),
 }
 
@@ -27,26 +34,41 @@ enum Job {
 pub struct BackgroundWriter {
     info: RunInfo,
     stage_times: bool,
-    tx: Option<SyncSender<Job>>,
+    tx: Option<SyncSender<Vec<Job>>>,
+    /// Jobs not handed over yet (at most [`BATCH_STEPS`]).
+    pending: Vec<Job>,
     /// Buffers the writer is done with, for the next steps.
     spare: Receiver<Box<EncodedStep>>,
+    /// Record copies the writer is done with.
+    spare_records: Receiver<Box<StepRecord>>,
     thread: Option<JoinHandle<Result<(), WriteError>>>,
 }
 
 fn work<W: Write + Seek>(
     mut log: LogWriter<W>,
-    jobs: &Receiver<Job>,
+    jobs: &Receiver<Vec<Job>>,
     spare: &Sender<Box<EncodedStep>>,
+    spare_records: &Sender<Box<StepRecord>>,
 ) -> Result<(), WriteError> {
-    while let Ok(job) = jobs.recv() {
-        match job {
-            Job::Step(step) => {
-                log.write_encoded(&step)?;
-                let _ = spare.send(step);
-            }
-            Job::Finish(summary) => {
-                log.finish(&summary)?;
-                return Ok(());
+    let info = log.info().clone();
+    let stage_times = log.writes_stage_times();
+    let mut encoded = EncodedStep::default();
+    while let Ok(batch) = jobs.recv() {
+        for job in batch {
+            match job {
+                Job::Step(step) => {
+                    log.write_encoded(&step)?;
+                    let _ = spare.send(step);
+                }
+                Job::Record(record) => {
+                    encoded.encode(&StepMessages::from_record(&record, &info), stage_times);
+                    log.write_encoded(&encoded)?;
+                    let _ = spare_records.send(record);
+                }
+                Job::Finish(summary) => {
+                    log.finish(&summary)?;
+                    return Ok(());
+                }
             }
         }
     }
@@ -63,17 +85,20 @@ impl BackgroundWriter {
     pub fn spawn<W: Write + Seek + Send + 'static>(log: LogWriter<W>) -> Result<Self, WriteError> {
         let info = log.info().clone();
         let stage_times = log.writes_stage_times();
-        let (tx, jobs) = sync_channel(QUEUE_STEPS);
+        let (tx, jobs) = sync_channel(QUEUE_BATCHES);
         let (give_back, spare) = channel();
+        let (give_back_records, spare_records) = channel();
         let thread = std::thread::Builder::new()
             .name("twin-log".into())
-            .spawn(move || work(log, &jobs, &give_back))
+            .spawn(move || work(log, &jobs, &give_back, &give_back_records))
             .map_err(|e| WriteError::Thread(e.to_string()))?;
         Ok(Self {
             info,
             stage_times,
             tx: Some(tx),
+            pending: Vec::with_capacity(BATCH_STEPS),
             spare,
+            spare_records,
             thread: Some(thread),
         })
     }
@@ -94,8 +119,15 @@ impl BackgroundWriter {
         }
     }
 
+    /// Queues `job`, handing the batch over when it is full or ends the run.
     fn send(&mut self, job: Job) -> Result<(), WriteError> {
-        let sent = self.tx.as_ref().is_some_and(|tx| tx.send(job).is_ok());
+        let last = matches!(job, Job::Finish(_));
+        self.pending.push(job);
+        if !last && self.pending.len() < BATCH_STEPS {
+            return Ok(());
+        }
+        let batch = std::mem::replace(&mut self.pending, Vec::with_capacity(BATCH_STEPS));
+        let sent = self.tx.as_ref().is_some_and(|tx| tx.send(batch).is_ok());
         if sent { Ok(()) } else { Err(self.failure()) }
     }
 
@@ -109,13 +141,20 @@ impl BackgroundWriter {
         self.send(Job::Step(step))
     }
 
-    /// Encodes one step record and queues it.
+    /// Queues a copy of one step record; the writer thread converts and
+    /// encodes it (the same bytes as [`BackgroundWriter::write_step`]).
     ///
     /// # Errors
     /// The writer thread failed (its error).
     pub fn write_record(&mut self, record: &StepRecord) -> Result<(), WriteError> {
-        let m = StepMessages::from_record(record, &self.info);
-        self.write_step(&m)
+        let copy = match self.spare_records.try_recv() {
+            Ok(mut spare) => {
+                spare.as_mut().clone_from(record);
+                spare
+            }
+            Err(_) => Box::new(record.clone()),
+        };
+        self.send(Job::Record(copy))
     }
 
     /// Writes the end of the run, finishes the file and waits for the thread.
@@ -137,6 +176,12 @@ impl Drop for BackgroundWriter {
     /// Without [`BackgroundWriter::finish`] (a run that failed), the thread
     /// still closes the file with what it has.
     fn drop(&mut self) {
+        // Hand over what is pending, so the file has every step queued.
+        if !self.pending.is_empty()
+            && let Some(tx) = &self.tx
+        {
+            let _ = tx.send(std::mem::take(&mut self.pending));
+        }
         self.tx = None;
         if let Some(t) = self.thread.take() {
             let _ = t.join();

@@ -15,8 +15,8 @@ use twin_core::world;
 
 use crate::error::ReadError;
 use crate::schema::{
-    Barrier, Body, Commands, Contact, Contacts, Damage, FRAME_ID, Pose, PosesInFrame, RobotState,
-    RunInfo, StageTimes, StepChecks, Time,
+    ActiveConstraint, Barrier, Body, Commands, Contact, Contacts, Damage, FRAME_ID, Pose,
+    PosesInFrame, RobotState, RunInfo, StageTimes, StepChecks, Time,
 };
 
 /// The messages of one step, one per per-step channel.
@@ -104,9 +104,16 @@ impl<'a> StepMessages<'a> {
                 modified: Cow::Borrowed(&r.modified),
                 braked: Cow::Borrowed(&r.braked),
                 deviation_mps: Cow::Borrowed(&r.deviation_mps),
-                // The barrier certificates will report their active
-                // constraints here.
-                active: Cow::Borrowed(&[]),
+                active: Cow::Owned(
+                    r.active_constraints
+                        .iter()
+                        .map(|a| ActiveConstraint {
+                            kind: a.kind.to_owned(),
+                            i: a.robot as u32,
+                            j: a.other.map(|o| o as u32),
+                        })
+                        .collect(),
+                ),
             },
             contacts: Contacts {
                 step,

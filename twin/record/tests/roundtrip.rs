@@ -145,3 +145,38 @@ fn not_a_log_is_an_error_that_says_so() {
     let e = LogReader::open("/nonexistent/run.mcap").unwrap_err();
     assert!(e.to_string().contains("/nonexistent/run.mcap"), "{e}");
 }
+
+/// With barriers on, the log carries the filter's activity as the run had
+/// it: which rows were active, which robots were modified, `|u* - u_hat|`.
+#[test]
+fn barrier_activity_is_the_runs() {
+    let text = common::SCENE.replace("enabled = false", "enabled = true");
+    let scene = twin_core::scene::Scene::parse(&text, "crash.toml").unwrap();
+    let run = common::run_with(&scene, LogOptions::default(), |_| {});
+    let log = LogReader::from_bytes(run.bytes).unwrap();
+    let mut pairs = 0;
+    let mut kinds = std::collections::BTreeSet::new();
+    for (f, r) in log.frames().map(Result::unwrap).zip(&run.records) {
+        assert_eq!(
+            f.barrier.active.len(),
+            r.active_constraints.len(),
+            "step {}",
+            f.step
+        );
+        for (a, b) in f.barrier.active.iter().zip(&r.active_constraints) {
+            assert_eq!(a.kind, b.kind);
+            assert_eq!(a.i as usize, b.robot);
+            assert_eq!(a.j.map(|j| j as usize), b.other);
+            kinds.insert(a.kind.clone());
+            if a.kind == "pair" {
+                pairs += 1;
+                assert!(a.j.unwrap() > a.i);
+            }
+        }
+        assert_eq!(&*f.barrier.modified, &r.modified[..]);
+        assert_eq!(&*f.barrier.deviation_mps, &r.deviation_mps[..]);
+    }
+    // Robots 1 and 2 drive head on: the pair row binds; robot 7 nears a wall.
+    assert!(pairs > 0, "no active pair row in {kinds:?}");
+    assert!(kinds.contains("boundary"), "{kinds:?}");
+}

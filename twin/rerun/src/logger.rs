@@ -160,7 +160,7 @@ impl FrameLogger {
             .filter_map(|a| {
                 let j = a.j? as usize;
                 let (pi, pj) = (self.centres.get(a.i as usize)?, self.centres.get(j)?);
-                (a.kind == "robot_robot").then_some([*pi, *pj])
+                (a.kind == "pair").then_some([*pi, *pj])
             })
             .collect();
         if !pairs.is_empty() || self.active_shown {

@@ -73,13 +73,18 @@ impl RunRecorder {
         if !self.is_recording() {
             return Ok(());
         }
+        let Some(rerun) = &mut self.rerun else {
+            // Only the log: the writer thread converts and encodes the step.
+            if let Some(log) = &mut self.log {
+                log.write_record(record)?;
+            }
+            return Ok(());
+        };
         let messages = StepMessages::from_record(record, &self.info);
         if let Some(log) = &mut self.log {
             log.write_step(&messages)?;
         }
-        if let Some(rerun) = &mut self.rerun {
-            rerun.log_frame(&Frame::from_messages(messages))?;
-        }
+        rerun.log_frame(&Frame::from_messages(messages))?;
         Ok(())
     }
 

@@ -46,12 +46,15 @@ pub struct Commands<'a> {
 /// One constraint of the barrier QP that was active (binding) this step.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
 pub struct ActiveConstraint {
-    /// What it keeps apart, e.g. `robot_robot`, `boundary`, `obstacle`.
+    /// Which row: `pair`, `boundary`, `obstacle`, `speed` or `drive` (wheel
+    /// limits).
     pub kind: String,
     /// Robot index (scene order).
     pub i: u32,
-    /// The other robot's index (`robot_robot`), or which boundary side /
-    /// obstacle; absent when there is none.
+    /// The other robot's index (`pair`, the higher one), the wall (`boundary`:
+    /// 0 x_max, 1 x_min, 2 y_max, 3 y_min) or the barrier obstacle
+    /// (`obstacle`: the scene's obstacles in order, a point or segment each,
+    /// polygons one per edge); absent for `speed` and `drive`.
     pub j: Option<u32>,
 }
 
