@@ -37,7 +37,8 @@ enum Command {
     /// One barrier-certificate filter call: a JSON object on stdin, one on
     /// stdout (see the README).
     Barrier,
-    /// Least-squares gap coefficients alpha_1..3 from a run's MCAP log.
+    /// Gap coefficients alpha_1..3 from a run's MCAP log (the paper's least
+    /// squares, and instrumental variables for closed-loop logs).
     Calibrate(gap::CalibrateArgs),
     /// The trajectory error E between two runs' MCAP logs (m).
     Gap(gap::GapArgs),

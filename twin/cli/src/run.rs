@@ -111,12 +111,12 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         }
     } else {
         print!("{}", report::text(&summary));
-        if let Some(text) = &video {
-            print!("{text}");
-        }
         files.insert(0, summary_path);
         let files: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
         println!("  files: {}", files.join(", "));
+        if let Some(text) = &video {
+            print!("{text}");
+        }
     }
     Ok(())
 }
