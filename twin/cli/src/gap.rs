@@ -42,25 +42,28 @@ pub struct GapArgs {
     json: bool,
 }
 
-/// The frames of a log (up to its last complete chunk) and its run info.
+/// What [`each_frame`] read besides the frames.
 struct Log {
     info: RunInfo,
-    frames: Vec<twin_record::Frame<'static>>,
+    /// The log was cut short: read up to its last complete chunk.
     cut_short: bool,
 }
 
-fn read(path: &Path) -> Result<Log, Failure> {
+/// Streams the log's frames (up to its last complete chunk) to `visit`, one
+/// at a time, so a long log is never held in memory.
+fn each_frame(
+    path: &Path,
+    mut visit: impl FnMut(&RunInfo, &twin_record::Frame<'_>),
+) -> Result<Log, Failure> {
     let bad = |e: &dyn std::fmt::Display| Failure::input(format!("{}: {e}", path.display()));
     let reader = LogReader::open(path).map_err(|e| bad(&e))?;
     let mut iter = reader.frames();
-    let mut frames = Vec::new();
     for f in iter.by_ref() {
-        frames.push(f.map_err(|e| bad(&e))?);
+        visit(reader.info(), &f.map_err(|e| bad(&e))?);
     }
     let cut_short = iter.stopped_early().is_some() || !reader.is_complete();
     Ok(Log {
         info: reader.info().clone(),
-        frames,
         cut_short,
     })
 }
@@ -90,12 +93,13 @@ struct RobotCalibration {
 }
 
 pub fn calibrate(args: &CalibrateArgs) -> Result<(), Failure> {
-    let log = read(&args.log)?;
-    let n = log.info.robots.len();
     // tracks[i]: robot i's stretches of consecutive usable samples.
-    let mut tracks: Vec<Vec<Vec<CalibrationSample>>> = vec![vec![Vec::new()]; n];
+    let mut tracks: Vec<Vec<Vec<CalibrationSample>>> = Vec::new();
     let (mut lost, mut contact) = (0u64, 0u64);
-    for f in &log.frames {
+    let log = each_frame(&args.log, |info, f| {
+        if tracks.is_empty() {
+            tracks = vec![vec![Vec::new()]; info.robots.len()];
+        }
         for (i, robot_tracks) in tracks.iter_mut().enumerate() {
             let is_lost = f.lost.get(i).copied().unwrap_or(false);
             let in_contact = f.contacts.in_contact.get(i).copied().unwrap_or(false);
@@ -123,7 +127,7 @@ pub fn calibrate(args: &CalibrateArgs) -> Result<(), Failure> {
                 track.push(sample);
             }
         }
-    }
+    })?;
     let tracks: Vec<Vec<Vec<CalibrationSample>>> = tracks
         .into_iter()
         .map(|robot| robot.into_iter().filter(|t| t.len() >= 2).collect())
@@ -276,8 +280,22 @@ struct RobotGap {
 }
 
 pub fn gap(args: &GapArgs) -> Result<(), Failure> {
-    let a = read(&args.a)?;
-    let b = read(&args.b)?;
+    // Each robot's true path (finite positions only), in one pass per log.
+    let paths = |path: &Path| -> Result<(Log, Vec<Vec<[f64; 2]>>), Failure> {
+        let mut paths: Vec<Vec<[f64; 2]>> = Vec::new();
+        let log = each_frame(path, |info, f| {
+            paths.resize_with(info.robots.len(), Vec::new);
+            for (path, p) in paths.iter_mut().zip(&f.true_poses) {
+                if p[0].is_finite() && p[1].is_finite() {
+                    path.push([p[0], p[1]]);
+                }
+            }
+        })?;
+        paths.resize_with(log.info.robots.len(), Vec::new);
+        Ok((log, paths))
+    };
+    let (a, paths_a) = paths(&args.a)?;
+    let (b, paths_b) = paths(&args.b)?;
     let ids = |l: &Log| l.info.robots.iter().map(|r| r.id).collect::<Vec<_>>();
     if ids(&a) != ids(&b) {
         return Err(Failure::input(format!(
@@ -288,17 +306,9 @@ pub fn gap(args: &GapArgs) -> Result<(), Failure> {
             ids(&b)
         )));
     }
-    let path = |l: &Log, i: usize| -> Vec<[f64; 2]> {
-        l.frames
-            .iter()
-            .filter_map(|f| f.true_poses.get(i))
-            .filter(|p| p[0].is_finite() && p[1].is_finite())
-            .map(|p| [p[0], p[1]])
-            .collect()
-    };
     let mut robots = Vec::new();
     for (i, r) in a.info.robots.iter().enumerate() {
-        let error_m = trajectory_error_m(&path(&a, i), &path(&b, i)).ok_or_else(|| {
+        let error_m = trajectory_error_m(&paths_a[i], &paths_b[i]).ok_or_else(|| {
             Failure::input(format!("robot {} has no poses in one of the logs", r.id))
         })?;
         robots.push(RobotGap { id: r.id, error_m });
