@@ -39,8 +39,6 @@ pub struct BackgroundWriter {
     pending: Vec<Job>,
     /// Buffers the writer is done with, for the next steps.
     spare: Receiver<Box<EncodedStep>>,
-    /// Record copies the writer is done with.
-    spare_records: Receiver<Box<StepRecord>>,
     thread: Option<JoinHandle<Result<(), WriteError>>>,
 }
 
@@ -48,7 +46,6 @@ fn work<W: Write + Seek>(
     mut log: LogWriter<W>,
     jobs: &Receiver<Vec<Job>>,
     spare: &Sender<Box<EncodedStep>>,
-    spare_records: &Sender<Box<StepRecord>>,
 ) -> Result<(), WriteError> {
     let info = log.info().clone();
     let stage_times = log.writes_stage_times();
@@ -63,7 +60,6 @@ fn work<W: Write + Seek>(
                 Job::Record(record) => {
                     encoded.encode(&StepMessages::from_record(&record, &info), stage_times);
                     log.write_encoded(&encoded)?;
-                    let _ = spare_records.send(record);
                 }
                 Job::Finish(summary) => {
                     log.finish(&summary)?;
@@ -87,10 +83,9 @@ impl BackgroundWriter {
         let stage_times = log.writes_stage_times();
         let (tx, jobs) = sync_channel(QUEUE_BATCHES);
         let (give_back, spare) = channel();
-        let (give_back_records, spare_records) = channel();
         let thread = std::thread::Builder::new()
             .name("twin-log".into())
-            .spawn(move || work(log, &jobs, &give_back, &give_back_records))
+            .spawn(move || work(log, &jobs, &give_back))
             .map_err(|e| WriteError::Thread(e.to_string()))?;
         Ok(Self {
             info,
@@ -98,7 +93,6 @@ impl BackgroundWriter {
             tx: Some(tx),
             pending: Vec::with_capacity(BATCH_STEPS),
             spare,
-            spare_records,
             thread: Some(thread),
         })
     }
@@ -147,14 +141,7 @@ impl BackgroundWriter {
     /// # Errors
     /// The writer thread failed (its error).
     pub fn write_record(&mut self, record: &StepRecord) -> Result<(), WriteError> {
-        let copy = match self.spare_records.try_recv() {
-            Ok(mut spare) => {
-                spare.as_mut().clone_from(record);
-                spare
-            }
-            Err(_) => Box::new(record.clone()),
-        };
-        self.send(Job::Record(copy))
+        self.send(Job::Record(Box::new(record.clone())))
     }
 
     /// Writes the end of the run, finishes the file and waits for the thread.
