@@ -57,11 +57,10 @@ fn each_frame(
 ) -> Result<Log, Failure> {
     let bad = |e: &dyn std::fmt::Display| Failure::input(format!("{}: {e}", path.display()));
     let reader = LogReader::open(path).map_err(|e| bad(&e))?;
-    let mut iter = reader.frames();
-    for f in iter.by_ref() {
+    for f in reader.frames() {
         visit(reader.info(), &f.map_err(|e| bad(&e))?);
     }
-    let cut_short = iter.stopped_early().is_some() || !reader.is_complete();
+    let cut_short = !reader.is_complete();
     Ok(Log {
         info: reader.info().clone(),
         cut_short,

@@ -19,6 +19,7 @@
 //! other run's path, `E = (1/T) integral_0^T min_tau |x_a(tau) - x_b(t)| dt`.
 
 use serde::Serialize;
+use twin_control::wrap_angle;
 
 /// One sample of a calibration log: at `time_s` the robot was observed at
 /// `pose` and executed `command`.
@@ -68,13 +69,6 @@ pub enum CalibrationError {
     NotExcited(&'static str),
 }
 
-/// Wraps an angle difference into (-pi, pi].
-fn wrap(a: f64) -> f64 {
-    let t = std::f64::consts::TAU;
-    let w = a.rem_euclid(t);
-    if w > std::f64::consts::PI { w - t } else { w }
-}
-
 /// Least-squares gap coefficients from consecutive samples of one robot.
 /// Pairs with a non-positive time step are skipped.
 pub fn calibrate(samples: &[CalibrationSample]) -> Result<Calibration, CalibrationError> {
@@ -122,7 +116,7 @@ pub fn calibrate_tracks(tracks: &[&[CalibrationSample]]) -> Result<Calibration, 
         let observed = [
             (b.pose[0] - a.pose[0]) / dt,
             (b.pose[1] - a.pose[1]) / dt,
-            wrap(b.pose[2] - a.pose[2]) / dt,
+            wrap_angle(b.pose[2] - a.pose[2]) / dt,
         ];
         for i in 0..3 {
             xx[i] += model[i] * model[i];
@@ -265,7 +259,7 @@ mod tests {
                     p[2] + gaussian(&mut rng, obs_std[2]),
                 ];
                 let reference = 2.0 * (0.05 * t).sin();
-                let command = [0.12, 4.0 * wrap(reference - obs[2])];
+                let command = [0.12, 4.0 * wrap_angle(reference - obs[2])];
                 p[0] += dt * alpha[0] * command[0] * p[2].cos();
                 p[1] += dt * alpha[1] * command[0] * p[2].sin();
                 p[2] += dt * alpha[2] * command[1];
@@ -380,11 +374,5 @@ mod tests {
         let resampled: Vec<[f64; 2]> = (0..37).map(|k| [0.0261 * k as f64, 0.0]).collect();
         assert!(trajectory_error_m(&a, &resampled).unwrap() < 1e-12);
         assert_eq!(trajectory_error_m(&[], &a), None);
-    }
-
-    #[test]
-    fn wrap_is_into_minus_pi_pi() {
-        assert!((wrap(3.0 * std::f64::consts::PI) - std::f64::consts::PI).abs() < 1e-12);
-        assert!((wrap(-0.1) + 0.1).abs() < 1e-12);
     }
 }
