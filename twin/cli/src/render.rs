@@ -518,15 +518,22 @@ fn frame_state(looks: &[RobotLook], f: &Frame<'_>) -> FrameState {
                 leds: [Color::OFF; 2],
                 kind: look.kind,
                 safety_radius_m: look.safety_radius_m,
-                barrier_active: flag(&f.barrier.modified)
-                    || flag(&f.barrier.braked)
-                    || f.barrier.active.iter().any(|a| a.i as usize == i),
+                barrier_active: flag(&f.barrier.modified) || flag(&f.barrier.braked),
                 in_contact: flag(&f.contacts.in_contact),
                 contact_points_m: Vec::new(),
                 trail_m: Vec::new(),
             }
         })
         .collect();
+    // A robot held by an active row: both robots of a pair row.
+    for a in f.barrier.active.iter() {
+        let other = (a.kind == "pair").then_some(a.j).flatten();
+        for i in std::iter::once(a.i).chain(other) {
+            if let Some(r) = robots.get_mut(i as usize) {
+                r.barrier_active = true;
+            }
+        }
+    }
     for c in f.contacts.contacts.iter() {
         for body in [c.a, c.b] {
             if let Body::Robot(i) = body
