@@ -13,12 +13,13 @@ use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use gritsbot_emu::{Emulator, EmulatorConfig, Pose2, mac_for_index};
-use hwbridge::{Bridge, BridgeConfig, PoseSettings, Registry, RegistryEntry};
+use gritsbot_emu::{Emulator, EmulatorConfig, Pose2};
+use hwbridge::{Bridge, BridgeConfig, PoseSettings, Registry};
 use twin_core::control::ControllerRegistry;
 use twin_core::pipeline::Twin;
 use twin_core::scene::Scene;
 use twin_render::{CameraModel, FrameState, Pose2 as RenderPose, RobotState, SceneStatic};
+use twin_track::geometry::wrap_angle_rad as wrap;
 use twin_track::{RenderedCamera, Tracker, camera_feed, config_for_scene};
 
 const ROBOT_TOP_M: f64 = 0.06;
@@ -56,10 +57,6 @@ struct Shot {
     tracked: Vec<Option<[f64; 3]>>,
 }
 
-fn wrap(a: f64) -> f64 {
-    twin_track::geometry::wrap_angle_rad(a)
-}
-
 #[test]
 fn emulated_robots_seen_only_through_the_camera_stay_apart() {
     let scene = Scene::parse(SCENE, "camera_loop.toml").unwrap();
@@ -79,18 +76,7 @@ fn emulated_robots_seen_only_through_the_camera_stay_apart() {
     let (mut feed, source) = camera_feed(Tracker::new(calib, config).unwrap(), "rendered");
 
     // The bridge takes its poses from the camera only.
-    let registry = Registry::new(
-        ids.iter()
-            .enumerate()
-            .map(|(i, &id)| RegistryEntry {
-                mac: mac_for_index(i),
-                id,
-                send_to_port: None,
-                receive_on_port: 4998,
-            })
-            .collect(),
-    )
-    .unwrap();
+    let registry = Registry::for_emulator(&ids).unwrap();
     let bridge_config = BridgeConfig {
         registry,
         listen: "127.0.0.1:0".parse::<SocketAddr>().unwrap(),

@@ -2,13 +2,13 @@
 //! tracked by the binary with the published calibration file; the testbed tracker's
 //! JSON shape, the MCAP log, and errors for bad input (exit code 2).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use opencv::core::Size;
 use opencv::prelude::*;
 use opencv::{imgcodecs, videoio};
 use twin_render::{CameraModel, FrameState, Pose2, RobotState, SceneStatic};
-use twin_tests::{root, twin};
+use twin_tests::{root, scratch, twin, twin_ok};
 use twin_track::RenderedCamera;
 
 const FRAMES: usize = 5;
@@ -54,12 +54,6 @@ fn make_inputs(dir: &Path) {
     writer.release().unwrap();
 }
 
-fn temp_dir() -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("twin-track-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
 fn calib() -> String {
     root()
         .join("twin/track/data/camera_calib_1280x720.yml")
@@ -69,22 +63,16 @@ fn calib() -> String {
 
 #[test]
 fn twin_track_prints_the_testbed_trackers_shape_and_logs_mcap() {
-    let dir = temp_dir();
+    let dir = scratch("track-cli");
     make_inputs(&dir);
     for source in [dir.join("run.avi"), dir.join("frame_%04d.png")] {
-        let out = twin(&[
+        let stdout = twin_ok(&[
             "track",
             source.to_str().unwrap(),
             "--calib",
             &calib(),
             "--json",
         ]);
-        let stdout = String::from_utf8_lossy(&out.stdout);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
         let lines: Vec<&str> = stdout.lines().collect();
         assert_eq!(lines.len(), FRAMES, "{stdout}");
         for (k, line) in lines.iter().enumerate() {
@@ -106,7 +94,7 @@ fn twin_track_prints_the_testbed_trackers_shape_and_logs_mcap() {
         }
     }
     let mcap = dir.join("poses.mcap");
-    let out = twin(&[
+    let stdout = twin_ok(&[
         "track",
         dir.join("run.avi").to_str().unwrap(),
         "--calib",
@@ -116,23 +104,15 @@ fn twin_track_prints_the_testbed_trackers_shape_and_logs_mcap() {
         "--robots",
         "0,1,2,3,4,5,6,7,8,9,10,11,12",
     ]);
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     assert!(stdout.contains(&format!("frames: {FRAMES}")), "{stdout}");
     assert!(stdout.contains("missing: 12 (5 frames)"), "{stdout}");
     let bytes = std::fs::read(&mcap).unwrap();
     assert!(bytes.starts_with(b"\x89MCAP0\r\n") && bytes.ends_with(b"\x89MCAP0\r\n"));
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
 fn bad_input_is_exit_code_2_and_names_what_is_wrong() {
-    let dir = temp_dir().join("bad");
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch("track-cli-bad");
     let bad_calib = dir.join("camera_calib.yml");
     std::fs::write(&bad_calib, "%YAML:1.0\n---\ndistortion_coefficients: 1\n").unwrap();
     let out = twin(&["track", "device:0", "--calib", bad_calib.to_str().unwrap()]);

@@ -8,7 +8,7 @@ mod common;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use common::{LinkProxy, drive_step, emulator, registry, test_config, truth};
+use common::{bridge_behind_relay, drive_step, emulator, registry, test_config, truth};
 use firmware::Command;
 use hwbridge::pose::{self, PoseKey};
 use hwbridge::{Bridge, Condition, EventKind, PoseSettings};
@@ -210,15 +210,6 @@ fn a_rebooted_robot_registers_again_gets_its_limits_and_rejoins() {
         k,
         EventKind::Recovered { .. }
     )));
-}
-
-/// A relay the bridge's registry points the robots at, and the bridge.
-fn bridge_behind_relay(ids: &[u32], seed: u64) -> (LinkProxy, Bridge) {
-    let proxy = LinkProxy::spawn(seed);
-    let bridge = Bridge::start(&test_config(registry(ids, Some(proxy.front().port())))).unwrap();
-    let to = bridge.local_addr();
-    proxy.set(|f| f.bridge = Some(to));
-    (proxy, bridge)
 }
 
 #[test]

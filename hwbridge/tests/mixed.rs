@@ -12,7 +12,7 @@ mod common;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-use common::{LinkProxy, emulator, registry, test_config};
+use common::{emulator, registry, test_config};
 use hwbridge::{Bridge, Condition, EventKind};
 use twin_core::control::ControllerRegistry;
 use twin_core::pipeline::{StepRecord, Twin};
@@ -145,14 +145,7 @@ fn three_physical_and_seven_virtual_robots_swap_places_in_one_world() {
 fn a_physical_robot_whose_link_dies_stops_is_held_and_rejoins() {
     let scene = swap10(30.0);
     let (idx, poses) = physical(&scene);
-    let proxy = LinkProxy::spawn(9);
-    let bridge = Bridge::start(&test_config(registry(
-        &PHYSICAL,
-        Some(proxy.front().port()),
-    )))
-    .unwrap();
-    let to = bridge.local_addr();
-    proxy.set(|f| f.bridge = Some(to));
+    let (proxy, bridge) = common::bridge_behind_relay(&PHYSICAL, 9);
     let emu = emulator(3, proxy.front(), bridge.pose_addr(), &poses);
     bridge.wait_ready(Some(Duration::from_secs(5))).unwrap();
     let handle = bridge.handle();

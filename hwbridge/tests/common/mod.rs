@@ -280,3 +280,12 @@ pub fn truth(emu: &Emulator, id: usize) -> [f64; 3] {
     let s = *emu.truth().get(id).unwrap();
     [s.x_m, s.y_m, s.theta_rad]
 }
+
+/// A relay the bridge's registry points the robots at, and the bridge.
+pub fn bridge_behind_relay(ids: &[u32], seed: u64) -> (LinkProxy, Bridge) {
+    let proxy = LinkProxy::spawn(seed);
+    let bridge = Bridge::start(&test_config(registry(ids, Some(proxy.front().port())))).unwrap();
+    let to = bridge.local_addr();
+    proxy.set(|f| f.bridge = Some(to));
+    (proxy, bridge)
+}

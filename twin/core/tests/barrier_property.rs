@@ -89,8 +89,8 @@ fn check(
     let src = scene(n, seed, profile, mode, noise, gap, ds);
     let scene = Scene::parse(&src, "property.toml").unwrap();
     let mut twin = Twin::new(&scene, &ControllerRegistry::builtin(), seed).unwrap();
-    let mut worst = f64::INFINITY;
-    let summary = twin.run(|r| worst = worst.min(r.min_pair_distance_m.unwrap_or(f64::INFINITY)));
+    let summary = twin.run(|_| {});
+    let worst = summary.min_pair_distance_m.unwrap_or(f64::INFINITY);
     let statuses = &summary.safety.status_steps;
     eprintln!(
         "{n} robots, {profile}/{mode}, noise {noise}, gap {gap}, seed {seed}: closest {worst:.4} m, {statuses:?}"
