@@ -286,7 +286,12 @@ impl FrameLogger {
         if self.trail.first().is_none_or(|t| t.len() < 2) {
             return Ok(());
         }
-        let colors: Vec<Color> = (0..self.trail.len()).map(style::robot).collect();
+        let colors: Vec<Color> = self
+            .info
+            .robots
+            .iter()
+            .map(|r| style::robot(r.id))
+            .collect();
         self.rec.log(
             format!("{}/{}", paths::TRAJECTORIES, self.segment),
             &LineStrips2D::new(self.trail.iter().map(|t| t.iter().copied()))

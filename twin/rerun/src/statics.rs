@@ -112,8 +112,7 @@ pub fn log_statics(
     }
     rec.log_static(paths::SCENE, &TextDocument::new(scene_text))?;
 
-    let n = info.robots.len();
-    let colors: Vec<Color> = (0..n).map(style::robot).collect();
+    let colors: Vec<Color> = info.robots.iter().map(|r| style::robot(r.id)).collect();
     let radius = (0.5 * info.model.diameter_m) as f32;
     rec.log_static(
         paths::ROBOTS,
@@ -141,7 +140,11 @@ pub fn log_statics(
         &Ellipses2D::update_fields()
             .with_half_sizes([[r, r]])
             .with_line_radii([0.002])
-            .with_colors((0..n).map(|i| style::robot_translucent(i, 140))),
+            .with_colors(
+                info.robots
+                    .iter()
+                    .map(|r| style::robot_translucent(r.id, 140)),
+            ),
     )?;
     rec.log_static(
         paths::NOMINAL,

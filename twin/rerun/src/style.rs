@@ -21,19 +21,20 @@ pub const CONTACT: Color = Color(Rgba32::from_rgb(220, 30, 30));
 pub const ACTIVE: Color = Color(Rgba32::from_rgb(230, 120, 0));
 pub const OBSERVED: Color = Color(Rgba32::from_rgb(20, 20, 20));
 
-/// Robot `i`'s colour: hues spread by the golden angle, so neighbours in
-/// scene order differ.
+/// The colour of the robot with scene id `id`: hues spread by the golden
+/// angle, so consecutive ids differ (the same rule and key as the video's,
+/// `twin_render::Color::palette`).
 #[must_use]
-pub fn robot(i: usize) -> Color {
-    let h = (i as f64 * 137.507_764) % 360.0;
+pub fn robot(id: u32) -> Color {
+    let h = (f64::from(id) * 137.507_764) % 360.0;
     let [r, g, b] = hsv(h, 0.65, 0.9);
     Color::from_rgb(r, g, b)
 }
 
 /// The same colour, translucent.
 #[must_use]
-pub fn robot_translucent(i: usize, alpha: u8) -> Color {
-    let [r, g, b, _] = robot(i).to_array();
+pub fn robot_translucent(id: u32, alpha: u8) -> Color {
+    let [r, g, b, _] = robot(id).to_array();
     Color::from_unmultiplied_rgba(r, g, b, alpha)
 }
 
