@@ -105,7 +105,8 @@ def at_position(states: np.ndarray, points: np.ndarray, position_error: float = 
         states: 3 x N poses; points: 2 x N goal points (m).
 
     Returns:
-        ``np.nonzero(mask)``: a 1-tuple holding the int64 indices.
+        ``np.nonzero(mask)``: a 1-tuple holding the int64 indices. (In 5ec16db
+        the size check named an undefined ``poses``, so every call raised NameError.)
     """
     where = "In the at_position function"
     _check_type(states, np.ndarray, f"{where}, the robot current state argument (states) must be a numpy ndarray.")
@@ -127,7 +128,8 @@ def rotation_matrix(theta: NDArray[np.floating]) -> NDArray[np.floating]:
     """Homogeneous planar rotations, N x 3 x 3 float64, one per element of ``theta`` (rad).
 
     ``theta`` must be a numpy array (any shape, taken in C order); note the
-    batch axis comes first here, unlike V2's 3 x 3 x N.
+    batch axis comes first here, unlike V2's 3 x 3 x N. (Added in 8f00bdc;
+    5ec16db has no such function.)
     """
     angles = np.reshape(theta, (theta.size,))
     c, s = np.cos(angles), np.sin(angles)
