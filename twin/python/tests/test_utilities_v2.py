@@ -297,7 +297,7 @@ def test_generate_random_poses_spacing_and_messages():
     with pytest.raises(AssertionError, match=re.escape(
             "Cannot fit 100 poses with spacing 0.50 m into a 3.00 x 1.80 m area. Approximate maximum: 21.")):
         M.generate_random_poses(100)
-    np.random.seed(0)  # 12 = floor(3 * 1 / 0.25) passes the estimate but cannot be packed
+    np.random.seed(0)  # 12 = floor(3 * 1 / 0.25) passes the estimate; with seed 0 the 10000 candidates fail
     with pytest.raises(AssertionError, match=re.escape(
             "Could not place 12 positions with spacing 0.50 m after 10000 attempts. Try reducing N or spacing.")):
         M.generate_random_positions(12, 0.5, 3.0, 1.0)
