@@ -12,6 +12,12 @@ APT_PACKAGES=(
 # Independent readers used by the tests: the MCAP Python reader and rerun's own CLI,
 # at the same version as the rerun crate.
 PIP_PACKAGES=(mcap==1.6.0 rerun-sdk==0.36.3 protobuf==7.37.0)
+# The testbed's library set, which experiment scripts run against
+# (twin/python/requirements.txt: numpy, matplotlib, scipy, cvxopt, pytest).
+while read -r line; do
+    line="${line%%#*}"; line="${line// /}"
+    [ -n "$line" ] && PIP_PACKAGES+=("$line")
+done < "$(dirname "$0")/../twin/python/requirements.txt"
 
 missing=()
 for p in "${APT_PACKAGES[@]}"; do

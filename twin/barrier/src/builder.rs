@@ -52,6 +52,9 @@ pub enum ConfigError {
         /// The certified safety distance (`D_s + 2 d` for unicycles).
         safety_distance_m: f64,
     },
+    /// Octagon faces were given for a profile whose speed set is a box.
+    #[error("`octagon_faces_mps` only applies to the rps profile")]
+    OctagonNeedsRps,
     /// A projection distance or drive limits were given for single integrators.
     #[error("`{field}` only applies to unicycle dynamics")]
     UnicycleOnly {
@@ -71,6 +74,7 @@ pub struct BarrierConfigBuilder {
     safety_distance_m: Option<f64>,
     gain: Option<f64>,
     speed_limit_mps: Option<f64>,
+    octagon_faces_mps: Option<[f64; 8]>,
     boundary: Option<Boundary>,
     obstacles: Vec<Obstacle>,
     pruning: bool,
@@ -93,6 +97,7 @@ impl BarrierConfigBuilder {
             safety_distance_m: None,
             gain: None,
             speed_limit_mps: None,
+            octagon_faces_mps: None,
             boundary: None,
             obstacles: Vec::new(),
             pruning: true,
@@ -138,6 +143,14 @@ impl BarrierConfigBuilder {
     /// Speed bound `alpha`.
     pub fn speed_limit_mps(mut self, alpha: f64) -> Self {
         self.speed_limit_mps = Some(alpha);
+        self
+    }
+    /// The rps octagon with its faces one by one: face `k` (outward normal
+    /// at `k pi/4`) is `n_k^T u <= faces_mps[k]`, each positive (the
+    /// default is `alpha cos(pi/8)` for all eight). Only for
+    /// [`Profile::Rps`]; replaces the speed set `speed_limit_mps` gives.
+    pub fn octagon_faces_mps(mut self, faces_mps: [f64; 8]) -> Self {
+        self.octagon_faces_mps = Some(faces_mps);
         self
     }
     /// Arena walls (none by default).
@@ -330,7 +343,18 @@ impl BarrierConfigBuilder {
                 });
             }
         }
-        let speed_set = SpeedSet::new(self.profile, alpha);
+        let speed_set = match self.octagon_faces_mps {
+            None => SpeedSet::new(self.profile, alpha),
+            Some(_) if self.profile != Profile::Rps => {
+                return Err(ConfigError::OctagonNeedsRps);
+            }
+            Some(faces) => {
+                for f in faces {
+                    positive("octagon_faces_mps", f)?;
+                }
+                SpeedSet::octagon(faces)
+            }
+        };
         let prune_radius_m =
             rows::prune_radius_m(self.profile, gain, si_ds, speed_set.max_norm_mps());
         let neighbour_radius_m = match self.neighbour_radius_m {

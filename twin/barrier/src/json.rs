@@ -139,6 +139,8 @@ fn config_error(e: ConfigError) -> JsonError {
             field(format!("obstacles[{index}]"), reason)
         }
         ConfigError::NeighbourRadiusTooSmall { .. } => field("mode", e.to_string()),
+        // The JSON request has no octagon faces.
+        ConfigError::OctagonNeedsRps => field("profile", e.to_string()),
     }
 }
 

@@ -75,70 +75,85 @@ pub(crate) fn prune_radius_m(profile: Profile, gain: f64, d_m: f64, s_max_mps: f
     r * (1.0 + 1e-9) + 1e-12
 }
 
-/// The speed bound as a polygon: the paper's box or the rps octagon.
+/// The speed bound as a convex polygon: the paper's box or the rps octagon
+/// (faces `n_k^T u <= b_k`, `n_k` at `k pi/4`; all at `alpha cos(pi/8)`
+/// unless given one by one, as rps V2's single-integrator certificate
+/// without walls has its first face at `alpha`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct SpeedSet {
-    octagon: bool,
-    alpha_mps: f64,
     rows: [([f64; 2], f64); 8],
     len: usize,
+    /// Corners of the polygon, in order around it.
+    vertices: [[f64; 2]; 8],
 }
 
 impl SpeedSet {
     pub(crate) fn new(profile: Profile, alpha_mps: f64) -> Self {
-        let mut rows = [([0.0; 2], 0.0); 8];
-        let (octagon, len) = match profile {
+        match profile {
             Profile::Paper => {
+                let a = alpha_mps;
+                let mut rows = [([0.0; 2], 0.0); 8];
                 rows[..4].copy_from_slice(&[
-                    ([1.0, 0.0], alpha_mps),
-                    ([-1.0, 0.0], alpha_mps),
-                    ([0.0, 1.0], alpha_mps),
-                    ([0.0, -1.0], alpha_mps),
+                    ([1.0, 0.0], a),
+                    ([-1.0, 0.0], a),
+                    ([0.0, 1.0], a),
+                    ([0.0, -1.0], a),
                 ]);
-                (false, 4)
-            }
-            Profile::Rps => {
-                let b = alpha_mps * (std::f64::consts::PI / 8.0).cos();
-                for (k, row) in rows.iter_mut().enumerate() {
-                    let (s, c) = (k as f64 * std::f64::consts::FRAC_PI_4).sin_cos();
-                    *row = ([c, s], b);
+                let mut vertices = [[0.0; 2]; 8];
+                vertices[..4].copy_from_slice(&[[a, a], [-a, a], [-a, -a], [a, -a]]);
+                Self {
+                    rows,
+                    len: 4,
+                    vertices,
                 }
-                (true, 8)
             }
-        };
-        Self {
-            octagon,
-            alpha_mps,
-            rows,
-            len,
+            Profile::Rps => Self::octagon([alpha_mps * (std::f64::consts::PI / 8.0).cos(); 8]),
         }
     }
+
+    /// The octagon with face `k` (normal at `k pi/4`) at `faces_mps[k]`
+    /// (each positive).
+    pub(crate) fn octagon(faces_mps: [f64; 8]) -> Self {
+        let mut rows = [([0.0; 2], 0.0); 8];
+        for (k, row) in rows.iter_mut().enumerate() {
+            let (s, c) = (k as f64 * std::f64::consts::FRAC_PI_4).sin_cos();
+            *row = ([c, s], faces_mps[k]);
+        }
+        // Corner k joins faces k and k + 1.
+        let mut vertices = [[0.0; 2]; 8];
+        for (k, v) in vertices.iter_mut().enumerate() {
+            let (n1, b1) = rows[k];
+            let (n2, b2) = rows[(k + 1) % 8];
+            let det = n1[0] * n2[1] - n1[1] * n2[0];
+            *v = [
+                (b1 * n2[1] - b2 * n1[1]) / det,
+                (n1[0] * b2 - n2[0] * b1) / det,
+            ];
+        }
+        Self {
+            rows,
+            len: 8,
+            vertices,
+        }
+    }
+
     /// Rows `n^T u <= b` (unit normals).
     pub(crate) fn rows(&self) -> &[([f64; 2], f64)] {
         &self.rows[..self.len]
     }
     /// Largest `|u|_2` in the set.
     pub(crate) fn max_norm_mps(&self) -> f64 {
-        if self.octagon {
-            self.alpha_mps
-        } else {
-            std::f64::consts::SQRT_2 * self.alpha_mps
-        }
+        self.vertices[..self.len]
+            .iter()
+            .map(|v| v[0].hypot(v[1]))
+            .fold(0.0, f64::max)
     }
     /// Support function `max_{u in set} a^T u` (attained at a vertex).
     pub(crate) fn support(&self, a: [f64; 2]) -> f64 {
-        if self.octagon {
-            (0..8)
-                .map(|k| {
-                    let (s, c) = (std::f64::consts::PI / 8.0
-                        + k as f64 * std::f64::consts::FRAC_PI_4)
-                        .sin_cos();
-                    self.alpha_mps * (a[0] * c + a[1] * s)
-                })
-                .fold(f64::NEG_INFINITY, f64::max)
-        } else {
-            self.alpha_mps * (a[0].abs() + a[1].abs())
-        }
+        self.vertices[..self.len]
+            .iter()
+            .map(|v| a[0] * v[0] + a[1] * v[1])
+            .fold(f64::NEG_INFINITY, f64::max)
     }
 }
 
@@ -387,6 +402,23 @@ mod tests {
         assert!((s.max_norm_mps() - 0.2).abs() < 1e-15);
         let b = SpeedSet::new(Profile::Paper, 0.1);
         assert!((b.support([0.6, -0.8]) - 0.14).abs() < 1e-15);
+    }
+
+    /// rps V2's single-integrator certificate without walls puts its first
+    /// face at `alpha` and the rest at `alpha cos(pi/8)`: the corners next
+    /// to it move out to `(alpha, +-(sqrt(2) alpha cos(pi/8) - alpha))`.
+    #[test]
+    fn octagon_with_a_wider_first_face() {
+        let c = 0.2 * (std::f64::consts::PI / 8.0).cos();
+        let s = SpeedSet::octagon([0.2, c, c, c, c, c, c, c]);
+        let y = std::f64::consts::SQRT_2 * c - 0.2;
+        assert!((s.support([1.0, 0.0]) - 0.2).abs() < 1e-15);
+        assert!((s.support([0.0, 1.0]) - c).abs() < 1e-15);
+        assert!((s.support([0.0, -1.0]) - c).abs() < 1e-15);
+        assert!((s.max_norm_mps() - 0.2f64.hypot(y)).abs() < 1e-15);
+        // The box's corners.
+        let b = SpeedSet::new(Profile::Paper, 0.1);
+        assert!((b.max_norm_mps() - 0.1 * std::f64::consts::SQRT_2).abs() < 1e-15);
     }
 
     #[test]

@@ -11,6 +11,7 @@ mod replay;
 mod report;
 mod run;
 mod scenes;
+mod script;
 mod track;
 mod verify;
 
@@ -52,6 +53,10 @@ enum Command {
     Verify(verify::VerifyArgs),
     /// Track robots' ArUco markers in a video or camera (OpenCV).
     Track(track::TrackArgs),
+    /// Serve one Python script over an inherited socket (the `rps` package
+    /// starts this when a script runs outside `twin run`).
+    #[command(hide = true)]
+    Link(script::LinkArgs),
 }
 
 /// An error for the user: printed once, with the exit code it deserves.
@@ -91,6 +96,7 @@ fn main() -> ExitCode {
         Command::Gap(args) => gap::gap(&args),
         Command::Verify(args) => verify::verify(&args),
         Command::Track(args) => track::track(&args),
+        Command::Link(args) => script::link(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

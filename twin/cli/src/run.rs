@@ -16,41 +16,44 @@ use crate::{Failure, report};
 
 #[derive(Args)]
 pub struct RunArgs {
-    /// The scene file.
-    scene: PathBuf,
+    /// The scene file (`.toml`), or an experiment script written against the
+    /// testbed's Python API (`.py`).
+    pub scene: PathBuf,
     /// Seed of the run's random draws (default: the scene's `seed`).
     #[arg(long)]
-    seed: Option<u64>,
+    pub seed: Option<u64>,
     /// Output folder for the run's files (default: recordings/<scene name>).
     #[arg(long)]
-    out: Option<PathBuf>,
+    pub out: Option<PathBuf>,
     /// Print the summary as one JSON object.
     #[arg(long)]
-    json: bool,
+    pub json: bool,
     /// A verification to accept for a scene that runs without barriers
     /// (default: the certificate `twin verify` stored for its content).
     #[arg(long)]
-    verification: Option<PathBuf>,
+    pub verification: Option<PathBuf>,
     /// Do not write the MCAP log (`<out>/run.mcap`).
     #[arg(long)]
-    no_log: bool,
+    pub no_log: bool,
     /// Save a rerun recording of the run to this `.rrd` file.
     #[arg(long, value_name = "FILE")]
-    rrd: Option<PathBuf>,
+    pub rrd: Option<PathBuf>,
     /// Stream the run live to a rerun viewer spawned for it.
     #[arg(long)]
-    spawn: bool,
+    pub spawn: bool,
     /// Stream the run live to a running rerun viewer.
     #[arg(long, value_name = "ADDR", num_args = 0..=1,
           default_missing_value = twin_rerun::DEFAULT_VIEWER)]
-    connect: Option<String>,
+    pub connect: Option<String>,
     /// Drive the scene's physical robots through this hwbridge config (a mixed experiment).
     #[arg(long, value_name = "FILE")]
-    bridge: Option<PathBuf>,
+    pub bridge: Option<PathBuf>,
     /// After the run, render its log as an H.264 MP4 video to this file
     /// (1280x720, 30 fps, top view; `twin render` for other options).
     #[arg(long, value_name = "FILE")]
-    video: Option<PathBuf>,
+    pub video: Option<PathBuf>,
+    #[command(flatten)]
+    pub script: crate::script::ScriptOptions,
 }
 
 pub fn run(args: &RunArgs) -> Result<(), Failure> {
@@ -58,6 +61,14 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         return Err(Failure::input(
             "--video renders the run's MCAP log, which --no-log turns off: drop one of them",
         ));
+    }
+    if crate::script::is_script(&args.scene) {
+        if args.bridge.is_some() {
+            return Err(Failure::input(
+                "--bridge runs a scene's physical robots; scripts run virtual robots only (for now)",
+            ));
+        }
+        return crate::script::run(args);
     }
     let scene = Scene::load(&args.scene).map_err(Failure::input)?;
     if !scene.safety.enabled {
@@ -123,7 +134,7 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
 
 /// The run's recorders (the MCAP log unless `--no-log`, rerun if asked)
 /// and the files they write.
-fn recorder(
+pub(crate) fn recorder(
     args: &RunArgs,
     scene: &Scene,
     twin: &Twin,

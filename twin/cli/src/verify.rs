@@ -18,25 +18,27 @@ pub const MIN_RUNS_FOR_BYPASS: usize = 50;
 
 #[derive(Args)]
 pub struct VerifyArgs {
-    /// The scene file.
-    scene: PathBuf,
+    /// The scene file (`.toml`) or experiment script (`.py`).
+    pub scene: PathBuf,
     /// Number of Monte Carlo runs.
     #[arg(long, default_value_t = 50)]
-    runs: usize,
+    pub runs: usize,
     /// Worker threads (default: all cores).
     #[arg(long)]
-    jobs: Option<usize>,
+    pub jobs: Option<usize>,
     /// Verify with the barrier certificates on (default: off, since the
     /// point is to decide whether they may be bypassed).
     #[arg(long)]
-    barriers: bool,
+    pub barriers: bool,
     /// Output folder (default: recordings/<scene name>); the result is
     /// written there as verification.json.
     #[arg(long)]
-    out: Option<PathBuf>,
+    pub out: Option<PathBuf>,
     /// Print the result as one JSON object.
     #[arg(long)]
-    json: bool,
+    pub json: bool,
+    #[command(flatten)]
+    pub script: crate::script::ScriptOptions,
 }
 
 /// Where certificates are kept, by scene hash: `$TWIN_CACHE_DIR`, else
@@ -62,39 +64,54 @@ pub fn certificate_path(scene_hash: &str) -> PathBuf {
 }
 
 pub fn verify(args: &VerifyArgs) -> Result<(), Failure> {
-    let scene = Scene::load(&args.scene).map_err(Failure::input)?;
     let jobs = args
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
         .max(1);
+    if crate::script::is_script(&args.scene) {
+        return crate::script::verify(args, jobs);
+    }
+    let scene = Scene::load(&args.scene).map_err(Failure::input)?;
     let options = VerifyOptions {
         runs: args.runs.max(1),
         jobs,
         barriers: args.barriers,
     };
-    let bar = if std::io::stderr().is_terminal() {
-        let b = ProgressBar::new(options.runs as u64);
-        b.set_style(
-            ProgressStyle::with_template(
-                "{spinner} verifying {bar:40} {pos}/{len} runs  eta {eta}",
-            )
-            .expect("template"),
-        );
-        b
-    } else {
-        ProgressBar::hidden()
-    };
+    let bar = progress(options.runs as u64);
     let result = run_verification(&scene, &ControllerRegistry::builtin(), &options, &|done| {
         bar.set_position(done as u64)
     })
     .map_err(Failure::input)?;
     bar.finish_and_clear();
+    finish(&result, &args.scene, &scene.name, args)
+}
 
-    let json = serde_json::to_string_pretty(&result).expect("verifications serialize");
+/// A progress bar over `runs` runs, on a terminal only.
+pub fn progress(runs: u64) -> ProgressBar {
+    if !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let b = ProgressBar::new(runs);
+    b.set_style(
+        ProgressStyle::with_template("{spinner} verifying {bar:40} {pos}/{len} runs  eta {eta}")
+            .expect("template"),
+    );
+    b
+}
+
+/// Writes a verification (`<out>/verification.json`, and the certificate
+/// of a barrier-free one) and reports it.
+pub fn finish(
+    result: &Verification,
+    path: &Path,
+    name: &str,
+    args: &VerifyArgs,
+) -> Result<(), Failure> {
+    let json = serde_json::to_string_pretty(result).expect("verifications serialize");
     let out = args
         .out
         .clone()
-        .unwrap_or_else(|| PathBuf::from("recordings").join(&scene.name));
+        .unwrap_or_else(|| PathBuf::from("recordings").join(name));
     write(&out.join("verification.json"), &json)?;
     if !result.barriers {
         write(&certificate_path(&result.scene_hash), &json)?;
@@ -102,12 +119,12 @@ pub fn verify(args: &VerifyArgs) -> Result<(), Failure> {
     if args.json {
         println!("{json}");
     } else {
-        print!("{}", text(&result, &args.scene));
+        print!("{}", text(result, path));
     }
     Ok(())
 }
 
-fn write(path: &Path, text: &str) -> Result<(), Failure> {
+pub fn write(path: &Path, text: &str) -> Result<(), Failure> {
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir)
             .map_err(|e| Failure::run(format!("cannot create {}: {e}", dir.display())))?;
@@ -129,7 +146,7 @@ fn row(name: &str, s: &Stats, digits: usize) -> String {
     )
 }
 
-fn text(v: &Verification, path: &Path) -> String {
+pub fn text(v: &Verification, path: &Path) -> String {
     let mut o = format!(
         "twin verify: {} ({}), {} runs, barriers {}\n\n  {:<16} {:>12} {:>12} {:>12} {:>12}   95 % interval of the mean\n",
         v.scene,
@@ -182,21 +199,23 @@ fn text(v: &Verification, path: &Path) -> String {
 /// Whether `scene` may run with its barriers off: a certificate for its exact
 /// content (`explicit`, or the cache's) that passed with enough runs.
 pub fn bypass_allowed(scene: &Scene, explicit: Option<&Path>) -> Result<(), Failure> {
-    let hash = scene.content_hash();
-    let path = explicit.map_or_else(|| certificate_path(&hash), Path::to_path_buf);
-    let how = format!(
-        "run `twin verify {}` first (it must pass)",
-        scene.file.display()
-    );
+    bypass_allowed_for(&scene.content_hash(), &scene.file, explicit)
+}
+
+/// Whether the experiment at `file` whose content hashes to `hash` may run
+/// with its barriers off (see [`bypass_allowed`]).
+pub fn bypass_allowed_for(hash: &str, file: &Path, explicit: Option<&Path>) -> Result<(), Failure> {
+    let path = explicit.map_or_else(|| certificate_path(hash), Path::to_path_buf);
+    let how = format!("run `twin verify {}` first (it must pass)", file.display());
     let text = std::fs::read_to_string(&path).map_err(|_| {
         Failure::input(format!(
             "{} asks to run without online barriers (safety.enabled = false) but has no verification for its current content; {how}",
-            scene.file.display()
+            file.display()
         ))
     })?;
     let v: serde_json::Value = serde_json::from_str(&text)
         .map_err(|e| Failure::input(format!("{} is not a verification: {e}", path.display())))?;
-    if v["scene_hash"].as_str() != Some(hash.as_str()) {
+    if v["scene_hash"].as_str() != Some(hash) {
         return Err(Failure::input(format!(
             "the verification {} is for other content of the scene (it was edited since); {how}",
             path.display()
@@ -217,7 +236,7 @@ pub fn bypass_allowed(scene: &Scene, explicit: Option<&Path>) -> Result<(), Fail
     if v["may_run_without_barriers"].as_bool() != Some(true) {
         return Err(Failure::input(format!(
             "{} failed verification, so it may not run without online barriers: {}",
-            scene.file.display(),
+            file.display(),
             v["reasons"]
                 .as_array()
                 .map(|r| r

@@ -4,6 +4,8 @@
 //! linear when robots move little per step): a pair is compared only while
 //! its x gap is below the distance of interest.
 
+use std::ops::ControlFlow;
+
 /// Reusable state for proximity queries over a moving point set.
 #[derive(Debug, Clone, Default)]
 pub struct Sweep {
@@ -49,6 +51,32 @@ impl Sweep {
 
     /// Whether any two of `points` are within `distance` (inclusive).
     pub fn any_within(&mut self, points: &[[f64; 2]], distance: f64) -> bool {
+        self.visit_within(points, distance, |_, _| ControlFlow::Break(()))
+            .is_break()
+    }
+
+    /// Every pair of `points` within `distance` (inclusive), lower index
+    /// first, unsorted.
+    pub fn pairs_within(
+        &mut self,
+        points: &[[f64; 2]],
+        distance: f64,
+        out: &mut Vec<(usize, usize)>,
+    ) {
+        out.clear();
+        let _ = self.visit_within(points, distance, |i, j| {
+            out.push((i.min(j), i.max(j)));
+            ControlFlow::<()>::Continue(())
+        });
+    }
+
+    /// Calls `f` for the pairs within `distance` until it breaks.
+    fn visit_within<B>(
+        &mut self,
+        points: &[[f64; 2]],
+        distance: f64,
+        mut f: impl FnMut(usize, usize) -> ControlFlow<B>,
+    ) -> ControlFlow<B> {
         self.sort(points);
         let o = &self.order;
         for a in 0..o.len() {
@@ -59,11 +87,11 @@ impl Sweep {
                     break;
                 }
                 if dx.hypot(q[1] - p[1]) <= distance {
-                    return true;
+                    f(o[a], o[b])?;
                 }
             }
         }
-        false
+        ControlFlow::Continue(())
     }
 }
 
@@ -95,6 +123,17 @@ mod tests {
                 let got = sweep.closest_pair(&points).map(|b| b.0);
                 prop_assert_eq!(want, got);
                 prop_assert_eq!(want.is_some_and(|d| d <= r), sweep.any_within(&points, r));
+                let mut pairs = Vec::new();
+                sweep.pairs_within(&points, r, &mut pairs);
+                pairs.sort_unstable();
+                let mut all = Vec::new();
+                for i in 0..points.len() {
+                    for j in i + 1..points.len() {
+                        let d = (points[i][0] - points[j][0]).hypot(points[i][1] - points[j][1]);
+                        if d <= r { all.push((i, j)); }
+                    }
+                }
+                prop_assert_eq!(all, pairs);
                 if round == 0 {
                     for (p, m) in points.iter_mut().zip(&moves) { p[0] += m.0; p[1] += m.1; }
                 }

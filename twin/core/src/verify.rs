@@ -157,7 +157,11 @@ pub fn verify(
     Ok(aggregate(&scene, options, &summaries))
 }
 
-fn aggregate(scene: &Scene, options: &VerifyOptions, runs: &[RunSummary]) -> Verification {
+/// Aggregates the summaries of a verification's runs of `scene` (run `k`
+/// with seed `derive_seed(scene.seed, k)`), for runs made elsewhere (a
+/// script's, in its own process). The robots are the scene's.
+#[must_use]
+pub fn aggregate(scene: &Scene, options: &VerifyOptions, runs: &[RunSummary]) -> Verification {
     let column =
         |f: &dyn Fn(&RunSummary) -> f64| Stats::of(&runs.iter().map(f).collect::<Vec<_>>());
     let damage_j = column(&|r| r.damage_j);
@@ -210,7 +214,7 @@ fn aggregate(scene: &Scene, options: &VerifyOptions, runs: &[RunSummary]) -> Ver
         damage_j,
         safety_score,
         robots,
-        checks_verdict: checks.verdict(),
+        checks_verdict: checks.verdict(scene.api_generation(), scene.dt_s),
         checks,
         runs_with_damage: runs.iter().filter(|r| r.damage_j > 0.0).count(),
         min_pair_distance_m: runs

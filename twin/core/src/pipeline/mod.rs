@@ -12,4 +12,4 @@ pub use fleet::{Fleet, FleetRobot, Lost, TrackedPose};
 pub use record::{Stage, StageTimes, StepRecord};
 pub use safety::{ActiveRow, EffectiveSafety, SafetyStage};
 pub use summary::{RobotSummary, RunSummary, SafetySummary};
-pub use twin::{Twin, TwinError};
+pub use twin::{StepOptions, Twin, TwinError};

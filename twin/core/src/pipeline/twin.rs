@@ -9,8 +9,9 @@ use super::mixed::Mixed;
 use super::record::{Stage, StageTimes, StepRecord};
 use super::safety::{SafetyOut, SafetyStage};
 use super::summary::{RobotSummary, RunSummary, SafetySummary};
+use crate::checks::StepViolations;
 use crate::checks::{CheckSettings, Checker};
-use crate::control::{CommandKind, Controller, ControllerRegistry, Observation};
+use crate::control::{CommandKind, Commands, Controller, ControllerRegistry, Observation};
 use crate::model::RobotModel;
 use crate::noise::{Stream, gaussian, stream};
 use crate::proximity::Sweep;
@@ -53,9 +54,56 @@ pub struct Twin {
     senses: Senses,
     record: StepRecord,
     step: u64,
+    /// The step whose sense stage has run (and its time).
+    sensed: Option<u64>,
+    sense_time_s: f64,
     totals: Totals,
     started: Option<Instant>,
     wall_time_s: f64,
+}
+
+/// How [`Twin::step_with`] runs a step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepOptions {
+    /// Count the step in the end-of-run checks (the testbed's simulator
+    /// does not check the steps of its drive-in phase).
+    pub checked: bool,
+    /// Count an unchecked step as one of the simulator's iterations (the
+    /// drive-in phase is; the twin's own braking after a script ends is not).
+    pub counted: bool,
+    /// Wall-clock time the commands took to make (s), reported as the
+    /// control stage's.
+    pub control_time_s: f64,
+}
+
+impl Default for StepOptions {
+    fn default() -> Self {
+        Self {
+            checked: true,
+            counted: true,
+            control_time_s: 0.0,
+        }
+    }
+}
+
+/// What the controller sees, from the twin's fields.
+fn observation<'a>(
+    step: u64,
+    record: &'a StepRecord,
+    ids: &'a [u32],
+    scene: &'a Scene,
+    senses: &'a Senses,
+) -> Observation<'a> {
+    Observation {
+        step,
+        time_s: record.time_s,
+        dt_s: scene.dt_s,
+        ids,
+        poses: &record.observed_poses,
+        arena: &scene.arena,
+        neighbours: senses.neighbours(),
+        distances_m: senses.distances_m(),
+    }
 }
 
 /// Per-robot tallies over the run.
@@ -128,6 +176,8 @@ impl Twin {
             senses,
             record,
             step: 0,
+            sensed: None,
+            sense_time_s: 0.0,
             totals: Totals {
                 modified_steps: vec![0; n],
                 braked_steps: vec![0; n],
@@ -198,6 +248,26 @@ impl Twin {
         self.step >= self.scene.steps()
     }
 
+    /// The record of the step in the making: after [`observe`](Self::observe)
+    /// its sense fields (true and observed poses, velocities), after a step
+    /// all of it.
+    #[must_use]
+    pub fn record(&self) -> &StepRecord {
+        &self.record
+    }
+
+    /// The end-of-run checks so far.
+    #[must_use]
+    pub fn check_counts(&self) -> crate::checks::CheckCounts {
+        self.checker.counts()
+    }
+
+    /// Robot `i`'s true velocity `[vx_mps, vy_mps, omega_radps]` now.
+    #[must_use]
+    pub fn velocity(&self, i: usize) -> [f64; 3] {
+        self.world.velocity(i)
+    }
+
     /// The current true poses `[x_m, y_m, theta_rad]`, scene order.
     #[must_use]
     pub fn poses(&self) -> Vec<[f64; 3]> {
@@ -206,19 +276,62 @@ impl Twin {
 
     /// Advances one step through every stage and returns what it did.
     pub fn step(&mut self) -> &StepRecord {
-        let started = *self.started.get_or_insert_with(Instant::now);
+        self.sense();
+        let obs = observation(
+            self.step,
+            &self.record,
+            &self.ids,
+            &self.scene,
+            &self.senses,
+        );
+        let clock = Instant::now();
+        let commands = self.controller.command(&obs);
+        let control_time_s = clock.elapsed().as_secs_f64();
+        self.advance(
+            commands,
+            StepOptions {
+                checked: true,
+                counted: true,
+                control_time_s,
+            },
+        )
+    }
+
+    /// What the controller of the coming step sees: runs its sense stage
+    /// (once; [`step_with`](Self::step_with) then skips it). For code that
+    /// drives the twin from outside (a script in another process).
+    pub fn observe(&mut self) -> Observation<'_> {
+        self.sense();
+        observation(
+            self.step,
+            &self.record,
+            &self.ids,
+            &self.scene,
+            &self.senses,
+        )
+    }
+
+    /// Advances one step with `commands` instead of the controller's (one
+    /// per robot, scene order; a missing or non-finite command brakes its
+    /// robot): the sense stage (unless [`observe`](Self::observe) ran it),
+    /// then safety, actuate, physics and score.
+    pub fn step_with(&mut self, commands: Commands, options: StepOptions) -> &StepRecord {
+        self.sense();
+        self.advance(commands, options)
+    }
+
+    /// The sense stage of the coming step, once.
+    fn sense(&mut self) {
+        if self.sensed == Some(self.step) {
+            return;
+        }
+        self.started.get_or_insert_with(Instant::now);
+        let clock = Instant::now();
         let n = self.world.len();
         let dt = self.scene.dt_s;
         let r = &mut self.record;
         r.step = self.step;
         r.time_s = self.step as f64 * dt;
-        let mut times = StageTimes::default();
-        let mut clock = Instant::now();
-        let mut lap = |stage: Stage, times: &mut StageTimes| {
-            let now = Instant::now();
-            *times.get_mut(stage) = (now - clock).as_secs_f64();
-            clock = now;
-        };
 
         // sense: the true state, and what the camera reports of it.
         r.true_poses.clear();
@@ -247,20 +360,18 @@ impl Twin {
             );
         }
         self.senses.update(&r.true_poses, &r.observed_poses);
-        lap(Stage::Sense, &mut times);
+        self.sense_time_s = clock.elapsed().as_secs_f64();
+        self.sensed = Some(self.step);
+    }
+
+    /// Every stage after control, with the step's `commands`.
+    fn advance(&mut self, commands: Commands, options: StepOptions) -> &StepRecord {
+        let started = *self.started.get_or_insert_with(Instant::now);
+        let n = self.world.len();
+        let r = &mut self.record;
+        let control_clock = Instant::now();
 
         // control: the user's commands, as unicycle commands.
-        let obs = Observation {
-            step: self.step,
-            time_s: r.time_s,
-            dt_s: dt,
-            ids: &self.ids,
-            poses: &r.observed_poses,
-            arena: &self.scene.arena,
-            neighbours: self.senses.neighbours(),
-            distances_m: self.senses.distances_m(),
-        };
-        let commands = self.controller.command(&obs);
         r.nominal_kind = Some(commands.kind);
         r.raw_commands = commands.values;
         r.raw_commands.resize(n, [f64::NAN, f64::NAN]);
@@ -278,7 +389,17 @@ impl Twin {
                 *u = [0.0, 0.0];
             }
         }
-        lap(Stage::Control, &mut times);
+        let mut times = StageTimes {
+            sense: self.sense_time_s,
+            control: options.control_time_s + control_clock.elapsed().as_secs_f64(),
+            ..StageTimes::default()
+        };
+        let mut clock = Instant::now();
+        let mut lap = |stage: Stage, times: &mut StageTimes| {
+            let now = Instant::now();
+            *times.get_mut(stage) = (now - clock).as_secs_f64();
+            clock = now;
+        };
 
         // safety: the barrier certificates.
         r.modified.resize(n, false);
@@ -348,9 +469,15 @@ impl Twin {
         r.damage_j.extend_from_slice(self.damage.damage_j());
         r.poses_after.clear();
         r.poses_after.extend((0..n).map(|i| self.world.pose(i)));
-        r.violations = self
-            .checker
-            .check_step(&r.poses_after, &r.actuator_exceeded);
+        // The testbed's simulator validates the poses a step starts from.
+        r.violations = if options.checked {
+            self.checker.check_step(&r.true_poses, &r.actuator_exceeded)
+        } else {
+            if options.counted {
+                self.checker.skip_step();
+            }
+            StepViolations::default()
+        };
         let centres: Vec<[f64; 2]> = r.poses_after.iter().map(|p| [p[0], p[1]]).collect();
         r.min_pair_distance_m = self.sweep.closest_pair(&centres).map(|c| c.0);
         lap(Stage::Score, &mut times);
@@ -442,7 +569,7 @@ impl Twin {
             may_run_without_barriers: scores.may_run_without_barriers,
             robots,
             min_pair_distance_m: t.min_pair_distance_m,
-            verdict: checks.verdict(),
+            verdict: checks.verdict(scene.api_generation(), scene.dt_s),
             checks,
             safety: SafetySummary {
                 enabled: scene.safety.enabled,

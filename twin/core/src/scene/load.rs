@@ -49,13 +49,41 @@ impl Scene {
         let file = file.as_ref();
         let raw: RawScene =
             toml::from_str(source).map_err(|e| SceneError::from_toml(file, source, &e))?;
-        Resolver { file, src: source }.resolve(raw)
+        Resolver {
+            file,
+            src: source,
+            environment: false,
+        }
+        .resolve(raw)
+    }
+
+    /// Checks a scene that gives only the world a script runs in (arena,
+    /// obstacles, chargers, model, safety, noise, damage, sensors): its
+    /// `duration_s`, `[[robots]]` and `[controller]` may be left out, and
+    /// are ignored if given. The result has no robots and an empty
+    /// controller name, with every error located in `source` as
+    /// [`parse`](Self::parse) locates them.
+    pub fn parse_environment(source: &str, file: impl AsRef<Path>) -> Result<Scene, SceneError> {
+        let file = file.as_ref();
+        let mut raw: RawScene =
+            toml::from_str(source).map_err(|e| SceneError::from_toml(file, source, &e))?;
+        raw.robots = None;
+        raw.controller = None;
+        raw.network = None;
+        Resolver {
+            file,
+            src: source,
+            environment: true,
+        }
+        .resolve(raw)
     }
 }
 
 struct Resolver<'a> {
     file: &'a Path,
     src: &'a str,
+    /// Robots, controller and duration are optional (a script's world).
+    environment: bool,
 }
 
 impl Resolver<'_> {
@@ -65,6 +93,11 @@ impl Resolver<'_> {
         message: impl Into<String>,
     ) -> Result<T, SceneError> {
         Err(SceneError::at(self.file, self.src, span, None, message))
+    }
+
+    /// A required field that is not there (located at the file's start).
+    fn missing(&self, field: &str, message: &str) -> SceneError {
+        SceneError::at(self.file, self.src, 0..0, Some(field.to_string()), message)
     }
 
     fn boundary(&self, b: &Spanned<[Finite; 4]>) -> Result<[f64; 4], SceneError> {
@@ -80,7 +113,16 @@ impl Resolver<'_> {
 
     fn resolve(&self, raw: RawScene) -> Result<Scene, SceneError> {
         let dt_s = raw.dt_s.map_or(DEFAULT_DT_S, f64::from);
-        let duration_s = raw.duration_s.0;
+        let duration_s = match raw.duration_s {
+            Some(d) => d.0,
+            None if self.environment => f64::MAX,
+            None => {
+                return Err(self.missing(
+                    "duration_s",
+                    "missing field `duration_s` (simulated seconds)",
+                ));
+            }
+        };
         if dt_s > duration_s {
             let at = self.src.find("dt_s").unwrap_or(0);
             return self.err(
@@ -128,17 +170,30 @@ impl Resolver<'_> {
 
         let robots = self.robots(&raw, &arena, &obstacles, &model)?;
 
-        let table = raw.controller.get_ref();
-        let mut names = table.keys();
-        let (Some(name), None) = (names.next(), names.next()) else {
-            return self.err(
-                raw.controller.span(),
-                "expected exactly one controller, written as a table `[controller.<name>]` with its parameters",
-            );
-        };
-        let controller = ControllerSpec {
-            name: name.clone(),
-            span: raw.controller.span(),
+        let controller = match &raw.controller {
+            Some(c) => {
+                let mut names = c.get_ref().keys();
+                let (Some(name), None) = (names.next(), names.next()) else {
+                    return self.err(
+                        c.span(),
+                        "expected exactly one controller, written as a table `[controller.<name>]` with its parameters",
+                    );
+                };
+                ControllerSpec {
+                    name: name.clone(),
+                    span: c.span(),
+                }
+            }
+            None if self.environment => ControllerSpec {
+                name: String::new(),
+                span: 0..0,
+            },
+            None => {
+                return Err(self.missing(
+                    "controller",
+                    "missing field `controller`: add a table `[controller.<name>]` with its parameters",
+                ));
+            }
         };
 
         let s = &raw.safety;
@@ -191,7 +246,8 @@ impl Resolver<'_> {
             d_max_j: raw.damage.d_max_j.map_or(2.0 * stop_j, f64::from),
             robot_d_max_j: raw
                 .robots
-                .get_ref()
+                .as_ref()
+                .map_or(&[][..], |r| r.get_ref().as_slice())
                 .iter()
                 .map(|r| r.d_max_j.map_or(robot_default, f64::from))
                 .collect(),
@@ -268,9 +324,18 @@ impl Resolver<'_> {
         obstacles: &[Obstacle],
         model: &RobotModel,
     ) -> Result<Vec<RobotSpec>, SceneError> {
-        let list = raw.robots.get_ref();
+        let Some(robots) = &raw.robots else {
+            if self.environment {
+                return Ok(Vec::new());
+            }
+            return Err(self.missing(
+                "robots",
+                "missing field `robots`: add at least one `[[robots]]` table",
+            ));
+        };
+        let list = robots.get_ref();
         if list.is_empty() {
-            return self.err(raw.robots.span(), "a scene needs at least one robot");
+            return self.err(robots.span(), "a scene needs at least one robot");
         }
         let mut out: Vec<RobotSpec> = Vec::with_capacity(list.len());
         for r in list {

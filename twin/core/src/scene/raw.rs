@@ -15,7 +15,7 @@ use super::values::{Finite, Fraction, GapCoefficient, NonNegative, Point, Positi
 pub struct RawScene {
     pub name: Option<String>,
     pub description: Option<String>,
-    pub duration_s: Positive,
+    pub duration_s: Option<Positive>,
     pub dt_s: Option<Positive>,
     pub seed: Option<u64>,
     #[serde(default)]
@@ -26,8 +26,8 @@ pub struct RawScene {
     pub chargers: Vec<RawCharger>,
     #[serde(default)]
     pub model: RawModel,
-    pub robots: Spanned<Vec<RawRobot>>,
-    pub controller: Spanned<toml::Table>,
+    pub robots: Option<Spanned<Vec<RawRobot>>>,
+    pub controller: Option<Spanned<toml::Table>>,
     #[serde(default)]
     pub safety: RawSafety,
     #[serde(default)]

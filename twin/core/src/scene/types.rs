@@ -269,6 +269,18 @@ impl Scene {
         (self.duration_s / self.dt_s).round().max(1.0) as u64
     }
 
+    /// The generation of the testbed simulator whose checks and words the
+    /// scene's verdict follows: V2 for the `gritsbot-x-v2` robot, v1
+    /// otherwise.
+    #[must_use]
+    pub fn api_generation(&self) -> crate::checks::ApiGeneration {
+        if self.model.profile == "gritsbot-x-v2" {
+            crate::checks::ApiGeneration::V2
+        } else {
+            crate::checks::ApiGeneration::V1
+        }
+    }
+
     /// SHA-256 of the scene file's bytes, in hex: binds results (such as a
     /// verification) to the exact scene content.
     #[must_use]

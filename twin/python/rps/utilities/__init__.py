@@ -1,0 +1,1 @@
+"""The testbed simulator's utilities, in the API generation of this process."""
