@@ -2,7 +2,9 @@
 //! model, the LiPo model and a clock the emulator sets.
 
 use std::io::ErrorKind;
-use std::net::{Ipv4Addr, SocketAddr, SocketAddrV4, UdpSocket};
+use std::net::{Ipv4Addr, SocketAddr, SocketAddrV4};
+
+use mio::net::UdpSocket;
 
 use firmware::MacAddress;
 use firmware::battery::{LipoModel, load};
@@ -27,7 +29,8 @@ impl Board for EmuBoard {
 /// Largest UDP payload over IPv4, in bytes: the socket reads whole datagrams.
 const UDP_MAX: usize = 65_507;
 
-/// The WiFi radio as a non-blocking UDP socket on an ephemeral port.
+/// The WiFi radio as a non-blocking UDP socket on an ephemeral port (a `mio` socket,
+/// so the emulator can wait on every robot's radio at once).
 ///
 /// On loopback every robot shares one IP, so a robot cannot listen on the port that
 /// msgType 44 names (`receive_on`, 4998 by default) as real robots do: each keeps its
@@ -39,6 +42,12 @@ pub struct UdpRadio {
     discovery: SocketAddr,
     link: LinkInfo,
     rx: Vec<u8>,
+    /// The last receive found nothing pending.
+    drained: bool,
+    /// Registered with the emulator's poller, which says when a datagram arrives:
+    /// once drained, receives do not ask the socket again until
+    /// [`readable`](Self::readable) is called.
+    registered: bool,
     /// Receive errors other than "nothing pending".
     pub recv_errors: u64,
 }
@@ -46,8 +55,9 @@ pub struct UdpRadio {
 impl UdpRadio {
     /// Binds `ip:0` and points broadcasts at `discovery`.
     pub fn bind(ip: Ipv4Addr, mac: MacAddress, discovery: SocketAddr) -> std::io::Result<Self> {
-        let socket = UdpSocket::bind(SocketAddrV4::new(ip, 0))?;
+        let socket = std::net::UdpSocket::bind(SocketAddrV4::new(ip, 0))?;
         socket.set_nonblocking(true)?;
+        let socket = UdpSocket::from_std(socket);
         let mut ssid = heapless::String::new();
         let _ = ssid.push_str("loopback");
         Ok(Self {
@@ -61,6 +71,8 @@ impl UdpRadio {
                 ssid,
             },
             rx: vec![0; UDP_MAX],
+            drained: false,
+            registered: false,
             recv_errors: 0,
         })
     }
@@ -73,6 +85,31 @@ impl UdpRadio {
     /// Throws away everything pending (a robot without power hears nothing).
     pub fn drain(&mut self) {
         while self.socket.recv_from(&mut self.rx).is_ok() {}
+        self.drained = true;
+    }
+
+    /// Whether the last receive found nothing pending: false after a poll that
+    /// stopped at its datagram limit, with more perhaps waiting.
+    pub fn drained(&self) -> bool {
+        self.drained
+    }
+
+    /// The poller says a datagram arrived: the next receive reads the socket.
+    pub fn readable(&mut self) {
+        self.drained = false;
+    }
+
+    /// Wakes `registry`'s poll with `token` when a datagram arrives; from then on a
+    /// drained radio answers "nothing pending" without a system call until
+    /// [`readable`](Self::readable) (the poller's readiness is edge-triggered).
+    pub(crate) fn register(
+        &mut self,
+        registry: &mio::Registry,
+        token: mio::Token,
+    ) -> std::io::Result<()> {
+        registry.register(&mut self.socket, token, mio::Interest::READABLE)?;
+        self.registered = true;
+        Ok(())
     }
 }
 
@@ -82,16 +119,23 @@ impl Radio for UdpRadio {
     }
 
     fn recv(&mut self, buf: &mut [u8]) -> Option<Datagram> {
+        if self.registered && self.drained {
+            return None;
+        }
         loop {
             match self.socket.recv_from(&mut self.rx) {
                 Ok((len, SocketAddr::V4(from))) => {
+                    self.drained = false;
                     let n = len.min(buf.len());
                     buf[..n].copy_from_slice(&self.rx[..n]);
                     return Some(Datagram { from, len });
                 }
                 // Bound to an IPv4 address: cannot happen, but skip rather than fail.
                 Ok((_, SocketAddr::V6(_))) => continue,
-                Err(e) if e.kind() == ErrorKind::WouldBlock => return None,
+                Err(e) if e.kind() == ErrorKind::WouldBlock => {
+                    self.drained = true;
+                    return None;
+                }
                 Err(e) if e.kind() == ErrorKind::Interrupted => continue,
                 Err(_) => {
                     self.recv_errors += 1;

@@ -1,6 +1,8 @@
 //! The emulator in real time: a thread that steps the [`Fleet`] at `tick_hz` against
 //! the wall clock, publishes ground truth over UDP at `truth_rate_hz`, and keeps the
-//! latest truth and counters for in-process readers.
+//! latest truth and counters for in-process readers. Between ticks it waits on every
+//! robot's socket at once: a datagram wakes its robot, which reacts at once
+//! ([`Fleet::serve`]) as the real firmware's loop would, instead of at its next tick.
 
 use std::net::{SocketAddr, SocketAddrV4, UdpSocket};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -8,7 +10,7 @@ use std::sync::{Arc, Mutex, PoisonError};
 use std::thread::JoinHandle;
 
 use firmware::Counters;
-use firmware::time::Duration;
+use firmware::time::{Duration, Instant};
 
 use crate::config::EmulatorConfig;
 use crate::fleet::{EmuError, Fleet, RobotInfo};
@@ -148,50 +150,118 @@ fn send_truth(frame: &TruthFrame, socket: &UdpSocket, to: SocketAddr) {
     }
 }
 
-fn run(mut fleet: Fleet, truth: Option<(UdpSocket, SocketAddr)>, shared: &Shared) {
+/// Polls one woken robot gets in a row while its radio still holds datagrams; the
+/// rest wait for its next tick (a flood cannot starve the others).
+const MAX_POLLS_PER_WAKE: usize = 8;
+
+/// The real-time loop's state: the fleet, the tick clock and the truth stream.
+struct Runner<'a> {
+    fleet: Fleet,
+    truth: Option<(UdpSocket, SocketAddr)>,
+    shared: &'a Shared,
+    start: std::time::Instant,
+    tick_micros: u64,
+    steps: u64,
+    next_truth_secs: f64,
+}
+
+fn run(fleet: Fleet, truth: Option<(UdpSocket, SocketAddr)>, shared: &Shared) {
     let tick_micros = (1e6 / fleet.config().tick_hz).round().max(1.0) as u64;
-    let dt = Duration::from_micros(tick_micros);
-    let truth_period_secs = 1.0 / fleet.config().truth_rate_hz;
-    let mut next_truth_secs = 0.0;
-    let start = std::time::Instant::now();
-    let mut steps: u64 = 0;
+    let mut runner = Runner {
+        fleet,
+        truth,
+        shared,
+        start: std::time::Instant::now(),
+        tick_micros,
+        steps: 0,
+        next_truth_secs: 0.0,
+    };
+    // Wait on every robot's socket: a datagram wakes its robot at once, as the real
+    // firmware's loop would take it in, instead of at the robot's next tick. Without
+    // a poller (it does not fail on Linux, but be safe), robots poll at ticks only.
+    let mut poll = mio::Poll::new().ok().filter(|p| {
+        runner
+            .fleet
+            .radios_mut()
+            .enumerate()
+            .try_for_each(|(id, radio)| radio.register(p.registry(), mio::Token(id)))
+            .is_ok()
+    });
+    let mut events = mio::Events::with_capacity(256);
     while !shared.stop.load(Ordering::Relaxed) {
-        let due = start.elapsed().as_micros() as u64 / tick_micros;
+        let due = runner.start.elapsed().as_micros() as u64 / tick_micros;
+        if due > runner.steps {
+            runner.tick(due);
+        }
+        let next = std::time::Duration::from_micros((runner.steps + 1) * tick_micros);
+        let Some(wait) = next.checked_sub(runner.start.elapsed()) else {
+            continue;
+        };
+        match poll.as_mut() {
+            // Interrupted or failed: the loop comes round again.
+            Some(p) => {
+                if p.poll(&mut events, Some(wait)).is_ok() {
+                    for event in &events {
+                        runner.serve(event.token().0);
+                    }
+                }
+            }
+            None => std::thread::sleep(wait),
+        }
+    }
+}
+
+impl Runner<'_> {
+    /// The emulator's time now, as the firmware counts it.
+    fn now(&self) -> Instant {
+        Instant::from_micros(self.start.elapsed().as_micros() as u64)
+    }
+
+    /// A datagram reached robot `id`: it reacts now, as often as its radio holds more.
+    fn serve(&mut self, id: usize) {
+        for _ in 0..MAX_POLLS_PER_WAKE {
+            let now = self.now();
+            if !self.fleet.serve(id, now) {
+                break;
+            }
+        }
+    }
+
+    /// Steps the fleet up to step `due`, then publishes the truth and counters.
+    fn tick(&mut self, due: u64) {
+        let dt = Duration::from_micros(self.tick_micros);
         let mut long_step = false;
-        if due > steps + MAX_CATCH_UP_STEPS {
-            fleet.step(Duration::from_micros((due - steps) * tick_micros));
-            steps = due;
+        if due > self.steps + MAX_CATCH_UP_STEPS {
+            self.fleet
+                .step(Duration::from_micros((due - self.steps) * self.tick_micros));
+            self.steps = due;
             long_step = true;
         }
-        while steps < due {
-            fleet.step(dt);
-            steps += 1;
+        while self.steps < due {
+            self.fleet.step(dt);
+            self.steps += 1;
         }
-        let frame = fleet.truth();
+        let frame = self.fleet.truth();
         let mut sent = false;
-        if let Some((socket, to)) = &truth
-            && frame.t_secs >= next_truth_secs
+        if let Some((socket, to)) = &self.truth
+            && frame.t_secs >= self.next_truth_secs
         {
             send_truth(&frame, socket, *to);
-            next_truth_secs += truth_period_secs;
-            if next_truth_secs <= frame.t_secs {
-                next_truth_secs = frame.t_secs + truth_period_secs;
+            let period_secs = 1.0 / self.fleet.config().truth_rate_hz;
+            self.next_truth_secs += period_secs;
+            if self.next_truth_secs <= frame.t_secs {
+                self.next_truth_secs = frame.t_secs + period_secs;
             }
             sent = true;
         }
-        {
-            let mut snap = shared
-                .snapshot
-                .lock()
-                .unwrap_or_else(PoisonError::into_inner);
-            snap.truth = frame;
-            snap.counters = fleet.counters();
-            snap.truth_frames_sent += sent as u64;
-            snap.long_steps += long_step as u64;
-        }
-        let next = std::time::Duration::from_micros((steps + 1) * tick_micros);
-        if let Some(wait) = next.checked_sub(start.elapsed()) {
-            std::thread::sleep(wait);
-        }
+        let mut snap = self
+            .shared
+            .snapshot
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner);
+        snap.truth = frame;
+        snap.counters = self.fleet.counters();
+        snap.truth_frames_sent += sent as u64;
+        snap.long_steps += long_step as u64;
     }
 }

@@ -5,7 +5,9 @@
 //! `dt`, brown-out or power-up), then advances the clock and runs **firmware** (one
 //! poll of the real state machine, which reads the radio and commands the motors).
 //! The fleet never reads the wall clock: [`Emulator`](crate::Emulator) calls it at
-//! real-time pace, tests may call it as fast as they like.
+//! real-time pace, tests may call it as fast as they like. Between steps,
+//! [`Fleet::serve`] lets one robot react at once (plant and power up to that moment,
+//! then a firmware poll): the emulator does so when a datagram reaches a robot.
 
 use std::net::SocketAddr;
 
@@ -62,6 +64,60 @@ struct EmuRobot {
     firmware: Robot<EmuBoard>,
     plant: Plant,
     powered: bool,
+    /// How far its body, power and clock have been simulated: the fleet's time,
+    /// or later after [`Fleet::serve`].
+    at: Instant,
+}
+
+impl EmuRobot {
+    /// **plant** and **power** from `self.at` to `to` (nothing if `to` is not later),
+    /// then the clock reads `self.at`.
+    fn advance_to(&mut self, to: Instant, chargers: &[crate::config::ChargerPad]) {
+        let dt = to.saturating_since(self.at);
+        self.at = self.at.max(to);
+        let io = self.firmware.peripherals_mut();
+        let running = if self.powered {
+            io.motors.running()
+        } else {
+            WheelRps::STOP
+        };
+        // plant
+        self.plant.step(dt, running);
+        // power
+        io.motors.step_thermal(dt);
+        let p = self.plant.pose();
+        let on_pad = chargers
+            .iter()
+            .any(|c| (p.x_m - c.x_m).hypot(p.y_m - c.y_m) <= c.radius_m);
+        let asleep = self.firmware.is_asleep();
+        let io = self.firmware.peripherals_mut();
+        let load_amps = if self.powered {
+            load::robot_load_amps(running, asleep)
+        } else {
+            0.0
+        };
+        io.battery.model.step(dt, load_amps, on_pad);
+        io.battery.load_amps = load_amps;
+        io.clock.now = self.at;
+        let depleted = io.battery.model.is_depleted();
+        if self.powered && depleted {
+            self.powered = false;
+            io.motors.set_wheel_rps(WheelRps::STOP);
+        } else if !self.powered && !depleted {
+            self.powered = true;
+            self.firmware.reboot();
+        }
+    }
+
+    /// **firmware**: one poll of the state machine (a robot without power only
+    /// loses what its radio heard).
+    fn poll_firmware(&mut self) {
+        if self.powered {
+            self.firmware.poll();
+        } else {
+            self.firmware.peripherals_mut().radio.drain();
+        }
+    }
 }
 
 /// The robots, their bodies and the simulated clock.
@@ -102,6 +158,7 @@ impl Fleet {
                 firmware: Robot::new(io, Config::default()),
                 plant: Plant::new(config.initial_pose(id), config.plant, rng),
                 powered: config.initial_soc > 0.0,
+                at: Instant::ZERO,
             });
         }
         Ok(Fleet {
@@ -162,47 +219,33 @@ impl Fleet {
 
     /// Advances every robot by `dt`: plant, power, then firmware.
     pub fn step(&mut self, dt: Duration) {
-        let chargers = &self.config.chargers;
         self.now += dt;
+        let now = self.now;
         for r in &mut self.robots {
-            let io = r.firmware.peripherals_mut();
-            let running = if r.powered {
-                io.motors.running()
-            } else {
-                WheelRps::STOP
-            };
-            // plant
-            r.plant.step(dt, running);
-            // power
-            io.motors.step_thermal(dt);
-            let p = r.plant.pose();
-            let on_pad = chargers
-                .iter()
-                .any(|c| (p.x_m - c.x_m).hypot(p.y_m - c.y_m) <= c.radius_m);
-            let asleep = r.firmware.is_asleep();
-            let io = r.firmware.peripherals_mut();
-            let load_amps = if r.powered {
-                load::robot_load_amps(running, asleep)
-            } else {
-                0.0
-            };
-            io.battery.model.step(dt, load_amps, on_pad);
-            io.battery.load_amps = load_amps;
-            io.clock.now = self.now;
-            let depleted = io.battery.model.is_depleted();
-            if r.powered && depleted {
-                r.powered = false;
-                io.motors.set_wheel_rps(WheelRps::STOP);
-            } else if !r.powered && !depleted {
-                r.powered = true;
-                r.firmware.reboot();
-            }
-            // firmware
-            if r.powered {
-                r.firmware.poll();
-            } else {
-                r.firmware.peripherals_mut().radio.drain();
-            }
+            r.advance_to(now, &self.config.chargers);
+            r.poll_firmware();
         }
+    }
+
+    /// Robot `id` reacts now, between steps: its body and power are brought to `now`
+    /// (no further than the fleet's next step will take them) and its firmware polls,
+    /// as the real firmware's loop does when a datagram comes in. Returns whether
+    /// the robot's radio may still hold datagrams (a poll reads at most
+    /// [`firmware::robot::MAX_DATAGRAMS_PER_POLL`]); false for an unknown `id`.
+    pub fn serve(&mut self, id: usize, now: Instant) -> bool {
+        let Some(r) = self.robots.get_mut(id) else {
+            return false;
+        };
+        r.firmware.peripherals_mut().radio.readable();
+        r.advance_to(now, &self.config.chargers);
+        r.poll_firmware();
+        !r.firmware.peripherals().radio.drained()
+    }
+
+    /// Every robot's radio, by id (the emulator waits on their sockets).
+    pub(crate) fn radios_mut(&mut self) -> impl Iterator<Item = &mut UdpRadio> {
+        self.robots
+            .iter_mut()
+            .map(|r| &mut r.firmware.peripherals_mut().radio)
     }
 }

@@ -207,3 +207,41 @@ fn twenty_robots_register_follow_30_hz_commands_and_stop_when_the_server_goes_si
         emu.long_steps()
     );
 }
+
+#[test]
+fn a_robot_answers_when_a_datagram_arrives_not_at_its_next_tick() {
+    let mut server = RefServer::bind("127.0.0.1:0").unwrap();
+    // 100 ms between ticks.
+    let emu = Emulator::spawn(EmulatorConfig {
+        robots: 1,
+        server: server.local_addr().unwrap(),
+        tick_hz: 10.0,
+        ..EmulatorConfig::default()
+    })
+    .unwrap();
+    let mac = emu.robots()[0].mac;
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while server.registered().is_empty() {
+        assert!(Instant::now() < deadline, "never registered");
+        server.poll(Duration::from_millis(10)).unwrap();
+    }
+    let mut fastest = Duration::MAX;
+    for _ in 0..3 {
+        // Right after a tick: a robot that only read its radio at ticks would
+        // answer about 100 ms later.
+        let t = emu.truth().t_secs;
+        while emu.truth().t_secs == t {
+            std::thread::sleep(Duration::from_micros(200));
+        }
+        let replies = server.robot(&mac).unwrap().replies.len();
+        server.send(&mac, &Command::GetBattVolt).unwrap();
+        let sent = Instant::now();
+        while server.robot(&mac).unwrap().replies.len() == replies {
+            assert!(sent.elapsed() < Duration::from_secs(2), "no reply");
+            server.poll(Duration::from_millis(1)).unwrap();
+        }
+        fastest = fastest.min(sent.elapsed());
+    }
+    // A generous bound: the point is "well before the next tick", not a latency.
+    assert!(fastest < Duration::from_millis(50), "{fastest:?}");
+}

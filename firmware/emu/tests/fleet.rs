@@ -257,3 +257,59 @@ fn garbage_over_udp_is_counted_and_the_robot_keeps_working() {
     }
     assert!(f.truth().robots[0].x_m > x0 + 0.005);
 }
+
+#[test]
+fn a_robot_served_between_steps_drives_on_its_old_speed_until_then() {
+    // No gap, no slip, continuous wheels: the body moves exactly as commanded.
+    let (mut f, mut server) = fleet(EmulatorConfig {
+        robots: 1,
+        plant: PlantConfig {
+            gap: [1.0; 3],
+            slip_std: 0.0,
+            whole_steps: false,
+        },
+        ..EmulatorConfig::default()
+    });
+    register(&mut f, &mut server);
+    let drive = Command::SetVelocities {
+        v_mps: 0.05,
+        w_radps: 0.0,
+    };
+    send(&mut f, &server, 0, &drive);
+    for _ in 0..4 {
+        f.step(TICK);
+    }
+    let x = |f: &Fleet| f.truth().robots[0].x_m;
+    let x0 = x(&f);
+    f.step(TICK);
+    let per_tick_m = x(&f) - x0;
+    assert!(per_tick_m > 0.0);
+    // A stop arrives 2 ms into the next tick and is served at once: the body drove
+    // 2 ms at the old speed, then stands for the rest of the tick.
+    let x1 = x(&f);
+    let mac = f.robots()[0].mac;
+    let served_at = f.now() + Duration::from_millis(2);
+    let before = f.counters()[0].datagrams;
+    server.send(&mac, &Command::StopAllRobots).unwrap();
+    for _ in 0..10_000 {
+        // Serving again at the same moment moves no time on.
+        f.serve(0, served_at);
+        if f.counters()[0].datagrams > before {
+            break;
+        }
+        std::thread::sleep(StdDuration::from_micros(50));
+    }
+    assert_eq!(f.counters()[0].datagrams, before + 1, "the stop was read");
+    assert_eq!(
+        f.firmware(0).unwrap().drive(),
+        firmware::robot::Drive::Stopped
+    );
+    f.step(TICK);
+    let moved_m = x(&f) - x1;
+    assert!(
+        (moved_m - per_tick_m * 2.0 / 5.0).abs() < 1e-9,
+        "{moved_m} m, a tick is {per_tick_m} m"
+    );
+    // Serving an unknown robot does nothing.
+    assert!(!f.serve(7, served_at));
+}
