@@ -20,7 +20,7 @@ use crate::events::{Condition, Event, EventKind};
 use crate::io::{self, Shared};
 use crate::pose::{PoseSource, TrackerFeed};
 use crate::report::{BridgeHandle, BridgeReport};
-use crate::state::{State, Wire};
+use crate::state::State;
 
 /// Why the bridge cannot start or go on.
 #[derive(Debug, thiserror::Error)]
@@ -272,81 +272,37 @@ impl Bridge {
             }
         }
         let now = Instant::now();
-        let mut state = self.shared.lock();
-        state.evaluate(
-            &Wire {
-                socket: &self.socket,
-            },
-            now,
-        );
-        self.attached
-            .iter()
-            .map(|&i| {
-                let r = &state.robots[i];
-                Observed {
-                    id: r.entry.id,
-                    condition: r.condition,
-                    pose: r.pose.map(|p| p.pose),
-                    age_s: r.pose.map(|p| p.age_s(now)),
-                }
-            })
-            .collect()
+        self.shared.update(&self.socket, |state| {
+            state.evaluate(now);
+            self.attached
+                .iter()
+                .map(|&i| {
+                    let r = &state.robots[i];
+                    Observed {
+                        id: r.entry.id,
+                        condition: r.condition,
+                        pose: r.pose.map(|p| p.pose),
+                        age_s: r.pose.map(|p| p.age_s(now)),
+                    }
+                })
+                .collect()
+        })
     }
 
     /// Sends step `step`'s commands `[v_mps, omega_radps]`, one per attached robot
     /// in order (missing ones: stop). Only the newest step counts: a step not newer
     /// than one already sent is dropped and counted. A robot that is not tracked, or
-    /// a non-finite command, gets a stop instead. Probes that are due ride along,
-    /// timed from this call.
+    /// a non-finite command, gets a stop instead. A probe that is due follows its
+    /// robot's command at once, timed from this call. The batch is decided under the
+    /// state's lock and sent after it is released, robot by robot, so no robot's
+    /// command waits for the others' probes and the I/O thread takes the first
+    /// replies in while the last commands go out.
     pub fn command(&mut self, step: u64, commands: &[[f64; 2]]) {
         let batch_start = Instant::now();
-        let wire = Wire {
-            socket: &self.socket,
-        };
-        let mut state = self.shared.lock();
-        if state.last_step.is_some_and(|last| step <= last) {
-            state.counters.stale_commands += 1;
-            return;
-        }
-        state.last_step = Some(step);
-        let now = Instant::now();
-        if state.stalled_since.take().is_some() {
-            let stalled_for_s = state
-                .last_command_at
-                .map_or(0.0, |t| (now - t).as_secs_f64());
-            let at_s = state.since_start_s(now);
-            state
-                .events
-                .push(at_s, None, EventKind::TwinResumed { stalled_for_s });
-        }
-        state.last_command_at = Some(now);
-        state.armed = true;
-        for (j, &i) in self.attached.iter().enumerate() {
-            let u = commands.get(j).copied().unwrap_or([0.0; 2]);
-            let ok = u.iter().all(|x| x.is_finite()) && state.condition_of(i, now).is_tracked();
-            if state.robots[i].addr.is_none() {
-                continue;
-            }
-            if ok {
-                let r = &mut state.robots[i];
-                r.commanded = u;
-                r.link.commands_sent += 1;
-                let cmd = Command::SetVelocities {
-                    v_mps: u[0] as f32,
-                    w_radps: u[1] as f32,
-                };
-                state.send_to(&wire, i, &cmd);
-            } else {
-                state.stop_robot(&wire, i, now);
-            }
-        }
-        // Probes after all commands: they delay no robot's command, and their round
-        // trip still bounds every command's latency from above.
-        for &i in &self.attached {
-            if state.robots[i].next_probe_at.is_some_and(|t| now >= t) {
-                state.probe(&wire, i, Instant::now(), batch_start, 0.0);
-            }
-        }
+        let attached = &self.attached;
+        self.shared.update(&self.socket, |state| {
+            state.command_step(step, attached, commands, batch_start, Instant::now());
+        });
     }
 
     /// Sends step `step`'s commands by robot id (for a replay from another process);
@@ -368,22 +324,17 @@ impl Bridge {
     /// Sends robot `id` any command (LEDs, a pose, deep sleep); false if it is not
     /// registered. Velocity commands belong in [`command`](Self::command).
     pub fn send(&self, id: u32, command: &Command) -> bool {
-        let mut state = self.shared.lock();
-        let Some(i) = state
-            .robots
-            .iter()
-            .position(|r| r.entry.id == id && r.addr.is_some())
-        else {
-            return false;
-        };
-        state.send_to(
-            &Wire {
-                socket: &self.socket,
-            },
-            i,
-            command,
-        );
-        true
+        self.shared.update(&self.socket, |state| {
+            let Some(i) = state
+                .robots
+                .iter()
+                .position(|r| r.entry.id == id && r.addr.is_some())
+            else {
+                return false;
+            };
+            state.send_to(i, command);
+            true
+        })
     }
 
     /// Forgets the round trips measured so far (a benchmark's warm-up).
@@ -393,16 +344,14 @@ impl Bridge {
 
     /// Stops every registered robot now (three stops, in case one is lost).
     pub fn stop_all(&self) {
-        let wire = Wire {
-            socket: &self.socket,
-        };
-        let mut state = self.shared.lock();
-        let now = Instant::now();
-        for _ in 0..3 {
-            for i in 0..state.robots.len() {
-                state.stop_robot(&wire, i, now);
+        self.shared.update(&self.socket, |state| {
+            let now = Instant::now();
+            for _ in 0..3 {
+                for i in 0..state.robots.len() {
+                    state.stop_robot(i, now);
+                }
             }
-        }
+        });
     }
 
     /// The run ends: every robot stops, the failsafes disarm, step numbers may

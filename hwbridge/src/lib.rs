@@ -21,6 +21,7 @@
 //! - [`latency`]: the round-trip histogram (p50, p99, max).
 //! - [`events`]: what happened and why (registrations, losses, stops, stalls).
 //! - `net`: UDP sockets with large receive buffers.
+//! - `outbox`: datagrams decided under the state's lock, sent after it is released.
 //! - `state`, `io`: the shared state and the I/O thread that runs the failsafes.
 //! - [`emulated`]: dry runs against `gritsbot-emu` robots in-process.
 //! - `fleet` (feature `twin`): the [`Fleet`](twin_core::pipeline::Fleet) impl.
@@ -44,6 +45,7 @@ mod io;
 pub mod latency;
 pub mod link;
 mod net;
+mod outbox;
 pub mod pose;
 pub mod registry;
 pub mod replay;

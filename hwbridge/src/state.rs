@@ -1,13 +1,15 @@
 //! What the bridge knows, shared by the I/O thread and the caller: the robots,
 //! their links and poses, the counters and the event log; and how it reacts to a
 //! datagram, an observation or the passing of time. Every function takes `now`, so
-//! the logic runs the same under a test's clock.
+//! the logic runs the same under a test's clock. Nothing here touches a socket:
+//! what it sends goes into [`State::outbox`], in order, for the caller to send once
+//! the lock is released.
 
 use std::collections::{BTreeSet, HashMap};
 use std::net::SocketAddr;
 use std::time::{Duration, Instant};
 
-use firmware::protocol::{HostConfig, MAX_TX_LEN};
+use firmware::protocol::HostConfig;
 use firmware::{Command, MacAddress, Report};
 use serde::Serialize;
 
@@ -15,6 +17,7 @@ use crate::config::{DriveLimits, FailsafeLimits};
 use crate::events::{Condition, EventKind, EventLog};
 use crate::latency::Histogram;
 use crate::link::LinkHealth;
+use crate::outbox::Outbox;
 use crate::pose::{LatestPose, PoseKey, PoseObservation, SourceCounters};
 use crate::registry::{Registry, RegistryEntry};
 
@@ -65,24 +68,6 @@ pub(crate) struct RobotState {
     pub commanded: [f64; 2],
 }
 
-/// The socket and a buffer: encodes and sends, counting failures.
-pub(crate) struct Wire<'a> {
-    pub socket: &'a std::net::UdpSocket,
-}
-
-impl Wire<'_> {
-    pub fn send(&self, counters: &mut BridgeCounters, to: SocketAddr, command: &Command) {
-        let mut buf = [0u8; MAX_TX_LEN];
-        let sent = command
-            .encode(&mut buf)
-            .ok()
-            .and_then(|n| self.socket.send_to(&buf[..n], to).ok());
-        if sent.is_none() {
-            counters.send_failures += 1;
-        }
-    }
-}
-
 /// Everything shared.
 pub(crate) struct State {
     pub start: Instant,
@@ -103,6 +88,8 @@ pub(crate) struct State {
     pub last_command_at: Option<Instant>,
     pub last_step: Option<u64>,
     pub stalled_since: Option<Instant>,
+    /// What was decided and not yet sent: sent after the lock is released.
+    pub outbox: Outbox,
 }
 
 impl State {
@@ -146,6 +133,7 @@ impl State {
             last_command_at: None,
             last_step: None,
             stalled_since: None,
+            outbox: Outbox::default(),
         }
     }
 
@@ -159,14 +147,14 @@ impl State {
     }
 
     /// A datagram from `from` arrived at `now`.
-    pub fn handle_datagram(&mut self, wire: &Wire, bytes: &[u8], from: SocketAddr, now: Instant) {
+    pub fn handle_datagram(&mut self, bytes: &[u8], from: SocketAddr, now: Instant) {
         self.counters.datagrams += 1;
         let Ok(report) = Report::parse(bytes) else {
             self.counters.malformed += 1;
             return;
         };
         if let Report::Registration { mac } = report {
-            self.register(wire, mac, from, now);
+            self.register(mac, from, now);
             return;
         }
         let Some(&i) = self.by_addr.get(&from) else {
@@ -200,7 +188,7 @@ impl State {
         }
     }
 
-    fn register(&mut self, wire: &Wire, mac: MacAddress, from: SocketAddr, now: Instant) {
+    fn register(&mut self, mac: MacAddress, from: SocketAddr, now: Instant) {
         let Some(i) = self.robots.iter().position(|r| r.entry.mac == mac) else {
             self.counters.unknown_mac += 1;
             if self.unknown_macs.insert(mac) {
@@ -222,12 +210,12 @@ impl State {
         }
         host.network.receive_on_port = r.entry.receive_on_port;
         r.link.registered(now);
-        self.send_to(wire, i, &Command::HostIp(host));
+        self.send_to(i, &Command::HostIp(host));
         let r = &mut self.robots[i];
         r.next_limits_at = Some(now);
         r.next_probe_at = Some(now);
         let (id, registration) = (r.entry.id, r.link.registrations);
-        self.send_limits(wire, i, now);
+        self.send_limits(i, now);
         let kind = EventKind::Registered {
             mac: mac.to_string(),
             addr: from.to_string(),
@@ -236,26 +224,28 @@ impl State {
         self.event(now, Some(id), kind);
     }
 
-    /// Sends robot `i` (if registered) `command`, counting it.
-    pub fn send_to(&mut self, wire: &Wire, i: usize, command: &Command) {
+    /// Queues `command` for robot `i` (if registered), counting it.
+    pub fn send_to(&mut self, i: usize, command: &Command) {
         let r = &mut self.robots[i];
         if let Some(addr) = r.addr {
             r.link.datagrams_sent += 1;
-            wire.send(&mut self.counters, addr, command);
+            if !self.outbox.push(addr, command) {
+                self.counters.send_failures += 1;
+            }
         }
     }
 
-    fn send_limits(&mut self, wire: &Wire, i: usize, now: Instant) {
+    fn send_limits(&mut self, i: usize, now: Instant) {
         let l = self.limits;
         let v = Command::SetVelocitiesMax {
             v_max_mps: l.v_max_mps as f32,
             w_max_degps: l.w_max_degps as f32,
         };
-        self.send_to(wire, i, &v);
+        self.send_to(i, &v);
         let rps = Command::SetRpsMax {
             rps_max: l.rps_max as f32,
         };
-        self.send_to(wire, i, &rps);
+        self.send_to(i, &rps);
         self.robots[i].next_limits_at = Some(now + Duration::from_secs_f64(LIMITS_REPEAT_S));
     }
 
@@ -300,7 +290,7 @@ impl State {
 
     /// Updates every robot's condition (logging losses and recoveries), detects a
     /// stalled twin, and while a run is on stops whoever must be stopped.
-    pub fn evaluate(&mut self, wire: &Wire, now: Instant) {
+    pub fn evaluate(&mut self, now: Instant) {
         for i in 0..self.robots.len() {
             let c = self.condition_of(i, now);
             let r = &mut self.robots[i];
@@ -337,47 +327,91 @@ impl State {
             let r = &self.robots[i];
             let due = r.last_stop_at.is_none_or(|t| now >= t + repeat);
             if r.attached && due && (stalled || !r.condition.is_tracked()) {
-                self.stop_robot(wire, i, now);
+                self.stop_robot(i, now);
             }
         }
     }
 
-    pub fn stop_robot(&mut self, wire: &Wire, i: usize, now: Instant) {
+    /// Queues step `step`'s commands `[v_mps, omega_radps]` for the robots
+    /// `attached` (indices, in order; a missing command is a stop), robot by robot,
+    /// each followed by its probe if one is due, timed from `counted_from`. A step
+    /// not newer than the last is dropped and counted; a robot that is not tracked,
+    /// or a non-finite command, gets a stop instead. Ends a twin stall.
+    pub fn command_step(
+        &mut self,
+        step: u64,
+        attached: &[usize],
+        commands: &[[f64; 2]],
+        counted_from: Instant,
+        now: Instant,
+    ) {
+        if self.last_step.is_some_and(|last| step <= last) {
+            self.counters.stale_commands += 1;
+            return;
+        }
+        self.last_step = Some(step);
+        if self.stalled_since.take().is_some() {
+            let stalled_for_s = self
+                .last_command_at
+                .map_or(0.0, |t| (now - t).as_secs_f64());
+            self.event(now, None, EventKind::TwinResumed { stalled_for_s });
+        }
+        self.last_command_at = Some(now);
+        self.armed = true;
+        for (j, &i) in attached.iter().enumerate() {
+            if self.robots[i].addr.is_none() {
+                continue;
+            }
+            let u = commands.get(j).copied().unwrap_or([0.0; 2]);
+            if u.iter().all(|x| x.is_finite()) && self.condition_of(i, now).is_tracked() {
+                let r = &mut self.robots[i];
+                r.commanded = u;
+                r.link.commands_sent += 1;
+                let cmd = Command::SetVelocities {
+                    v_mps: u[0] as f32,
+                    w_radps: u[1] as f32,
+                };
+                self.send_to(i, &cmd);
+            } else {
+                self.stop_robot(i, now);
+            }
+            // Right behind its command: the robot reads both, and the reply bounds
+            // the command's latency from above.
+            if self.robots[i].next_probe_at.is_some_and(|t| now >= t) {
+                self.probe(i, now, counted_from, 0.0);
+            }
+        }
+    }
+
+    pub fn stop_robot(&mut self, i: usize, now: Instant) {
         let r = &mut self.robots[i];
         r.last_stop_at = Some(now);
         r.commanded = [0.0; 2];
         if r.addr.is_some() {
             r.link.stops_sent += 1;
-            self.send_to(wire, i, &Command::StopAllRobots);
+            self.send_to(i, &Command::StopAllRobots);
         }
     }
 
     /// Sends probes and repeated limits that are due. `slack` delays probes (the
     /// I/O thread leaves them to the command path while the twin commands).
-    pub fn maintain(&mut self, wire: &Wire, now: Instant, slack: Duration) {
+    pub fn maintain(&mut self, now: Instant, slack: Duration) {
         for i in 0..self.robots.len() {
             if self.robots[i].next_limits_at.is_some_and(|t| now >= t) {
-                self.send_limits(wire, i, now);
+                self.send_limits(i, now);
             }
             if self.robots[i]
                 .next_probe_at
                 .is_some_and(|t| now >= t + slack)
             {
-                self.probe(wire, i, now, now, IO_PROBE_FLOOR_S);
+                self.probe(i, now, now, IO_PROBE_FLOOR_S);
             }
         }
     }
 
     /// Sends robot `i` a probe at `now`, timed from `counted_from`; the next is due
     /// a probe period later, but not sooner than `floor_s`.
-    pub fn probe(
-        &mut self,
-        wire: &Wire,
-        i: usize,
-        now: Instant,
-        counted_from: Instant,
-        floor_s: f64,
-    ) {
+    pub fn probe(&mut self, i: usize, now: Instant, counted_from: Instant, floor_s: f64) {
         let hz = self.failsafe.probe_hz;
         let r = &mut self.robots[i];
         if r.addr.is_none() {
@@ -392,7 +426,7 @@ impl State {
         let period = (1.0 / hz - 0.003).max(floor_s);
         r.next_probe_at = Some(now + Duration::from_secs_f64(period));
         r.link.probe_sent(counted_from);
-        self.send_to(wire, i, &Command::GetBattVolt);
+        self.send_to(i, &Command::GetBattVolt);
     }
 }
 

@@ -1,8 +1,8 @@
 //! The state's reactions under a test's clock: registration answers, conditions
-//! and their events, the stall failsafe. A real loopback socket stands for the
-//! robot, so what the bridge sends is read back with the firmware's own codec.
+//! and their events, the stall failsafe. What the state queues to send is read back
+//! from its outbox with the firmware's own codec.
 
-use std::net::UdpSocket;
+use std::net::SocketAddr;
 use std::time::{Duration, Instant};
 
 use firmware::hal::Network;
@@ -17,15 +17,23 @@ use crate::registry::{Registry, RegistryEntry};
 
 const MAC: &str = "02:47:52:00:00:05";
 
-fn setup() -> (State, UdpSocket, UdpSocket) {
+/// Where the robot's datagrams come from.
+const ROBOT: &str = "127.0.0.1:40005";
+
+fn setup() -> State {
     let mac: MacAddress = MAC.parse().unwrap();
-    let registry = Registry::new(vec![RegistryEntry {
+    let mut state = setup_with(vec![RegistryEntry {
         mac,
         id: 9,
         send_to_port: Some(6001),
         receive_on_port: 6002,
-    }])
-    .unwrap();
+    }]);
+    state.robots[0].attached = true;
+    state
+}
+
+fn setup_with(entries: Vec<RegistryEntry>) -> State {
+    let registry = Registry::new(entries).unwrap();
     let host = HostConfig {
         host: "127.0.0.1".parse().unwrap(),
         send_to_port: 4999,
@@ -36,41 +44,30 @@ fn setup() -> (State, UdpSocket, UdpSocket) {
             receive_on_port: 4998,
         },
     };
-    let mut state = State::new(
+    State::new(
         &registry,
         FailsafeLimits::default(),
         DriveLimits::default(),
         host,
-    );
-    state.robots[0].attached = true;
-    let bridge = UdpSocket::bind("127.0.0.1:0").unwrap();
-    let robot = UdpSocket::bind("127.0.0.1:0").unwrap();
-    robot
-        .set_read_timeout(Some(Duration::from_millis(500)))
-        .unwrap();
-    (state, bridge, robot)
+    )
 }
 
-fn received(robot: &UdpSocket) -> Vec<Command> {
-    let mut out = Vec::new();
-    let mut buf = [0u8; 600];
-    robot.set_nonblocking(true).unwrap();
-    std::thread::sleep(Duration::from_millis(20));
-    while let Ok(n) = robot.recv(&mut buf) {
-        out.push(Command::parse(&buf[..n]).unwrap());
-    }
-    out
+/// What the state queued since the last call, all of it for the robot.
+fn received(state: &mut State) -> Vec<Command> {
+    let robot: SocketAddr = ROBOT.parse().unwrap();
+    let outbox = std::mem::take(&mut state.outbox);
+    outbox
+        .datagrams()
+        .map(|(to, bytes)| {
+            assert_eq!(to, robot);
+            Command::parse(bytes).unwrap()
+        })
+        .collect()
 }
 
-fn register(state: &mut State, bridge: &UdpSocket, robot: &UdpSocket, now: Instant) {
-    let wire = Wire { socket: bridge };
-    let from = robot.local_addr().unwrap();
-    state.handle_datagram(
-        &wire,
-        format!("{{\"MAC\": \"{MAC}\"}}").as_bytes(),
-        from,
-        now,
-    );
+fn register(state: &mut State, now: Instant) {
+    let from = ROBOT.parse().unwrap();
+    state.handle_datagram(format!("{{\"MAC\": \"{MAC}\"}}").as_bytes(), from, now);
 }
 
 fn pose(state: &mut State, at: Instant, t_s: f64) {
@@ -84,9 +81,9 @@ fn pose(state: &mut State, at: Instant, t_s: f64) {
 
 #[test]
 fn registration_names_the_registry_ports_and_sends_the_limits() {
-    let (mut state, bridge, robot) = setup();
-    register(&mut state, &bridge, &robot, Instant::now());
-    let got = received(&robot);
+    let mut state = setup();
+    register(&mut state, Instant::now());
+    let got = received(&mut state);
     let Command::HostIp(h) = &got[0] else {
         panic!("{got:?}")
     };
@@ -106,28 +103,27 @@ fn registration_names_the_registry_ports_and_sends_the_limits() {
 
 #[test]
 fn conditions_follow_the_link_and_the_pose_and_losses_are_logged() {
-    let (mut state, bridge, robot) = setup();
-    let wire = Wire { socket: &bridge };
+    let mut state = setup();
     let t0 = Instant::now();
     let at = |ms| t0 + Duration::from_millis(ms);
     assert_eq!(state.condition_of(0, t0), Condition::Unregistered);
-    register(&mut state, &bridge, &robot, t0);
+    register(&mut state, t0);
     assert_eq!(state.condition_of(0, at(1)), Condition::NeverSeen);
     pose(&mut state, at(10), 1.0);
-    state.evaluate(&wire, at(20));
+    state.evaluate(at(20));
     assert_eq!(state.robots[0].condition, Condition::Tracked);
     // Pose older than 0.2 s: stale.
-    state.evaluate(&wire, at(250));
+    state.evaluate(at(250));
     assert_eq!(state.robots[0].condition, Condition::Stale);
     // Nothing heard for 0.35 s: the link is down (it wins over a stale pose).
-    state.evaluate(&wire, at(400));
+    state.evaluate(at(400));
     assert_eq!(state.robots[0].condition, Condition::LinkDown);
     // A reordered pose (older source time) does not revive it.
     state.robots[0].link.heard(at(500));
     pose(&mut state, at(500), 0.5);
     assert_eq!(state.counters.stale_poses, 1);
     pose(&mut state, at(500), 1.5);
-    state.evaluate(&wire, at(510));
+    state.evaluate(at(510));
     assert_eq!(state.robots[0].condition, Condition::Tracked);
     let kinds: Vec<&EventKind> = state.events.events().iter().map(|e| &e.kind).collect();
     assert!(matches!(kinds[0], EventKind::Registered { .. }));
@@ -150,31 +146,82 @@ fn conditions_follow_the_link_and_the_pose_and_losses_are_logged() {
 
 #[test]
 fn a_stalled_twin_stops_every_attached_robot_repeatedly() {
-    let (mut state, bridge, robot) = setup();
-    let wire = Wire { socket: &bridge };
+    let mut state = setup();
     let t0 = Instant::now();
     let at = |ms| t0 + Duration::from_millis(ms);
-    register(&mut state, &bridge, &robot, t0);
+    register(&mut state, t0);
     pose(&mut state, t0, 1.0);
-    received(&robot);
+    received(&mut state);
     state.armed = true;
     state.last_command_at = Some(t0);
     state.robots[0].link.heard(at(150));
     pose(&mut state, at(150), 2.0);
-    state.evaluate(&wire, at(190));
+    state.evaluate(at(190));
     assert!(state.stalled_since.is_none());
-    assert!(received(&robot).is_empty());
-    state.evaluate(&wire, at(210));
+    assert!(received(&mut state).is_empty());
+    state.evaluate(at(210));
     assert!(state.stalled_since.is_some());
     // Repeated at the command rate while the stall lasts.
-    state.evaluate(&wire, at(230));
-    state.evaluate(&wire, at(250));
+    state.evaluate(at(230));
+    state.evaluate(at(250));
     assert_eq!(
-        received(&robot),
+        received(&mut state),
         [Command::StopAllRobots, Command::StopAllRobots]
     );
     assert!(matches!(
         state.events.events().last().unwrap().kind,
         EventKind::TwinStalled { .. }
     ));
+}
+
+#[test]
+fn a_step_sends_each_robot_its_command_then_its_probe() {
+    let entry = |i: u8| RegistryEntry {
+        mac: MacAddress([0x02, 0x47, 0x52, 0, 0, i]),
+        id: u32::from(i),
+        send_to_port: None,
+        receive_on_port: 4998,
+    };
+    let mut state = setup_with(vec![entry(0), entry(1), entry(2)]);
+    let t0 = Instant::now();
+    let at = |ms| t0 + Duration::from_millis(ms);
+    let addr = |i: u16| -> SocketAddr { format!("127.0.0.1:{}", 41000 + i).parse().unwrap() };
+    for i in 0..3u16 {
+        state.robots[usize::from(i)].attached = true;
+        let mac = state.robots[usize::from(i)].entry.mac;
+        state.handle_datagram(format!("{{\"MAC\": \"{mac}\"}}").as_bytes(), addr(i), t0);
+        state.offer_poses(&[PoseObservation {
+            key: PoseKey::Id(u32::from(i)),
+            pose: [0.0; 3],
+            source_time_s: None,
+            received_at: t0,
+        }]);
+    }
+    // Robot 1 has no pose: it is not tracked and gets a stop.
+    state.robots[1].pose = None;
+    std::mem::take(&mut state.outbox);
+    state.command_step(1, &[2, 1, 0], &[[0.1, 0.5], [0.2, 0.0]], t0, at(1));
+    let sent: Vec<(SocketAddr, Command)> = std::mem::take(&mut state.outbox)
+        .datagrams()
+        .map(|(to, bytes)| (to, Command::parse(bytes).unwrap()))
+        .collect();
+    let v = |v_mps, w_radps| Command::SetVelocities { v_mps, w_radps };
+    assert_eq!(
+        sent,
+        [
+            (addr(2), v(0.1, 0.5)),
+            (addr(2), Command::GetBattVolt),
+            (addr(1), Command::StopAllRobots),
+            (addr(1), Command::GetBattVolt),
+            // No third command: zero velocity.
+            (addr(0), v(0.0, 0.0)),
+            (addr(0), Command::GetBattVolt),
+        ]
+    );
+    assert_eq!(state.robots[2].link.commands_sent, 1);
+    assert_eq!(state.robots[1].link.stops_sent, 1);
+    // An older step is dropped and counted.
+    state.command_step(1, &[2, 1, 0], &[], t0, at(2));
+    assert!(state.outbox.is_empty());
+    assert_eq!(state.counters.stale_commands, 1);
 }
