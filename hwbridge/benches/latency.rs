@@ -6,14 +6,21 @@
 //! cargo bench -p hwbridge --bench latency -- --robots 20 --secs 5
 //! ```
 //!
-//! Every step, each robot gets its velocity command followed by a probe
-//! (msgType 22, which the firmware answers); the robot reads both in the same poll,
-//! so the probe's round trip, timed from the moment the step's commands were handed
-//! to the bridge, bounds the command's latency from above (it includes the way
-//! back). Losses compare what the bridge sent each robot with what the robot's
-//! firmware counted as received. The emulator's firmware polls at its tick rate, so
-//! a row per tick rate shows how much of the latency is the robot's polling.
+//! Every step, each robot gets its velocity command followed at once by a probe
+//! (msgType 22, which the firmware answers); the robot reads them in order (in one
+//! poll, or the command first), so when the probe is answered the command has been
+//! applied, and the probe's round trip, timed from the moment the step's commands
+//! were handed to the bridge, bounds the command's latency from above (it includes
+//! the way back and the robots ahead in the batch). Losses compare what the bridge
+//! sent each robot with what the robot's firmware counted as received. The
+//! emulator's robots react when a datagram arrives and also poll at their tick
+//! rate; a row per tick rate shows what the ticks still cost.
+//!
+//! After the table, each thread's CPU time and run-queue wait per step (Linux
+//! `schedstat`), over the measured seconds: on a shared machine the wait is where
+//! a long tail comes from.
 
+use std::collections::BTreeMap;
 use std::net::UdpSocket;
 use std::time::{Duration, Instant};
 
@@ -29,6 +36,56 @@ struct Row {
     sent: u64,
     lost: u64,
     note: String,
+}
+
+/// Each thread's time on a CPU and waiting for one (ns), by role; empty where
+/// `/proc/self/task/*/schedstat` cannot be read.
+#[derive(Default)]
+struct ThreadTimes(BTreeMap<&'static str, (u64, u64)>);
+
+impl ThreadTimes {
+    fn now() -> ThreadTimes {
+        let mut times = ThreadTimes::default();
+        let pid = std::process::id().to_string();
+        let Ok(tasks) = std::fs::read_dir("/proc/self/task") else {
+            return times;
+        };
+        for task in tasks.flatten() {
+            let dir = task.path();
+            let comm = std::fs::read_to_string(dir.join("comm")).unwrap_or_default();
+            let role = match comm.trim() {
+                "hwbridge-io" => "bridge I/O thread",
+                "gritsbot-emu" => "emulator (all robots)",
+                _ if task.file_name() == pid.as_str() => "caller (observe, command)",
+                _ => "other",
+            };
+            let stat = std::fs::read_to_string(dir.join("schedstat")).unwrap_or_default();
+            let mut fields = stat
+                .split_whitespace()
+                .map(|f| f.parse::<u64>().unwrap_or(0));
+            let (cpu, wait) = (fields.next().unwrap_or(0), fields.next().unwrap_or(0));
+            let t = times.0.entry(role).or_default();
+            t.0 += cpu;
+            t.1 += wait;
+        }
+        times
+    }
+
+    /// Per step (ms) since `earlier`, by role: `(role, cpu_ms, wait_ms)`.
+    fn per_step_since(&self, earlier: &ThreadTimes, steps: u64) -> Vec<(&'static str, f64, f64)> {
+        self.0
+            .iter()
+            .map(|(role, &(cpu, wait))| {
+                let (cpu0, wait0) = earlier.0.get(role).copied().unwrap_or_default();
+                let per_step_ms = |ns: u64| ns as f64 * 1e-6 / steps.max(1) as f64;
+                (
+                    *role,
+                    per_step_ms(cpu.saturating_sub(cpu0)),
+                    per_step_ms(wait.saturating_sub(wait0)),
+                )
+            })
+            .collect()
+    }
 }
 
 fn raw_udp_round_trip(samples: usize) -> Row {
@@ -72,7 +129,7 @@ fn raw_udp_round_trip(samples: usize) -> Row {
     }
 }
 
-fn bridge_run(robots: usize, secs: f64, tick_hz: f64) -> (Row, Row) {
+fn bridge_run(robots: usize, secs: f64, tick_hz: f64) -> (Row, Row, Vec<(&'static str, f64, f64)>) {
     let config = BridgeConfig {
         registry: Registry::for_emulator(&(0..robots as u32).collect::<Vec<_>>()).unwrap(),
         listen: "127.0.0.1:0".parse().unwrap(),
@@ -106,9 +163,11 @@ fn bridge_run(robots: usize, secs: f64, tick_hz: f64) -> (Row, Row) {
     let commands: Vec<[f64; 2]> = (0..robots)
         .map(|i| [0.05, if i % 2 == 0 { 0.5 } else { -0.5 }])
         .collect();
+    let mut threads_at_warm_up = ThreadTimes::default();
     for step in 0..steps {
         if step == warm_up {
             bridge.reset_rtt();
+            threads_at_warm_up = ThreadTimes::now();
         }
         bridge.observe(step as f64 * DT_S);
         let t0 = Instant::now();
@@ -117,6 +176,7 @@ fn bridge_run(robots: usize, secs: f64, tick_hz: f64) -> (Row, Row) {
             call.record(t0.elapsed().as_secs_f64());
         }
     }
+    let threads = ThreadTimes::now().per_step_since(&threads_at_warm_up, steps - warm_up);
     bridge.finish();
     // Let the last datagrams land before counting.
     std::thread::sleep(Duration::from_millis(300));
@@ -143,7 +203,7 @@ fn bridge_run(robots: usize, secs: f64, tick_hz: f64) -> (Row, Row) {
         lost: 0,
         note: format!("{} datagrams per call", 2 * robots),
     };
-    (rtt, send)
+    (rtt, send, threads)
 }
 
 fn arg(args: &[String], name: &str, default: f64) -> f64 {
@@ -166,10 +226,12 @@ fn main() {
          {cores} cores, load average {load}"
     );
     let mut rows = vec![raw_udp_round_trip(3000)];
+    let mut threads = Vec::new();
     for tick_hz in [2000.0, 200.0] {
-        let (rtt, send) = bridge_run(robots, secs, tick_hz);
+        let (rtt, send, t) = bridge_run(robots, secs, tick_hz);
         rows.push(rtt);
         rows.push(send);
+        threads.push((tick_hz, t));
     }
     println!();
     println!(
@@ -187,5 +249,17 @@ fn main() {
             r.lost,
             r.note
         );
+    }
+    for (tick_hz, t) in &threads {
+        println!();
+        println!(
+            "{:<60} {:>9} {:>9}",
+            format!("per step, emulator {tick_hz} Hz"),
+            "CPU ms",
+            "wait ms"
+        );
+        for (role, cpu_ms, wait_ms) in t {
+            println!("{role:<60} {cpu_ms:>9.3} {wait_ms:>9.3}");
+        }
     }
 }
