@@ -31,7 +31,10 @@
 //! An I/O thread receives the robots' datagrams and the pose feed and, every 5 ms,
 //! re-evaluates every robot and runs the failsafes, so a stalled caller cannot
 //! stop them. The caller's thread sends the commands (no hand-off on the latency
-//! path). `observe` paces the caller in real time (config `pace`).
+//! path): it decides the step's batch under the state's lock and sends it, robot by
+//! robot, after releasing it, so the I/O thread takes the first replies in while
+//! the last commands go out. `observe` paces the caller in real time (config
+//! `pace`).
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
