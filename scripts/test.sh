@@ -16,6 +16,11 @@ chmod 700 "$XDG_RUNTIME_DIR" 2>/dev/null || true
 # One profile for everything: rapier and clarabel are 15-30x slower in debug.
 cargo test --release --workspace "$@"
 
+# The rps package's own tests (pytest), against the twin binary just built
+# (its barrier certificates are solved by the twin).
+TARGET_DIR="${CARGO_TARGET_DIR:-$PWD/target}"
+TWIN_BIN="$TARGET_DIR/release/twin" MPLBACKEND=Agg "$TWIN_PYTHON" -m pytest -q -p no:cacheprovider twin/python/tests
+
 # The firmware really is no_std: build it for a bare-metal target.
 if rustup target list --installed 2>/dev/null | grep -q '^thumbv7em-none-eabihf$'; then
     cargo build --release -p firmware --no-default-features --target thumbv7em-none-eabihf

@@ -14,7 +14,7 @@ use std::process::Command;
 
 use serde_json::Value;
 use twin_render::{Color, RectM, TopView};
-use twin_tests::{root, scratch, twin, twin_ok};
+use twin_tests::{Rgb, png_size, root, scratch, twin, twin_ok};
 
 /// The log's step (the demo's default `dt_s`).
 const DT_S: f64 = 1.0 / 30.0;
@@ -98,92 +98,8 @@ fn probe(video: &Path) -> Probe {
     }
 }
 
-/// A PNG's size from its IHDR chunk.
-fn png_size(path: &Path) -> (u32, u32) {
-    let bytes = std::fs::read(path).unwrap();
-    assert!(
-        bytes.starts_with(b"\x89PNG\r\n\x1a\n"),
-        "{} is no PNG",
-        path.display()
-    );
-    let be = |i: usize| u32::from_be_bytes(bytes[i..i + 4].try_into().unwrap());
-    (be(16), be(20))
-}
-
-/// An RGB image decoded by ffmpeg.
-struct Rgb {
-    width: u32,
-    height: u32,
-    data: Vec<u8>,
-}
-
-impl Rgb {
-    fn load(path: &Path) -> Rgb {
-        let (width, height) = png_size(path);
-        let out = Command::new("ffmpeg")
-            .args(["-v", "error", "-i"])
-            .arg(path)
-            .args(["-f", "rawvideo", "-pix_fmt", "rgb24", "-"])
-            .output()
-            .expect("run ffmpeg");
-        assert!(
-            out.status.success(),
-            "ffmpeg cannot decode {}",
-            path.display()
-        );
-        assert_eq!(out.stdout.len(), (width * height * 3) as usize);
-        Rgb {
-            width,
-            height,
-            data: out.stdout,
-        }
-    }
-
-    fn at(&self, x: i64, y: i64) -> Option<[u8; 3]> {
-        if x < 0 || y < 0 || x >= i64::from(self.width) || y >= i64::from(self.height) {
-            return None;
-        }
-        let i = ((y as usize) * self.width as usize + x as usize) * 3;
-        Some([self.data[i], self.data[i + 1], self.data[i + 2]])
-    }
-
-    /// Pixels within `radius_px` of `centre` whose colour is within `tol` of `c`.
-    fn count_near(&self, centre: [f64; 2], radius_px: f64, c: Color, tol: i32) -> usize {
-        let r = radius_px.ceil() as i64;
-        let (cx, cy) = (centre[0].round() as i64, centre[1].round() as i64);
-        let mut n = 0;
-        for y in cy - r..=cy + r {
-            for x in cx - r..=cx + r {
-                let d = ((x - cx) as f64).hypot((y - cy) as f64);
-                let close = self.at(x, y).is_some_and(|p| {
-                    [c.r, c.g, c.b]
-                        .iter()
-                        .zip(p)
-                        .all(|(a, b)| (i32::from(*a) - i32::from(b)).abs() <= tol)
-                });
-                n += usize::from(d <= radius_px && close);
-            }
-        }
-        n
-    }
-
-    /// Pixels within `radius_px` of `centre` that differ from `other`'s.
-    fn changed_near(&self, other: &Rgb, centre: [f64; 2], radius_px: f64) -> usize {
-        let r = radius_px.ceil() as i64;
-        let (cx, cy) = (centre[0].round() as i64, centre[1].round() as i64);
-        let mut n = 0;
-        for y in cy - r..=cy + r {
-            for x in cx - r..=cx + r {
-                let d = ((x - cx) as f64).hypot((y - cy) as f64);
-                let differ = match (self.at(x, y), other.at(x, y)) {
-                    (Some(a), Some(b)) => a.iter().zip(b).any(|(p, q)| p.abs_diff(q) > 40),
-                    _ => false,
-                };
-                n += usize::from(d <= radius_px && differ);
-            }
-        }
-        n
-    }
+fn rgb(c: Color) -> [u8; 3] {
+    [c.r, c.g, c.b]
 }
 
 /// The top view `twin render` draws of the demo's arena: the arena plus 8 cm.
@@ -323,13 +239,13 @@ fn png_frames_show_the_robots_where_the_run_had_them() {
         let colour = Color::palette(id);
         // The body in its colour where the robot started (the initial-pose
         // noise is millimetres) ...
-        let at_start = first.count_near(px(start), radius_px, colour, 12);
+        let at_start = first.count_near(px(start), radius_px, rgb(colour), 12);
         assert!(
             at_start >= 20,
             "robot {id}: {at_start} pixels of its colour {colour:?} at its start {start:?} in frame 0"
         );
         // ... and where it ended (the last frame is one step before the end).
-        let at_end = last.count_near(px(end), radius_px, colour, 12);
+        let at_end = last.count_near(px(end), radius_px, rgb(colour), 12);
         assert!(
             at_end >= 20,
             "robot {id}: {at_end} pixels of its colour at its final pose {end:?} in the last frame"
@@ -340,7 +256,7 @@ fn png_frames_show_the_robots_where_the_run_had_them() {
         assert!(last.changed_near(&first, px(start), radius_px) >= 20);
         // No robot colour where no robot is: the arena centre in frame 0.
         assert_eq!(
-            first.count_near(px([0.0, 0.0]), 2.0 * radius_px, colour, 12),
+            first.count_near(px([0.0, 0.0]), 2.0 * radius_px, rgb(colour), 12),
             0
         );
     }

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use serde_json::Value;
-use twin_tests::{python, root, scratch, twin_bin};
+use twin_tests::{Rgb, python, root, scratch, twin_bin};
 
 /// Runs `twin run <script> --out <out> <extra>` with the test venv's Python.
 fn run_script(script: &Path, out: &Path, extra: &[&str]) -> Output {
@@ -122,7 +122,12 @@ fn v2_barrier_example_crosses_without_contact_and_returns_its_data() {
 #[test]
 fn v2_plotting_example_draws_saves_and_reaches_its_goals() {
     let out = scratch("v2-plotting");
-    let o = run_script(&example("v2_plotting.py"), &out, &[]);
+    let video = out.join("run.mp4");
+    let o = run_script(
+        &example("v2_plotting.py"),
+        &out,
+        &["--video", video.to_str().unwrap()],
+    );
     assert!(o.status.success(), "{}\n{}", stderr(&o), log(&out));
     let s = summary(&out);
     let text = log(&out);
@@ -146,6 +151,51 @@ fn v2_plotting_example_draws_saves_and_reaches_its_goals() {
     // The figure the twin got is a PNG.
     let png = std::fs::read(out.join("figure.png")).unwrap();
     assert_eq!(&png[1..4], b"PNG");
+    // The video is H.264, and it shows what the script drew on the arena,
+    // as the projector does: the label "goal 0" the script wrote at
+    // (-1.0, 0.62) after the drive-in is on the floor at the end, not at
+    // the start (no robot passes there).
+    let probe = Command::new("ffprobe")
+        .args([
+            "-v",
+            "error",
+            "-select_streams",
+            "v:0",
+            "-show_entries",
+            "stream=codec_name",
+            "-of",
+            "csv=p=0",
+        ])
+        .arg(&video)
+        .output()
+        .unwrap();
+    assert_eq!(String::from_utf8_lossy(&probe.stdout).trim(), "h264");
+    let frames = out.join("frames");
+    let o = Command::new(twin_bin())
+        .args(["render"])
+        .arg(out.join("run.mcap"))
+        .args(["--png"])
+        .arg(&frames)
+        .args(["--width", "640", "--height", "400", "--fps", "5"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mut pngs: Vec<PathBuf> = std::fs::read_dir(&frames)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    pngs.sort();
+    let view = twin_render::TopView {
+        fit_m: twin_render::RectM::ROBOTARIUM.grown(0.08),
+    };
+    let label = view.world_to_pixel([-1.0, 0.62], 640, 400);
+    let first = Rgb::load(&pngs[0]);
+    let last = Rgb::load(pngs.last().unwrap());
+    let drawn = last.changed_near(&first, label, 12.0);
+    assert!(
+        drawn >= 20,
+        "the projected figure is missing: {drawn} pixels changed at {label:?}"
+    );
 }
 
 #[test]
@@ -307,4 +357,142 @@ fn a_script_without_debug_still_gets_a_summary() {
     assert_eq!(s["script"]["verdict_requested"], false);
     assert_eq!(s["script"]["iterations"], 30);
     assert!(s["verdict"]["passed"].as_bool().unwrap());
+}
+
+/// Runs `twin <args>` with the certificates kept in `cache`.
+fn twin_cached(args: &[&std::ffi::OsStr], cache: &Path) -> Output {
+    Command::new(twin_bin())
+        .current_dir(root())
+        .args(args)
+        .env("TWIN_CACHE_DIR", cache)
+        .output()
+        .expect("run twin")
+}
+
+#[test]
+fn same_script_and_seed_same_run() {
+    let a = scratch("det-a");
+    let b = scratch("det-b");
+    let c = scratch("det-c");
+    let script = failing("wander.py");
+    for (out, seed) in [(&a, "3"), (&b, "3"), (&c, "4")] {
+        let o = run_script(&script, out, &["--seed", seed]);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    let (sa, sb, sc) = (summary(&a), summary(&b), summary(&c));
+    for key in ["damage_j", "steps", "checks", "min_pair_distance_m"] {
+        assert_eq!(sa[key], sb[key], "{key}");
+    }
+    let poses = |s: &Value| -> Vec<Value> {
+        s["robots"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| r["final_pose"].clone())
+            .collect()
+    };
+    assert_eq!(poses(&sa), poses(&sb));
+    // The script's own random goals follow the seed, and so does the run.
+    let goals = |d: &Path| {
+        log(d)
+            .lines()
+            .find(|l| l.starts_with("goals"))
+            .unwrap()
+            .to_string()
+    };
+    assert_eq!(goals(&a), goals(&b));
+    assert_ne!(goals(&a), goals(&c));
+    assert_ne!(poses(&sa), poses(&sc));
+}
+
+#[test]
+fn verification_of_a_script_does_not_depend_on_workers_and_binds_its_content() {
+    let cache = scratch("verify-cache");
+    let script = failing("wander.py");
+    let py = python();
+    let verify = |jobs: &str, out: &Path, runs: &str| {
+        let o = twin_cached(
+            &[
+                "verify".as_ref(),
+                script.as_os_str(),
+                "--runs".as_ref(),
+                runs.as_ref(),
+                "--jobs".as_ref(),
+                jobs.as_ref(),
+                "--json".as_ref(),
+                "--python".as_ref(),
+                py.as_os_str(),
+                "--out".as_ref(),
+                out.as_os_str(),
+            ],
+            &cache,
+        );
+        assert!(o.status.success(), "{}", stderr(&o));
+        serde_json::from_slice::<Value>(&o.stdout).unwrap()
+    };
+    let v1 = verify("1", &scratch("verify-1"), "4");
+    let v2 = verify("2", &scratch("verify-2"), "4");
+    assert_eq!(v1["runs"], 4);
+    for key in [
+        "damage_j",
+        "safety_score",
+        "robots",
+        "checks",
+        "min_pair_distance_m",
+        "scene_hash",
+    ] {
+        assert_eq!(v1[key], v2[key], "{key}");
+    }
+    assert_eq!(v1["robots"].as_array().unwrap().len(), 4);
+
+    // In a world without online barriers the script runs only with a
+    // passing verification of its exact content (50 runs).
+    let world = failing("no_barriers.toml");
+    let run = |script: &Path| {
+        twin_cached(
+            &[
+                "run".as_ref(),
+                script.as_os_str(),
+                "--scene".as_ref(),
+                world.as_os_str(),
+                "--python".as_ref(),
+                py.as_os_str(),
+                "--out".as_ref(),
+                scratch("bypass-run").as_os_str(),
+            ],
+            &cache,
+        )
+    };
+    let refused = run(&script);
+    assert_eq!(refused.status.code(), Some(2), "{}", stderr(&refused));
+    assert!(
+        stderr(&refused).contains("twin verify"),
+        "{}",
+        stderr(&refused)
+    );
+    let o = twin_cached(
+        &[
+            "verify".as_ref(),
+            script.as_os_str(),
+            "--scene".as_ref(),
+            world.as_os_str(),
+            "--runs".as_ref(),
+            "50".as_ref(),
+            "--python".as_ref(),
+            py.as_os_str(),
+            "--out".as_ref(),
+            scratch("verify-50").as_os_str(),
+        ],
+        &cache,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let ran = run(&script);
+    assert!(ran.status.success(), "{}", stderr(&ran));
+    // An edited script is another experiment.
+    let edited = scratch("edited").join("wander.py");
+    let mut text = std::fs::read_to_string(&script).unwrap();
+    text.push_str("# edited\n");
+    std::fs::write(&edited, text).unwrap();
+    let refused = run(&edited);
+    assert_eq!(refused.status.code(), Some(2), "{}", stderr(&refused));
 }

@@ -97,3 +97,90 @@ pub fn scratch(name: &str) -> PathBuf {
     std::fs::create_dir_all(&dir).expect("create scratch dir");
     dir
 }
+
+/// A PNG's size from its IHDR chunk.
+pub fn png_size(path: &Path) -> (u32, u32) {
+    let bytes = std::fs::read(path).unwrap();
+    assert!(
+        bytes.starts_with(b"\x89PNG\r\n\x1a\n"),
+        "{} is no PNG",
+        path.display()
+    );
+    let be = |i: usize| u32::from_be_bytes(bytes[i..i + 4].try_into().unwrap());
+    (be(16), be(20))
+}
+
+/// An RGB image decoded by ffmpeg.
+pub struct Rgb {
+    pub width: u32,
+    pub height: u32,
+    pub data: Vec<u8>,
+}
+
+impl Rgb {
+    pub fn load(path: &Path) -> Rgb {
+        let (width, height) = png_size(path);
+        let out = Command::new("ffmpeg")
+            .args(["-v", "error", "-i"])
+            .arg(path)
+            .args(["-f", "rawvideo", "-pix_fmt", "rgb24", "-"])
+            .output()
+            .expect("run ffmpeg");
+        assert!(
+            out.status.success(),
+            "ffmpeg cannot decode {}",
+            path.display()
+        );
+        assert_eq!(out.stdout.len(), (width * height * 3) as usize);
+        Rgb {
+            width,
+            height,
+            data: out.stdout,
+        }
+    }
+
+    pub fn at(&self, x: i64, y: i64) -> Option<[u8; 3]> {
+        if x < 0 || y < 0 || x >= i64::from(self.width) || y >= i64::from(self.height) {
+            return None;
+        }
+        let i = ((y as usize) * self.width as usize + x as usize) * 3;
+        Some([self.data[i], self.data[i + 1], self.data[i + 2]])
+    }
+
+    /// Pixels within `radius_px` of `centre` whose colour is within `tol` of `c`.
+    pub fn count_near(&self, centre: [f64; 2], radius_px: f64, c: [u8; 3], tol: i32) -> usize {
+        let r = radius_px.ceil() as i64;
+        let (cx, cy) = (centre[0].round() as i64, centre[1].round() as i64);
+        let mut n = 0;
+        for y in cy - r..=cy + r {
+            for x in cx - r..=cx + r {
+                let d = ((x - cx) as f64).hypot((y - cy) as f64);
+                let close = self.at(x, y).is_some_and(|p| {
+                    c.iter()
+                        .zip(p)
+                        .all(|(a, b)| (i32::from(*a) - i32::from(b)).abs() <= tol)
+                });
+                n += usize::from(d <= radius_px && close);
+            }
+        }
+        n
+    }
+
+    /// Pixels within `radius_px` of `centre` that differ from `other`'s.
+    pub fn changed_near(&self, other: &Rgb, centre: [f64; 2], radius_px: f64) -> usize {
+        let r = radius_px.ceil() as i64;
+        let (cx, cy) = (centre[0].round() as i64, centre[1].round() as i64);
+        let mut n = 0;
+        for y in cy - r..=cy + r {
+            for x in cx - r..=cx + r {
+                let d = ((x - cx) as f64).hypot((y - cy) as f64);
+                let differ = match (self.at(x, y), other.at(x, y)) {
+                    (Some(a), Some(b)) => a.iter().zip(b).any(|(p, q)| p.abs_diff(q) > 40),
+                    _ => false,
+                };
+                n += usize::from(d <= radius_px && differ);
+            }
+        }
+        n
+    }
+}

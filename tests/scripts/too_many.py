@@ -1,4 +1,5 @@
-# Asks for more robots than the testbed has.
+# Asks for more robots than the testbed's chargers hold (V2 starts its
+# robots on 22 charger slots).
 import rps.robotarium as robotarium
 
-r = robotarium.Robotarium(number_of_robots=60, show_figure=False)
+r = robotarium.Robotarium(number_of_robots=30, show_figure=False)

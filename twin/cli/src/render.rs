@@ -17,7 +17,6 @@ use std::time::Instant;
 
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
-use twin_core::pipeline::SafetyStage;
 use twin_core::scene::RobotKind as SceneRobotKind;
 use twin_record::schema::{Body, ObstacleInfo, RunInfo};
 use twin_record::{Frame, LogReader};
@@ -241,7 +240,11 @@ pub fn render_log(log: &Path, job: &RenderJob) -> Result<RenderSummary, Failure>
     };
 
     let mut sinks = Sinks::create(job)?;
-    let looks = robot_looks(&reader, info);
+    // What a script drew on its figure, shown on the floor as the testbed's
+    // projector shows it, from the step it was drawn at.
+    let figures = reader.figures().map_err(bad_log)?;
+    let mut next_figure = 0usize;
+    let looks = robot_looks(info);
     let mut trails = TrailRecorder::new(150, 0.01);
     let bar = progress_bar(schedule.len() as u64);
     let mut done = 0u64;
@@ -268,6 +271,25 @@ pub fn render_log(log: &Path, job: &RenderJob) -> Result<RenderSummary, Failure>
         let f = f.map_err(bad_log)?;
         let mut state = frame_state(&looks, &f);
         trails.record(&mut state);
+        if next < schedule.len() && schedule[next] == i {
+            let mut due = None;
+            while next_figure < figures.len() && figures[next_figure].time_s <= f.time_s + 1e-9 {
+                due = Some(&figures[next_figure]);
+                next_figure += 1;
+            }
+            if let Some(fig) = due {
+                flush(&mut batch, &mut renderer, &mut sinks)?;
+                let [x0, x1, y0, y1] = fig.extent_m;
+                let rect = twin_render::RectM {
+                    x_min_m: x0,
+                    x_max_m: x1,
+                    y_min_m: y0,
+                    y_max_m: y1,
+                };
+                let image = twin_render::FloorImage::from_png(&fig.png, rect).map_err(failure)?;
+                renderer.set_floor_image(Some(image)).map_err(failure)?;
+            }
+        }
         while next < schedule.len() && schedule[next] == i {
             batch.push(state.clone());
             next += 1;
@@ -463,24 +485,16 @@ struct RobotLook {
     safety_radius_m: f64,
 }
 
-/// `D_s / 2` of the run: the scene's `safety_distance_m`, else the barrier
-/// profile's default as the run applied it (from the scene in the log).
-fn safety_radius_m(reader: &LogReader, info: &RunInfo) -> f64 {
-    let fallback = 0.5 * (info.model.diameter_m + 0.04);
-    let d = info.safety.safety_distance_m.or_else(|| {
-        let scene = reader.scene().ok()?;
-        let stage = SafetyStage::new(&scene, &scene.model).ok()?;
-        stage.effective().map(|e| e.safety_distance_m)
-    });
-    d.filter(|d| d.is_finite() && *d > 0.0)
-        .map_or(fallback, |d| 0.5 * d)
+/// `D_s / 2` of the run, as rerun draws it: from the run info.
+fn safety_radius_m(info: &RunInfo) -> f64 {
+    twin_rerun::safety_radius_m(info)
 }
 
 /// How each robot looks. Virtual robots are drawn as such (translucent,
 /// dashed outline) only in a mixed run, beside physical ones; a run of the
 /// twin alone shows its robots as the testbed would.
-fn robot_looks(reader: &LogReader, info: &RunInfo) -> Vec<RobotLook> {
-    let safety_radius_m = safety_radius_m(reader, info);
+fn robot_looks(info: &RunInfo) -> Vec<RobotLook> {
+    let safety_radius_m = safety_radius_m(info);
     let mixed = info
         .robots
         .iter()

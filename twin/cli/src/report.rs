@@ -37,6 +37,20 @@ pub fn text(s: &RunSummary) -> String {
         s.safety.mode,
         statuses.join(", ")
     );
+    if let Some(e) = &s.safety.settings {
+        let _ = writeln!(
+            w,
+            "  barrier settings: D_s {} m, gain {}, speed limit {} m/s, projection {} m, wheel limits {}",
+            e.safety_distance_m,
+            e.gain,
+            e.speed_limit_mps,
+            e.projection_distance_m,
+            if e.wheel_limits { "on" } else { "off" }
+        );
+        for warning in &e.warnings {
+            let _ = writeln!(w, "    warning: {warning}");
+        }
+    }
     let _ = writeln!(
         w,
         "\n  robot  kind      damage (J)   s_i      modified  braked  mean|du| (m/s)  max|du| (m/s)"

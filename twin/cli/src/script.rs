@@ -282,14 +282,18 @@ struct Recording<'a> {
     recorder: Option<RunRecorder>,
     files: Vec<PathBuf>,
     figures: u64,
+    dt_s: f64,
+    /// The run's seed (the scene keeps the world's).
+    seed: u64,
 }
 
 impl Observer for Recording<'_> {
     fn started(&mut self, scene: &Scene, twin: &Twin) -> Result<(), String> {
-        let (recorder, files) = crate::run::recorder(self.args, scene, twin, scene.seed, self.out)
+        let (recorder, files) = crate::run::recorder(self.args, scene, twin, self.seed, self.out)
             .map_err(|f| f.message)?;
         self.recorder = Some(recorder);
         self.files = files;
+        self.dt_s = scene.dt_s;
         Ok(())
     }
 
@@ -303,6 +307,12 @@ impl Observer for Recording<'_> {
     fn figure(&mut self, figure: &Figure) {
         self.figures += 1;
         let _ = std::fs::write(self.out.join("figure.png"), &figure.png);
+        if let Some(r) = &mut self.recorder {
+            let t = figure.iteration as f64 * self.dt_s;
+            if let Err(e) = r.record_figure(t, figure.extent, &figure.png) {
+                eprintln!("warning: the script's figure was not logged: {e}");
+            }
+        }
     }
 }
 
@@ -336,6 +346,8 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         recorder: None,
         files: Vec::new(),
         figures: 0,
+        dt_s: 0.033,
+        seed,
     };
     let result = twin_script::child::run(&job, &mut rec).map_err(Failure::run)?;
     let outcome = result.outcome;

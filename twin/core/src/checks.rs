@@ -16,6 +16,13 @@
 //! - **actuator limits**: a step in which any robot's command asks a wheel
 //!   for more than its maximum speed (both generations).
 //!
+//! The twin's arena has walls on the boundary, so a robot's centre never
+//! leaves it: a robot driving into a wall stops with its centre a radius
+//! inside. The simulator has no walls, and its robot would drive on. So
+//! the boundary check looks at where the centre would be: [`WallPush`]
+//! adds up how far each robot pressing into a wall has been commanded to
+//! go through it, and the check sees the centre moved out by that much.
+//!
 //! Boundary and collision counts are hard errors (the experiment "will NOT
 //! run on the Robotarium"), actuator limits a warning. [`CheckCounts::text`]
 //! gives the verdict in the words of V2's `debug()` or v1's
@@ -280,6 +287,59 @@ impl CheckCounts {
             message: message.to_string(),
             text,
         }
+    }
+}
+
+/// How far each robot pressing into a boundary wall has been commanded to
+/// drive through it since it touched it: its centre as the simulator, which
+/// has no walls, would have it.
+#[derive(Debug, Clone, Default)]
+pub struct WallPush {
+    /// Per robot: the wall's outward normal and the distance pushed (m).
+    pushed: Vec<([f64; 2], f64)>,
+}
+
+impl WallPush {
+    /// Updates after a step of `dt_s`: `walls[i]` is the outward normal of a
+    /// boundary wall robot `i` touched in it (none: the robot left the
+    /// walls, its count starts again), `poses` the poses the step started
+    /// from and `applied` the executed commands `[v, omega]`.
+    pub fn update(
+        &mut self,
+        walls: &[Option<[f64; 2]>],
+        poses: &[[f64; 3]],
+        applied: &[[f64; 2]],
+        dt_s: f64,
+    ) {
+        self.pushed.resize(walls.len(), ([0.0; 2], 0.0));
+        for (i, wall) in walls.iter().enumerate() {
+            let Some(n) = wall else {
+                self.pushed[i].1 = 0.0;
+                continue;
+            };
+            let (s, c) = poses[i][2].sin_cos();
+            let out = applied[i][0] * (c * n[0] + s * n[1]);
+            let (normal, d) = &mut self.pushed[i];
+            if *normal != *n {
+                *normal = *n;
+                *d = 0.0;
+            }
+            *d = (*d + dt_s * out).max(0.0);
+        }
+    }
+
+    /// `poses` with each centre moved out through its wall by the distance
+    /// pushed.
+    #[must_use]
+    pub fn apply(&self, poses: &[[f64; 3]]) -> Vec<[f64; 3]> {
+        poses
+            .iter()
+            .enumerate()
+            .map(|(i, p)| match self.pushed.get(i) {
+                Some((n, d)) if *d > 0.0 => [p[0] + d * n[0], p[1] + d * n[1], p[2]],
+                _ => *p,
+            })
+            .collect()
     }
 }
 

@@ -48,6 +48,11 @@ pub struct RobotModel {
     pub restitution: f64,
     /// Coefficient of friction of robot contacts.
     pub friction: f64,
+    /// The speed clamp applied before the wheel limits, `[|v| max (m/s),
+    /// |omega| max (rad/s)]`: rps v1 (`gritsbot-x`) clamps commands to its top
+    /// linear and angular speeds in `set_velocities`, and does not count what
+    /// it clamped as an actuator exceedance. `None`: no clamp (V2, GRITSBot).
+    pub speed_clamp: Option<[f64; 2]>,
 }
 
 /// The paper's measured gap coefficients.
@@ -83,6 +88,7 @@ impl RobotModel {
                     max_angular_accel_radps2: 300.0,
                     restitution: 0.3,
                     friction: 0.5,
+                    speed_clamp: None,
                 }
             }
             ProfileName::GritsbotX | ProfileName::GritsbotXV2 => {
@@ -93,6 +99,9 @@ impl RobotModel {
                     0.11
                 };
                 let max_speed_mps = 0.2;
+                // rps: 2 (r_w / d) (v_max / r_w) with d = 0.11.
+                let max_angular_speed_radps =
+                    2.0 * (wheel_radius_m / 0.11) * (max_speed_mps / wheel_radius_m);
                 Self {
                     profile: if name == ProfileName::GritsbotX {
                         "gritsbot-x"
@@ -105,15 +114,14 @@ impl RobotModel {
                     base_length_m,
                     max_wheel_speed_radps: max_speed_mps / wheel_radius_m,
                     max_speed_mps,
-                    // rps: 2 (r_w / d) (v_max / r_w) with d = 0.11.
-                    max_angular_speed_radps: 2.0
-                        * (wheel_radius_m / 0.11)
-                        * (max_speed_mps / wheel_radius_m),
+                    max_angular_speed_radps,
                     gap: PAPER_GAP,
                     max_accel_mps2: 10.0,
                     max_angular_accel_radps2: 300.0,
                     restitution: 0.3,
                     friction: 0.5,
+                    speed_clamp: (name == ProfileName::GritsbotX)
+                        .then_some([max_speed_mps, max_angular_speed_radps]),
                 }
             }
         }
@@ -142,6 +150,15 @@ impl RobotModel {
             0.5 * r * (wheels[0] + wheels[1]),
             r * (wheels[1] - wheels[0]) / self.base_length_m,
         ]
+    }
+
+    /// `command` after the profile's speed clamp (unchanged without one).
+    #[must_use]
+    pub fn clamp_speed(&self, command: [f64; 2]) -> [f64; 2] {
+        match self.speed_clamp {
+            Some([v, w]) => [command[0].clamp(-v, v), command[1].clamp(-w, w)],
+            None => command,
+        }
     }
 
     /// Whether a command asks a wheel for more than its maximum speed
@@ -237,6 +254,25 @@ mod tests {
         assert!((c[1] / c[0] - 5.0).abs() < 1e-12);
         assert!((m.wheel_speeds(c)[1] - 12.5).abs() < 1e-9);
         assert!(!m.exceeds_wheel_limits(c));
+    }
+
+    /// v1 clamps |v| <= 0.2 and |omega| <= 3.64 first: (0.3, 0) becomes
+    /// (0.2, 0), whose wheels are exactly at the limit (not over it), where
+    /// V2 would count (0.3, 0) over the limit and clip it to the same.
+    #[test]
+    fn v1_clamps_speeds_before_the_wheels() {
+        let v1 = RobotModel::profile(ProfileName::GritsbotX);
+        let v2 = RobotModel::profile(ProfileName::GritsbotXV2);
+        let w = v1.max_angular_speed_radps;
+        assert!((w - 3.636_363_636_363_636).abs() < 1e-12);
+        assert_eq!(v1.clamp_speed([0.3, -5.0]), [0.2, -w]);
+        assert!(!v1.exceeds_wheel_limits(v1.clamp_speed([0.3, 0.0])));
+        assert!(v2.exceeds_wheel_limits(v2.clamp_speed([0.3, 0.0])));
+        assert_eq!(v2.clamp_speed([0.3, -5.0]), [0.3, -5.0]);
+        // A command within both clamps but over a wheel limit still counts.
+        let u = [0.19, 3.0];
+        assert_eq!(v1.clamp_speed(u), u);
+        assert!(v1.exceeds_wheel_limits(u));
     }
 
     #[test]

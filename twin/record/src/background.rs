@@ -27,6 +27,11 @@ const QUEUE_BATCHES: usize = 8;
 enum Job {
     Step(Box<EncodedStep>),
     Record(Box<StepRecord>),
+    Figure {
+        log_time_ns: u64,
+        extent_m: [f64; 4],
+        png: Vec<u8>,
+    },
     Finish(Box<RunSummary>),
 }
 
@@ -61,6 +66,11 @@ fn work<W: Write + Seek>(
                     encoded.encode(&StepMessages::from_record(&record, &info), stage_times);
                     log.write_encoded(&encoded)?;
                 }
+                Job::Figure {
+                    log_time_ns,
+                    extent_m,
+                    png,
+                } => log.write_figure(log_time_ns, extent_m, &png)?,
                 Job::Finish(summary) => {
                     log.finish(&summary)?;
                     return Ok(());
@@ -142,6 +152,24 @@ impl BackgroundWriter {
     /// The writer thread failed (its error).
     pub fn write_record(&mut self, record: &StepRecord) -> Result<(), WriteError> {
         self.send(Job::Record(Box::new(record.clone())))
+    }
+
+    /// Writes a figure of the run's script (see [`LogWriter::write_figure`]),
+    /// after the steps handed over before it.
+    ///
+    /// # Errors
+    /// The writer thread failed.
+    pub fn write_figure(
+        &mut self,
+        log_time_ns: u64,
+        extent_m: [f64; 4],
+        png: Vec<u8>,
+    ) -> Result<(), WriteError> {
+        self.send(Job::Figure {
+            log_time_ns,
+            extent_m,
+            png,
+        })
     }
 
     /// Writes the end of the run, finishes the file and waits for the thread.

@@ -192,6 +192,12 @@ impl Slot {
 pub const METADATA_NAME: &str = "twin.run";
 /// The attachment holding the scene file, byte for byte.
 pub const SCENE_ATTACHMENT: &str = "scene.toml";
+
+/// Name prefix of the attachments holding a script's figure (PNG).
+pub const FIGURE_PREFIX: &str = "figure/";
+
+/// Name of the metadata record that describes each figure attachment.
+pub const FIGURE_METADATA: &str = "twin.figure";
 /// Its media type.
 pub const SCENE_MEDIA_TYPE: &str = "application/toml";
 /// The MCAP header's profile.

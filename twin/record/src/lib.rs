@@ -59,5 +59,5 @@ pub use error::{ReadError, WriteError};
 pub use frame::{Frame, StepMessages};
 pub use frames::Frames;
 pub use proto::WireError;
-pub use reader::LogReader;
+pub use reader::{LogReader, LoggedFigure};
 pub use writer::{Compression, LogOptions, LogWriter, check_events};

@@ -50,6 +50,17 @@ pub(crate) fn decode<T: DeserializeOwned>(
     })
 }
 
+/// A figure of the run's script, as logged.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LoggedFigure {
+    /// Simulated time from which it shows (s).
+    pub time_s: f64,
+    /// The arena rectangle `[x_min, x_max, y_min, y_max]` (m) it covers.
+    pub extent_m: [f64; 4],
+    /// The image (PNG, transparent where the script drew nothing).
+    pub png: Vec<u8>,
+}
+
 impl LogReader {
     /// Reads the log at `path`.
     ///
@@ -117,6 +128,64 @@ impl LogReader {
             info,
             complete,
         })
+    }
+
+    /// The figures the run's script drew (see
+    /// [`LogWriter::write_figure`](crate::LogWriter::write_figure)), by time.
+    ///
+    /// # Errors
+    /// A figure's description does not read.
+    pub fn figures(&self) -> Result<Vec<LoggedFigure>, ReadError> {
+        let mut pngs = BTreeMap::new();
+        let mut described = Vec::new();
+        let records = LinearReader::new_with_options(
+            &self.bytes[..self.readable],
+            enum_set!(Options::IgnoreEndMagic),
+        )
+        .map_err(ReadError::NotMcap)?;
+        for record in records {
+            match record {
+                Ok(Record::Attachment { header, data, .. })
+                    if header.name.starts_with(channels::FIGURE_PREFIX) =>
+                {
+                    pngs.insert(header.name, data.into_owned());
+                }
+                Ok(Record::Metadata(m)) if m.name == channels::FIGURE_METADATA => {
+                    described.push(m.metadata);
+                }
+                Ok(_) => {}
+                Err(_) => break,
+            }
+        }
+        let bad = |what: String| ReadError::Message {
+            topic: channels::FIGURE_METADATA,
+            step: None,
+            what,
+        };
+        let mut out = Vec::with_capacity(described.len());
+        for m in described {
+            let name = m
+                .get("attachment")
+                .ok_or_else(|| bad("no attachment".into()))?;
+            let Some(png) = pngs.remove(name) else {
+                continue; // cut short between the two records
+            };
+            let log_time_ns: u64 = m
+                .get("log_time_ns")
+                .and_then(|t| t.parse().ok())
+                .ok_or_else(|| bad(format!("{name}: no log_time_ns")))?;
+            let extent_m: [f64; 4] = m
+                .get("extent_m")
+                .and_then(|e| serde_json::from_str(e).ok())
+                .ok_or_else(|| bad(format!("{name}: no extent_m")))?;
+            out.push(LoggedFigure {
+                time_s: log_time_ns as f64 * 1e-9,
+                extent_m,
+                png,
+            });
+        }
+        out.sort_by(|a, b| a.time_s.total_cmp(&b.time_s));
+        Ok(out)
     }
 
     /// The scene file of the run, byte for byte.

@@ -272,6 +272,43 @@ impl<W: Write + Seek> LogWriter<W> {
         Ok(())
     }
 
+    /// Writes an image of what the run's script drew on its figure, as the
+    /// testbed's projector shows it on the arena: a PNG attachment
+    /// ([`channels::FIGURE_PREFIX`]`<log time>.png`) and a metadata record
+    /// [`channels::FIGURE_METADATA`] with its time and the arena extent
+    /// `[x_min, x_max, y_min, y_max]` (m) it covers.
+    ///
+    /// # Errors
+    /// Writing fails.
+    pub fn write_figure(
+        &mut self,
+        log_time_ns: u64,
+        extent_m: [f64; 4],
+        png: &[u8],
+    ) -> Result<(), WriteError> {
+        let name = format!("{}{log_time_ns:020}.png", channels::FIGURE_PREFIX);
+        let mcap = self.mcap()?;
+        mcap.attach(&Attachment {
+            log_time: log_time_ns,
+            create_time: log_time_ns,
+            name: name.clone(),
+            media_type: "image/png".to_string(),
+            data: png.into(),
+        })?;
+        mcap.write_metadata(&Metadata {
+            name: channels::FIGURE_METADATA.to_string(),
+            metadata: BTreeMap::from([
+                ("attachment".to_string(), name),
+                ("log_time_ns".to_string(), log_time_ns.to_string()),
+                (
+                    "extent_m".to_string(),
+                    serde_json::to_string(&extent_m).expect("numbers serialize"),
+                ),
+            ]),
+        })?;
+        Ok(())
+    }
+
     /// Whether the stage timings are written.
     #[must_use]
     pub fn writes_stage_times(&self) -> bool {

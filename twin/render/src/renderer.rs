@@ -10,7 +10,7 @@ use crate::gpu::GpuContext;
 use crate::options::RenderOptions;
 use crate::pipelines::{self, Pipelines, TARGET_FORMAT};
 use crate::readback::{Staging, make_staging};
-use crate::scene::{FrameState, SceneStatic};
+use crate::scene::{FloorImage, FrameState, SceneStatic};
 use crate::setup::{self, Shared};
 use crate::shapes::ShapeList;
 use crate::view::{Projection, screen_uniform};
@@ -210,6 +210,31 @@ impl Renderer {
             staging,
             last_skipped: Skipped::default(),
         })
+    }
+
+    /// Replaces the image projected on the floor (`None`: none), as a
+    /// projector's picture changes during a run; frames rendered after the
+    /// call show it. Redraws the static layer (one pass).
+    ///
+    /// # Errors
+    /// [`RenderError::InvalidScene`] for an image of the wrong size or extent.
+    pub fn set_floor_image(&mut self, image: Option<FloorImage>) -> Result<()> {
+        let mut scene = self.scene.clone();
+        scene.floor_image = image;
+        validate_scene(&scene, self.gpu.max_texture_side_px())?;
+        let layer = draw::static_layer(&scene, &self.proj)?;
+        let shared = Shared::new(&self.gpu, &self.font, &scene);
+        self.world_bg = shared.bind(&self.gpu, &self.pipes, &self.proj.world_uniform());
+        self.screen_bg = shared.bind(
+            &self.gpu,
+            &self.pipes,
+            &screen_uniform(self.options.width_px, self.options.height_px),
+        );
+        let size = (self.options.width_px, self.options.height_px);
+        self.background =
+            setup::background(&self.gpu, &self.pipes, &shared, &self.proj, &layer, size);
+        self.scene = scene;
+        Ok(())
     }
 
     #[must_use]

@@ -174,6 +174,28 @@ pub struct FloorImage {
     pub world_rect: RectM,
 }
 
+impl FloorImage {
+    /// A PNG (any colour type; made straight-alpha sRGB RGBA8) stretched
+    /// over `world_rect`.
+    ///
+    /// # Errors
+    /// [`crate::RenderError::InvalidScene`] when the bytes are not a PNG.
+    pub fn from_png(png: &[u8], world_rect: RectM) -> crate::error::Result<FloorImage> {
+        let img = image::load_from_memory_with_format(png, image::ImageFormat::Png)
+            .map_err(|e| crate::RenderError::InvalidScene {
+                field: "floor_image".into(),
+                reason: format!("not a PNG: {e}"),
+            })?
+            .to_rgba8();
+        Ok(FloorImage {
+            width_px: img.width(),
+            height_px: img.height(),
+            rgba: img.into_raw(),
+            world_rect,
+        })
+    }
+}
+
 /// An ArUco marker lying on the floor (the arena's reference markers).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FloorMarker {

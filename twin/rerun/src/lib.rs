@@ -35,4 +35,5 @@ pub use error::RerunError;
 pub use logger::FrameLogger;
 pub use recorder::RunRecorder;
 pub use replay::{ReplayStats, replay};
+pub use statics::safety_radius_m;
 pub use target::{APPLICATION_ID, DEFAULT_VIEWER, Targets, open, recording_id};

@@ -88,6 +88,23 @@ impl RunRecorder {
         Ok(())
     }
 
+    /// Records what the run's script drew on its figure at `time_s`: a PNG
+    /// of the arena `extent_m` `[x_min, x_max, y_min, y_max]` (the log only).
+    ///
+    /// # Errors
+    /// Writing fails.
+    pub fn record_figure(
+        &mut self,
+        time_s: f64,
+        extent_m: [f64; 4],
+        png: &[u8],
+    ) -> Result<(), RerunError> {
+        if let Some(log) = &mut self.log {
+            log.write_figure(seconds_to_ns(time_s), extent_m, png.to_vec())?;
+        }
+        Ok(())
+    }
+
     /// Records the end of the run and closes the files.
     ///
     /// # Errors

@@ -44,14 +44,16 @@ pub fn series_name(r: &RobotInfo) -> String {
     format!("robot {}", r.id)
 }
 
-/// Half the safety distance drawn around the robots (m): the scene's
-/// safety distance, else the checks' too-close distance.
+/// Half the safety distance drawn around the robots (m): the one the run's
+/// filter used (recorded in its run info), else the checks' too-close
+/// distance (barriers off).
 #[must_use]
 pub fn safety_radius_m(info: &RunInfo) -> f64 {
     0.5 * info
         .safety
-        .safety_distance_m
-        .unwrap_or(info.checks.too_close_m)
+        .effective
+        .as_ref()
+        .map_or(info.checks.too_close_m, |e| e.safety_distance_m)
 }
 
 /// Logs everything static of the run `info`.

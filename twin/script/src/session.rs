@@ -439,7 +439,7 @@ impl Session<'_> {
         if init.poses.iter().flatten().any(|v| !v.is_finite()) {
             return self.refuse("the robots' starting poses must be finite numbers".into());
         }
-        let mut scene = match o.world.compose(&o.name, o.seed, o.duration_s, init) {
+        let mut scene = match o.world.compose(&o.name, o.duration_s, init) {
             Ok(s) => s,
             Err(message) => return self.refuse(message),
         };

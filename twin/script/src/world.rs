@@ -75,15 +75,9 @@ impl World {
 
     /// The scene of one run: this world with the robots of `init` (ids
     /// `0..N`, at `init.poses`), its obstacles as walls, the distance
-    /// sensors if asked for, `duration_s` and `seed`. The text is what the
+    /// sensors if asked for, and `duration_s`. The text is what the
     /// run's log carries as its scene.
-    pub fn compose(
-        &self,
-        name: &str,
-        seed: u64,
-        duration_s: f64,
-        init: &Init,
-    ) -> Result<Scene, String> {
+    pub fn compose(&self, name: &str, duration_s: f64, init: &Init) -> Result<Scene, String> {
         let mut doc: toml::Table = self
             .source
             .parse()
@@ -92,7 +86,8 @@ impl World {
             doc.remove(key);
         }
         doc.insert("name".into(), name.into());
-        doc.insert("seed".into(), toml::Value::Integer(seed as i64));
+        // The run's own seed (any u64) goes to the twin and the run info;
+        // TOML integers stop at i64, so the scene keeps the world's.
         doc.insert("duration_s".into(), duration_s.into());
         doc.entry("dt_s").or_insert(RPS_TIME_STEP_S.into());
         if !init.obstacles.is_empty() {

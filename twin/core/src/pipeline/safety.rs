@@ -9,7 +9,7 @@
 //! commands pass through, except that a non-finite command brakes its robot
 //! to zero: the stage never outputs NaN.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use twin_barrier::{
     BarrierConfig, Boundary, ConfigError, ConstraintKind, DriveLimits, Mode,
     Obstacle as BarrierObstacle, Profile, SafetyFilter, Wall,
@@ -67,14 +67,19 @@ impl ActiveRow {
     }
 }
 
-/// The barrier settings a run uses, defaults applied.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// The barrier settings a run uses, defaults applied (recorded in the
+/// run's log, where the video and rerun read them).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EffectiveSafety {
     pub safety_distance_m: f64,
     pub gain: f64,
     pub speed_limit_mps: f64,
     pub projection_distance_m: f64,
     pub wheel_limits: bool,
+    /// What the user should know about these values (e.g. a safety
+    /// distance below what the end-of-run checks accept).
+    #[serde(default)]
+    pub warnings: Vec<String>,
 }
 
 /// Per-step outputs of the stage, written into the step record.
@@ -94,10 +99,15 @@ pub struct SafetyStage {
 
 impl SafetyStage {
     /// The filter `scene` asks for. Defaults of unset `[safety]` numbers:
-    /// `safety_distance_m` the profile's (paper 0.08 m, rps 0.15 m) but at
-    /// least the robot's diameter + 0.04 m; `gain` the profile's (paper 10,
-    /// rps 100, or 150 with a boundary); `speed_limit_mps` the robot's top
-    /// speed for the paper profile, rps's 0.2 m/s for rps.
+    /// - `rps`: exactly those of the simulator function it stands for,
+    ///   `create_uni_barrier_certificate_with_boundary` (the twin always
+    ///   certifies the boundary): `D_s` 0.12 m, gain 150, projection 0.03 m
+    ///   (the scene's default), octagon 0.2 m/s;
+    /// - `paper`: `D_s` 0.08 m raised to at least the robot's diameter +
+    ///   0.04 m, gain 10, the robot's top speed.
+    ///
+    /// A user's value is never changed; a safety distance below the end of
+    /// run checks' too-close distance is reported in the settings' warnings.
     pub fn new(scene: &Scene, model: &RobotModel) -> Result<Self, ConfigError> {
         let s = &scene.safety;
         let projection_distance_m = s.projection_distance_m;
@@ -139,9 +149,10 @@ impl SafetyStage {
         }
         // The profile's defaults, to raise them where the robot needs it.
         let defaults = b.clone().build()?;
-        let safety_distance_m = s
-            .safety_distance_m
-            .unwrap_or_else(|| defaults.safety_distance_m().max(model.diameter_m + 0.04));
+        let safety_distance_m = s.safety_distance_m.unwrap_or(match profile {
+            Profile::Paper => defaults.safety_distance_m().max(model.diameter_m + 0.04),
+            Profile::Rps => defaults.safety_distance_m(),
+        });
         let speed_limit_mps = s.speed_limit_mps.unwrap_or(match profile {
             Profile::Paper => model.max_speed_mps,
             Profile::Rps => defaults.speed_limit_mps(),
@@ -175,12 +186,23 @@ impl SafetyStage {
             // deficit 9e-7 m over a 15 s run; 1e-5 m leaves 10x room.
             .state_resolution_m(1e-5);
         let config = b.build()?;
+        let mut warnings = Vec::new();
+        let too_close_m = model.diameter_m + crate::checks::COLLISION_OFFSET_M;
+        if config.safety_distance_m() < too_close_m {
+            warnings.push(format!(
+                "the barriers keep robot centres {:.3} m apart ({}), less than the end-of-run checks' too-close distance {too_close_m:.3} m (the robot's {:.3} m diameter + 0.025 m): robots the barriers let through can still count as too close",
+                config.safety_distance_m(),
+                if s.safety_distance_m.is_some() { "the scene's safety_distance_m" } else { "the profile's default" },
+                model.diameter_m
+            ));
+        }
         let effective = EffectiveSafety {
             safety_distance_m: config.safety_distance_m(),
             gain: config.gain(),
             speed_limit_mps: config.speed_limit_mps(),
             projection_distance_m,
             wheel_limits: s.wheel_limits,
+            warnings,
         };
         Ok(Self {
             filter: Some(SafetyFilter::new(config)),

@@ -10,7 +10,7 @@ use super::record::{Stage, StageTimes, StepRecord};
 use super::safety::{SafetyOut, SafetyStage};
 use super::summary::{RobotSummary, RunSummary, SafetySummary};
 use crate::checks::StepViolations;
-use crate::checks::{CheckSettings, Checker};
+use crate::checks::{CheckSettings, Checker, WallPush};
 use crate::control::{CommandKind, Commands, Controller, ControllerRegistry, Observation};
 use crate::model::RobotModel;
 use crate::noise::{Stream, gaussian, stream};
@@ -18,6 +18,7 @@ use crate::proximity::Sweep;
 use crate::scene::{Scene, SceneError};
 use crate::score::DamageMeter;
 use crate::sensors::Senses;
+use crate::world::Body;
 use crate::world::ContactWorld;
 use twin_control::mapping::si_to_uni;
 
@@ -44,6 +45,8 @@ pub struct Twin {
     safety: SafetyStage,
     damage: DamageMeter,
     checker: Checker,
+    /// Robots pressing into boundary walls, for the boundary check.
+    wall_push: WallPush,
     sweep: Sweep,
     observation_rng: ChaCha8Rng,
     dynamics_rng: ChaCha8Rng,
@@ -168,6 +171,7 @@ impl Twin {
             safety: SafetyStage::new(scene, &scene.model)?,
             damage: DamageMeter::new(scene.model.mass_kg, &vec![0.0; n]),
             checker: Checker::new(CheckSettings::for_scene(scene)),
+            wall_push: WallPush::default(),
             sweep: Sweep::default(),
             observation_rng: stream(seed, Stream::Observation),
             dynamics_rng: stream(seed, Stream::Dynamics),
@@ -425,9 +429,10 @@ impl Twin {
         let mut targets = Vec::with_capacity(n);
         let vel_std = self.scene.noise.velocity_std_frac;
         for (i, u) in r.safe.iter().enumerate() {
-            r.actuator_exceeded
-                .push(self.model.exceeds_wheel_limits(*u));
-            let a = self.model.clip_to_wheel_limits(*u);
+            // v1 clamps speeds first and does not count what it clamped.
+            let u = self.model.clamp_speed(*u);
+            r.actuator_exceeded.push(self.model.exceeds_wheel_limits(u));
+            let a = self.model.clip_to_wheel_limits(u);
             r.applied.push(a);
             let rng = &mut self.dynamics_rng;
             let achieved = [
@@ -469,15 +474,27 @@ impl Twin {
         r.damage_j.extend_from_slice(self.damage.damage_j());
         r.poses_after.clear();
         r.poses_after.extend((0..n).map(|i| self.world.pose(i)));
-        // The testbed's simulator validates the poses a step starts from.
+        // The testbed's simulator validates the poses a step starts from,
+        // where its robots (which meet no walls) would be.
         r.violations = if options.checked {
-            self.checker.check_step(&r.true_poses, &r.actuator_exceeded)
+            let poses = self.wall_push.apply(&r.true_poses);
+            self.checker.check_step(&poses, &r.actuator_exceeded)
         } else {
             if options.counted {
                 self.checker.skip_step();
             }
             StepViolations::default()
         };
+        let mut walls = vec![None; n];
+        for c in &r.contacts {
+            match (c.a, c.b) {
+                (Body::Robot(i), Body::Wall) => walls[i] = Some(c.normal),
+                (Body::Wall, Body::Robot(i)) => walls[i] = Some([-c.normal[0], -c.normal[1]]),
+                _ => {}
+            }
+        }
+        self.wall_push
+            .update(&walls, &r.true_poses, &r.applied, self.scene.dt_s);
         let centres: Vec<[f64; 2]> = r.poses_after.iter().map(|p| [p[0], p[1]]).collect();
         r.min_pair_distance_m = self.sweep.closest_pair(&centres).map(|c| c.0);
         lap(Stage::Score, &mut times);

@@ -22,12 +22,12 @@ pub const DEFAULT_BOUNDARY: [f64; 4] = [-1.6, 1.6, -1.0, 1.0];
 /// Default time step: the tracker's 30 Hz.
 pub const DEFAULT_DT_S: f64 = 1.0 / 30.0;
 
-/// The GRITSBot's top speed in the paper's damage footnote (m/s): the
-/// default damage thresholds are the kinetic energy of a stop from it.
-pub const PAPER_TOP_SPEED_MPS: f64 = 0.1;
-
-/// Default projection distance (m), as the testbed's simulator.
+/// Default projection distance (m) of the paper profile.
 pub const DEFAULT_PROJECTION_DISTANCE_M: f64 = 0.05;
+
+/// Default projection distance (m) of the rps profile: the simulator's
+/// `create_uni_barrier_certificate_with_boundary`.
+pub const RPS_PROJECTION_DISTANCE_M: f64 = 0.03;
 
 impl Scene {
     /// Reads and checks the scene at `path`.
@@ -197,16 +197,21 @@ impl Resolver<'_> {
         };
 
         let s = &raw.safety;
+        let profile = s.profile.unwrap_or_default();
         let safety = SafetySettings {
             enabled: s.enabled.unwrap_or(true),
-            profile: s.profile.unwrap_or_default(),
+            profile,
             mode: s.mode.unwrap_or_default(),
             safety_distance_m: s.safety_distance_m.map(f64::from),
             gain: s.gain.map(f64::from),
             speed_limit_mps: s.speed_limit_mps.map(f64::from),
-            projection_distance_m: s
-                .projection_distance_m
-                .map_or(DEFAULT_PROJECTION_DISTANCE_M, f64::from),
+            projection_distance_m: s.projection_distance_m.map_or(
+                match profile {
+                    super::raw::BarrierProfile::Paper => DEFAULT_PROJECTION_DISTANCE_M,
+                    super::raw::BarrierProfile::Rps => RPS_PROJECTION_DISTANCE_M,
+                },
+                f64::from,
+            ),
             neighbour_radius_m: s.neighbour_radius_m.map(f64::from),
             boundary: match &s.boundary {
                 Some(b) => self.boundary(b)?,
@@ -237,10 +242,11 @@ impl Resolver<'_> {
             }
         };
 
-        // Default thresholds: a robot may absorb the kinetic energy of a
-        // GRITSBot stopping from the paper's top speed of 0.1 m/s (0.3 mJ),
-        // the whole experiment twice that.
-        let stop_j = model.kinetic_energy_j(PAPER_TOP_SPEED_MPS);
+        // Default thresholds: a robot may absorb the kinetic energy of a stop
+        // from its model's top speed (the paper's footnote uses its robot's
+        // 0.1 m/s; a GRITSBot X reaches 0.2 m/s: 1.2 mJ for 60 g), the whole
+        // experiment twice that.
+        let stop_j = model.kinetic_energy_j(model.max_speed_mps);
         let robot_default = raw.damage.robot_d_max_j.map_or(stop_j, f64::from);
         let damage = DamageThresholds {
             d_max_j: raw.damage.d_max_j.map_or(2.0 * stop_j, f64::from),

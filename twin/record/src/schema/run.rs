@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 use twin_core::checks::{COLLISION_OFFSET_M, CheckSettings};
 use twin_core::model::RobotModel;
-use twin_core::pipeline::RunSummary;
+use twin_core::pipeline::{EffectiveSafety, RunSummary, SafetyStage};
 use twin_core::scene::{BarrierMode, BarrierProfile, Obstacle, RobotKind, Scene};
 
 /// The log format this crate writes (the `format` of [`RunInfo`]).
@@ -97,6 +97,10 @@ pub struct SafetyInfo {
     pub safety_distance_m: Option<f64>,
     /// Distance of the projection point ahead of the axle (m).
     pub projection_distance_m: f64,
+    /// The settings the run's filter used, defaults applied (absent with
+    /// barriers off): what the video and rerun draw.
+    #[serde(default)]
+    pub effective: Option<EffectiveSafety>,
 }
 
 /// The end-of-run checks' thresholds.
@@ -198,6 +202,11 @@ impl RunInfo {
                 mode: scene.safety.mode,
                 safety_distance_m: scene.safety.safety_distance_m,
                 projection_distance_m: scene.safety.projection_distance_m,
+                // The filter the twin builds for this scene (its nominal
+                // robot), so every reader draws the distance the run used.
+                effective: SafetyStage::new(scene, &scene.model)
+                    .ok()
+                    .and_then(|s| s.effective().cloned()),
             },
             checks: ChecksInfo {
                 boundary: checks.boundary,

@@ -1,0 +1,67 @@
+//! The safety stage's defaults: the rps profile is exactly the simulator's
+//! `create_uni_barrier_certificate_with_boundary` (0.12 m, gain 150,
+//! projection 0.03 m, 0.2 m/s), a user's value is never changed, and a
+//! safety distance below the checks' too-close distance is reported.
+
+use twin_core::control::ControllerRegistry;
+use twin_core::pipeline::Twin;
+use twin_core::scene::Scene;
+
+fn scene(safety: &str) -> Scene {
+    Scene::parse(
+        &format!(
+            "duration_s = 0.1\n[safety]\n{safety}\n[[robots]]\nid = 0\npose = [-0.3, 0.0, 0.0]\n\
+             [[robots]]\nid = 1\npose = [0.3, 0.0, 3.14159]\n[controller.constant]\ncommands = [[0.1, 0.0], [0.1, 0.0]]\n"
+        ),
+        "defaults.toml",
+    )
+    .unwrap()
+}
+
+fn settings(safety: &str) -> twin_core::pipeline::EffectiveSafety {
+    let s = scene(safety);
+    let twin = Twin::new(&s, &ControllerRegistry::builtin(), 0).unwrap();
+    twin.summary().safety.settings.unwrap()
+}
+
+#[test]
+fn rps_defaults_are_the_simulators() {
+    let e = settings("profile = \"rps\"");
+    assert_eq!(
+        (
+            e.safety_distance_m,
+            e.gain,
+            e.projection_distance_m,
+            e.speed_limit_mps
+        ),
+        (0.12, 150.0, 0.03, 0.2)
+    );
+    // 0.12 m < 0.11 m + 0.025 m: said, not changed.
+    assert_eq!(e.warnings.len(), 1, "{:?}", e.warnings);
+    assert!(
+        e.warnings[0].contains("0.120 m") && e.warnings[0].contains("0.135 m"),
+        "{}",
+        e.warnings[0]
+    );
+}
+
+#[test]
+fn user_values_are_kept_and_the_paper_default_is_raised() {
+    let e = settings(
+        "profile = \"rps\"\nsafety_distance_m = 0.1\nprojection_distance_m = 0.05\ngain = 10.0",
+    );
+    assert_eq!(
+        (e.safety_distance_m, e.gain, e.projection_distance_m),
+        (0.1, 10.0, 0.05)
+    );
+    assert!(
+        e.warnings[0].contains("the scene's safety_distance_m"),
+        "{}",
+        e.warnings[0]
+    );
+    let p = settings("profile = \"paper\"");
+    // 0.08 m raised to the 0.11 m robot + 0.04 m; no warning above 0.135 m.
+    assert!((p.safety_distance_m - 0.15).abs() < 1e-12);
+    assert_eq!((p.gain, p.projection_distance_m), (10.0, 0.05));
+    assert!(p.warnings.is_empty(), "{:?}", p.warnings);
+}
