@@ -12,6 +12,7 @@ mod report;
 mod run;
 mod scenes;
 mod script;
+mod shard;
 mod track;
 mod verify;
 

@@ -505,15 +505,24 @@ pub fn verify(args: &crate::verify::VerifyArgs, jobs: usize) -> Result<(), Failu
         jobs,
         barriers: args.barriers,
     };
-    let bar = crate::verify::progress(options.runs as u64);
-    let v = twin_script::verify::verify(&job, &exp.hash, &options, &|done| {
-        bar.set_position(done as u64)
-    })
-    .map_err(|e| Failure {
-        code: exit::SCRIPT_FAILED,
-        message: format!("verification of {} failed: {e}", exp.script.display()),
-    })?;
+    let range = match args.shard {
+        Some(spec) => twin_core::verify::shard_runs(options.runs, spec.k, spec.n),
+        None => 0..options.runs,
+    };
+    let bar = crate::verify::progress(range.len() as u64);
+    let (basis, rows) =
+        twin_script::verify::verify_runs(&job, &exp.hash, &options, range, &|done| {
+            bar.set_position(done as u64)
+        })
+        .map_err(|e| Failure {
+            code: exit::SCRIPT_FAILED,
+            message: format!("verification of {} failed: {e}", exp.script.display()),
+        })?;
     bar.finish_and_clear();
+    if let Some(spec) = args.shard {
+        return crate::verify::write_shard(basis, rows, &options, spec, &exp.name, args);
+    }
+    let v = twin_core::verify::aggregate_rows(&basis, options.barriers, &rows);
     crate::verify::finish(&v, &exp.script, &exp.name, args)
 }
 

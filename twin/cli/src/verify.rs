@@ -18,8 +18,17 @@ pub const MIN_RUNS_FOR_BYPASS: usize = 50;
 
 #[derive(Args)]
 pub struct VerifyArgs {
-    /// The scene file (`.toml`) or experiment script (`.py`).
+    /// The scene file (`.toml`) or experiment script (`.py`); or `merge`
+    /// followed by the folders (or files) of a verification's shards.
     pub scene: PathBuf,
+    /// With `merge`: the shards' folders or files.
+    #[arg(hide = true)]
+    pub more: Vec<PathBuf>,
+    /// Make only shard K of N of the runs (K from 0), with the same seeds as
+    /// the whole verification, into `<out>/shard-K-of-N.json`; `twin verify
+    /// merge` puts the shards together.
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<crate::shard::ShardSpec>,
     /// Number of Monte Carlo runs.
     #[arg(long, default_value_t = 50)]
     pub runs: usize,
@@ -68,6 +77,17 @@ pub fn verify(args: &VerifyArgs) -> Result<(), Failure> {
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
         .max(1);
+    if args.scene.as_os_str() == "merge" {
+        let v = crate::shard::merge(&args.more)?;
+        let name = v.scene.clone();
+        return finish(&v, &args.more[0], &name, args);
+    }
+    if !args.more.is_empty() {
+        return Err(Failure::input(format!(
+            "unexpected argument {} (one scene or script at a time)",
+            args.more[0].display()
+        )));
+    }
     if crate::script::is_script(&args.scene) {
         return crate::script::verify(args, jobs);
     }
@@ -77,6 +97,23 @@ pub fn verify(args: &VerifyArgs) -> Result<(), Failure> {
         jobs,
         barriers: args.barriers,
     };
+    if let Some(spec) = args.shard {
+        let range = twin_core::verify::shard_runs(options.runs, spec.k, spec.n);
+        let bar = progress(range.len() as u64);
+        let rows = twin_core::verify::verify_runs(
+            &scene,
+            &ControllerRegistry::builtin(),
+            &options,
+            range,
+            &|done| bar.set_position(done as u64),
+        )
+        .map_err(Failure::input)?;
+        bar.finish_and_clear();
+        let mut verified = scene.clone();
+        verified.safety.enabled = options.barriers;
+        let basis = twin_core::verify::Basis::of(&verified);
+        return write_shard(basis, rows, &options, spec, &scene.name, args);
+    }
     let bar = progress(options.runs as u64);
     let result = run_verification(&scene, &ControllerRegistry::builtin(), &options, &|done| {
         bar.set_position(done as u64)
@@ -84,6 +121,48 @@ pub fn verify(args: &VerifyArgs) -> Result<(), Failure> {
     .map_err(Failure::input)?;
     bar.finish_and_clear();
     finish(&result, &args.scene, &scene.name, args)
+}
+
+/// Writes shard `spec` of a verification into `<out>/shard-K-of-N.json`.
+pub fn write_shard(
+    basis: twin_core::verify::Basis,
+    rows: Vec<twin_core::verify::RunRow>,
+    options: &VerifyOptions,
+    spec: crate::shard::ShardSpec,
+    name: &str,
+    args: &VerifyArgs,
+) -> Result<(), Failure> {
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("recordings").join(name));
+    let file = crate::shard::ShardFile {
+        format: crate::shard::FORMAT.to_string(),
+        twin_version: env!("CARGO_PKG_VERSION").to_string(),
+        runs: options.runs,
+        shard: [spec.k, spec.n],
+        barriers: options.barriers,
+        basis,
+        rows,
+    };
+    let path = file.write(&out)?;
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&file).expect("shards serialize")
+        );
+    } else {
+        println!(
+            "twin verify: shard {} of {} ({} runs of {}) written to {}\n  merge: twin verify merge {}",
+            spec.k,
+            spec.n,
+            file.rows.len(),
+            file.runs,
+            path.display(),
+            out.display()
+        );
+    }
+    Ok(())
 }
 
 /// A progress bar over `runs` runs, on a terminal only.

@@ -99,7 +99,7 @@ impl CheckSettings {
 }
 
 /// What the checks counted over a run.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct CheckCounts {
     /// Steps taken, checked or not (the simulator's iterations).
     pub iterations: u64,

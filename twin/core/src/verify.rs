@@ -12,9 +12,9 @@
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
-use crate::checks::{CheckCounts, CheckVerdict};
+use crate::checks::{ApiGeneration, CheckCounts, CheckVerdict};
 use crate::control::ControllerRegistry;
 use crate::noise::derive_seed;
 use crate::pipeline::{RunSummary, Twin, TwinError};
@@ -114,6 +114,83 @@ pub struct Verification {
     pub reasons: Vec<String>,
 }
 
+/// What a verification keeps of one run: enough to aggregate it, the same
+/// wherever the run was made (another thread, process or machine).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunRow {
+    /// The run's index `k` (its seed is `derive_seed(seed, k)`).
+    pub run: usize,
+    /// `D` (J) and `S`.
+    pub damage_j: f64,
+    pub safety_score: f64,
+    /// Per robot, scene order: `[D_i (J), s_i]`.
+    pub robots: Vec<[f64; 2]>,
+    pub checks: CheckCounts,
+    pub min_pair_distance_m: Option<f64>,
+}
+
+impl RunRow {
+    /// The row of run `run` with summary `s`.
+    #[must_use]
+    pub fn of(run: usize, s: &RunSummary) -> Self {
+        Self {
+            run,
+            damage_j: s.damage_j,
+            safety_score: s.safety_score,
+            robots: s
+                .robots
+                .iter()
+                .map(|r| [r.damage_j, r.safety_score])
+                .collect(),
+            checks: s.checks,
+            min_pair_distance_m: s.min_pair_distance_m,
+        }
+    }
+}
+
+/// What a verification's aggregate needs of the scene.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Basis {
+    /// The scene's (or experiment's) name.
+    pub name: String,
+    /// SHA-256 of the content the result holds for.
+    pub content_hash: String,
+    /// The base seed of the runs' seeds.
+    pub seed: u64,
+    pub robot_ids: Vec<u32>,
+    pub d_max_j: f64,
+    pub robot_d_max_j: Vec<f64>,
+    /// Whose words the checks' verdict is in, and the time step.
+    pub api: ApiGeneration,
+    pub dt_s: f64,
+}
+
+impl Basis {
+    /// The basis of `scene`.
+    #[must_use]
+    pub fn of(scene: &Scene) -> Self {
+        Self {
+            name: scene.name.clone(),
+            content_hash: scene.content_hash(),
+            seed: scene.seed,
+            robot_ids: scene.robots.iter().map(|r| r.id).collect(),
+            d_max_j: scene.damage.d_max_j,
+            robot_d_max_j: scene.damage.robot_d_max_j.clone(),
+            api: scene.api_generation(),
+            dt_s: scene.dt_s,
+        }
+    }
+}
+
+/// The runs of shard `k` of `n` of a verification of `runs` runs: a
+/// contiguous block, the blocks of all shards covering `0..runs` once.
+#[must_use]
+pub fn shard_runs(runs: usize, k: usize, n: usize) -> std::ops::Range<usize> {
+    let n = n.max(1);
+    let k = k.min(n - 1);
+    (k * runs / n)..((k + 1) * runs / n)
+}
+
 /// Runs `options.runs` Monte Carlo runs of `scene`; `on_run` is called
 /// (from worker threads) as each run finishes, with the number finished.
 pub fn verify(
@@ -122,39 +199,55 @@ pub fn verify(
     options: &VerifyOptions,
     on_run: &(dyn Fn(usize) + Sync),
 ) -> Result<Verification, TwinError> {
+    let rows = verify_runs(scene, registry, options, 0..options.runs.max(1), on_run)?;
     let mut scene = scene.clone();
     scene.safety.enabled = options.barriers;
-    let runs = options.runs.max(1);
+    Ok(aggregate_rows(&Basis::of(&scene), options.barriers, &rows))
+}
+
+/// Makes the runs `indices` of a verification of `scene` (a shard of it),
+/// in index order.
+pub fn verify_runs(
+    scene: &Scene,
+    registry: &ControllerRegistry,
+    options: &VerifyOptions,
+    indices: std::ops::Range<usize>,
+    on_run: &(dyn Fn(usize) + Sync),
+) -> Result<Vec<RunRow>, TwinError> {
+    let mut scene = scene.clone();
+    scene.safety.enabled = options.barriers;
+    let count = indices.len();
     // Fail early, on the caller's thread, if the scene cannot run at all.
     Twin::new(&scene, registry, scene.seed)?;
 
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<Result<RunSummary, TwinError>>>> =
-        Mutex::new((0..runs).map(|_| None).collect());
+    let results: Mutex<Vec<Option<Result<RunRow, TwinError>>>> =
+        Mutex::new((0..count).map(|_| None).collect());
     std::thread::scope(|s| {
-        for _ in 0..options.jobs.clamp(1, runs) {
+        for _ in 0..options.jobs.clamp(1, count.max(1)) {
             s.spawn(|| {
                 loop {
-                    let k = next.fetch_add(1, Ordering::Relaxed);
-                    if k >= runs {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    if i >= count {
                         break;
                     }
+                    let k = indices.start + i;
                     let seed = derive_seed(scene.seed, k as u64);
-                    let result = Twin::new(&scene, registry, seed).map(|mut twin| twin.run(|_| {}));
-                    results.lock().expect("no worker panicked")[k] = Some(result);
+                    let result = Twin::new(&scene, registry, seed)
+                        .map(|mut twin| RunRow::of(k, &twin.run(|_| {})));
+                    results.lock().expect("no worker panicked")[i] = Some(result);
                     on_run(done.fetch_add(1, Ordering::Relaxed) + 1);
                 }
             });
         }
     });
-    let summaries = results
+    results
         .into_inner()
         .expect("no worker panicked")
         .into_iter()
         .map(|r| r.expect("every run ran"))
-        .collect::<Result<Vec<_>, _>>()?;
-    Ok(aggregate(&scene, options, &summaries))
+        .collect()
 }
 
 /// Aggregates the summaries of a verification's runs of `scene` (run `k`
@@ -162,18 +255,29 @@ pub fn verify(
 /// script's, in its own process). The robots are the scene's.
 #[must_use]
 pub fn aggregate(scene: &Scene, options: &VerifyOptions, runs: &[RunSummary]) -> Verification {
-    let column =
-        |f: &dyn Fn(&RunSummary) -> f64| Stats::of(&runs.iter().map(f).collect::<Vec<_>>());
-    let damage_j = column(&|r| r.damage_j);
-    let safety_score = column(&|r| r.safety_score);
-    let robots: Vec<RobotVerification> = scene
-        .robots
+    let rows: Vec<RunRow> = runs
         .iter()
         .enumerate()
-        .map(|(i, spec)| RobotVerification {
-            id: spec.id,
-            damage_j: column(&|r| r.robots[i].damage_j),
-            safety_score: column(&|r| r.robots[i].safety_score),
+        .map(|(k, s)| RunRow::of(k, s))
+        .collect();
+    aggregate_rows(&Basis::of(scene), options.barriers, &rows)
+}
+
+/// Aggregates a verification's runs, in the order given (run index order,
+/// so that a verification made in shards is the same, bit for bit).
+#[must_use]
+pub fn aggregate_rows(basis: &Basis, barriers: bool, runs: &[RunRow]) -> Verification {
+    let column = |f: &dyn Fn(&RunRow) -> f64| Stats::of(&runs.iter().map(f).collect::<Vec<_>>());
+    let damage_j = column(&|r| r.damage_j);
+    let safety_score = column(&|r| r.safety_score);
+    let robots: Vec<RobotVerification> = basis
+        .robot_ids
+        .iter()
+        .enumerate()
+        .map(|(i, id)| RobotVerification {
+            id: *id,
+            damage_j: column(&|r| r.robots[i][0]),
+            safety_score: column(&|r| r.robots[i][1]),
         })
         .collect();
     let mut checks = CheckCounts::default();
@@ -182,10 +286,10 @@ pub fn aggregate(scene: &Scene, options: &VerifyOptions, runs: &[RunSummary]) ->
     if safety_score.mean <= 0.0 {
         reasons.push(format!(
             "expected safety score E[S] = {:.3} <= 0 (expected damage {:.6} J, D_max {:.6} J)",
-            safety_score.mean, damage_j.mean, scene.damage.d_max_j
+            safety_score.mean, damage_j.mean, basis.d_max_j
         ));
     }
-    for (r, d_max) in robots.iter().zip(&scene.damage.robot_d_max_j) {
+    for (r, d_max) in robots.iter().zip(&basis.robot_d_max_j) {
         if r.safety_score.mean <= 0.0 {
             reasons.push(format!(
                 "robot {}: expected s_i = {:.3} <= 0 (expected damage {:.6} J, d_i,max {:.6} J)",
@@ -206,15 +310,15 @@ pub fn aggregate(scene: &Scene, options: &VerifyOptions, runs: &[RunSummary]) ->
         ));
     }
     Verification {
-        scene: scene.name.clone(),
-        scene_hash: scene.content_hash(),
-        seed: scene.seed,
+        scene: basis.name.clone(),
+        scene_hash: basis.content_hash.clone(),
+        seed: basis.seed,
         runs: runs.len(),
-        barriers: options.barriers,
+        barriers,
         damage_j,
         safety_score,
         robots,
-        checks_verdict: checks.verdict(scene.api_generation(), scene.dt_s),
+        checks_verdict: checks.verdict(basis.api, basis.dt_s),
         checks,
         runs_with_damage: runs.iter().filter(|r| r.damage_j > 0.0).count(),
         min_pair_distance_m: runs

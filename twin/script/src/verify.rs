@@ -8,7 +8,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use twin_core::noise::derive_seed;
 use twin_core::pipeline::RunSummary;
 use twin_core::scene::Scene;
-use twin_core::verify::{Verification, VerifyOptions, aggregate};
+use twin_core::verify::{Basis, RunRow, Verification, VerifyOptions, aggregate_rows};
 
 use crate::child::{ScriptJob, run};
 use crate::session::{Quiet, describe};
@@ -24,7 +24,20 @@ pub fn verify(
     options: &VerifyOptions,
     on_run: &(dyn Fn(usize) + Sync),
 ) -> Result<Verification, String> {
-    let runs = options.runs.max(1);
+    let (basis, rows) = verify_runs(job, hash, options, 0..options.runs.max(1), on_run)?;
+    Ok(aggregate_rows(&basis, options.barriers, &rows))
+}
+
+/// Makes the runs `indices` of a verification of `job` (a shard of it), in
+/// index order, with what their aggregate needs of the experiment.
+pub fn verify_runs(
+    job: &ScriptJob,
+    hash: &str,
+    options: &VerifyOptions,
+    indices: std::ops::Range<usize>,
+    on_run: &(dyn Fn(usize) + Sync),
+) -> Result<(Basis, Vec<RunRow>), String> {
+    let runs = indices.len();
     let base = job.options.seed;
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
@@ -37,10 +50,11 @@ pub fn verify(
             let (next, done, results) = (&next, &done, &results);
             s.spawn(move || {
                 loop {
-                    let k = next.fetch_add(1, Ordering::Relaxed);
-                    if k >= runs {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    if i >= runs {
                         break;
                     }
+                    let k = indices.start + i;
                     let mut one = job.clone();
                     one.options.seed = derive_seed(base, k as u64);
                     one.options.barriers = Some(options.barriers);
@@ -48,15 +62,20 @@ pub fn verify(
                     one.data_dir = None;
                     one.cpu = cpu;
                     let result = run_one(&one).map_err(|e| format!("run {k}: {e}"));
-                    results.lock().expect("no worker panicked")[k] = Some(result);
+                    results.lock().expect("no worker panicked")[i] = Some(result);
                     on_run(done.fetch_add(1, Ordering::Relaxed) + 1);
                 }
             });
         }
     });
-    let mut summaries = Vec::with_capacity(runs);
+    let mut rows = Vec::with_capacity(runs);
     let mut scene: Option<Scene> = None;
-    for r in results.into_inner().expect("no worker panicked") {
+    for (i, r) in results
+        .into_inner()
+        .expect("no worker panicked")
+        .into_iter()
+        .enumerate()
+    {
         let (s, summary) = r.expect("every run ran")?;
         if let Some(first) = &scene
             && first.robots.len() != s.robots.len()
@@ -68,14 +87,15 @@ pub fn verify(
             ));
         }
         scene.get_or_insert(s);
-        summaries.push(summary);
+        rows.push(RunRow::of(indices.start + i, &summary));
     }
-    let scene = scene.expect("at least one run");
-    let mut v = aggregate(&scene, options, &summaries);
-    v.scene = job.options.name.clone();
-    v.scene_hash = hash.to_string();
-    v.seed = base;
-    Ok(v)
+    let scene = scene.ok_or("a shard without runs")?;
+    let mut basis = Basis::of(&scene);
+    basis.name.clone_from(&job.options.name);
+    basis.content_hash = hash.to_string();
+    basis.seed = base;
+    basis.api = job.options.api;
+    Ok((basis, rows))
 }
 
 fn run_one(job: &ScriptJob) -> Result<(Scene, RunSummary), String> {
