@@ -6,6 +6,7 @@ mod barrier;
 mod bridge;
 mod check;
 mod gap;
+mod plot;
 mod render;
 mod replay;
 mod report;
@@ -13,6 +14,7 @@ mod run;
 mod scenes;
 mod script;
 mod shard;
+mod sweep;
 mod track;
 mod verify;
 
@@ -52,6 +54,9 @@ enum Command {
     /// Monte Carlo verification: expected damage and safety, and whether the
     /// scene may run without online barriers.
     Verify(verify::VerifyArgs),
+    /// Run or verify every point of a parameter grid of a scene: one table
+    /// (CSV) and a plot (PNG) of the verdict metrics.
+    Sweep(sweep::SweepArgs),
     /// Track robots' ArUco markers in a video or camera (OpenCV).
     Track(track::TrackArgs),
     /// Serve one Python script over an inherited socket (the `rps` package
@@ -96,6 +101,7 @@ fn main() -> ExitCode {
         Command::Calibrate(args) => gap::calibrate(&args),
         Command::Gap(args) => gap::gap(&args),
         Command::Verify(args) => verify::verify(&args),
+        Command::Sweep(args) => sweep::sweep(&args),
         Command::Track(args) => track::track(&args),
         Command::Link(args) => script::link(&args),
     };
