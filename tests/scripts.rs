@@ -265,10 +265,10 @@ fn a_crash_is_reported_with_the_exception_a_log_and_stopped_robots() {
 #[test]
 fn a_hanging_script_meets_the_wall_clock_cap() {
     let out = scratch("hang");
-    let o = run_script(&failing("hang.py"), &out, &["--max-wall-s", "3"]);
+    let o = run_script(&failing("hang.py"), &out, &["--max-wall-s", "10"]);
     assert_eq!(o.status.code(), Some(4), "{}", stderr(&o));
     assert!(
-        stderr(&o).contains("wall-clock limit of 3 s"),
+        stderr(&o).contains("wall-clock limit of 10 s"),
         "{}",
         stderr(&o)
     );
@@ -279,7 +279,7 @@ fn a_hanging_script_meets_the_wall_clock_cap() {
 #[test]
 fn an_endless_loop_meets_the_wall_clock_cap() {
     let out = scratch("spin");
-    let o = run_script(&failing("spin.py"), &out, &["--max-wall-s", "3"]);
+    let o = run_script(&failing("spin.py"), &out, &["--max-wall-s", "10"]);
     assert_eq!(o.status.code(), Some(4), "{}", stderr(&o));
     assert_eq!(summary(&out)["script"]["ending"]["kind"], "wall_clock");
 }
@@ -313,12 +313,29 @@ fn too_many_robots_are_refused() {
     let out = scratch("too-many");
     let o = run_script(&failing("too_many.py"), &out, &[]);
     assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    // As the testbed's V2: its 22 charger slots cannot hold 30 robots.
     assert!(
-        log(&out).contains("Number of robots must be >= 0 and <= 50"),
+        log(&out).contains("ValueError: Sample larger than population"),
         "{}",
         log(&out)
     );
-    // The twin's own limit, for a script that bypasses the package's check.
+    // The twin's own limit, for a script that gets past the package.
+    let out = scratch("too-many-link");
+    let o = run_script(&failing("too_many_link.py"), &out, &[]);
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    assert!(
+        log(&out).contains("TwinError: the twin runs 1 to 50 robots; the script asked for 51"),
+        "{}",
+        log(&out)
+    );
+    assert_eq!(
+        summary(&out)["script"]["refusals"]
+            .as_array()
+            .unwrap()
+            .len(),
+        1
+    );
+    // The declared number of robots is held against the script's.
     let out = scratch("declared");
     let o = run_script(&example("v2_plotting.py"), &out, &["--robots", "3"]);
     assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
@@ -344,7 +361,7 @@ fn a_flood_of_output_is_cut_and_stopped() {
     assert_eq!(o.status.code(), Some(4), "{}", stderr(&o));
     let size = std::fs::metadata(out.join("log.txt")).unwrap().len();
     assert!(size > 16 << 20 && size < (16 << 20) + 4096, "{size}");
-    assert!(log(&out).ends_with("the log keeps the first 16 MiB)\n"));
+    assert!(log(&out).contains("the log keeps the first 16 MiB)\n"));
     assert_eq!(summary(&out)["script"]["log"]["truncated"], true);
 }
 

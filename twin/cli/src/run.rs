@@ -106,6 +106,12 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     let summary_path = out.join("summary.json");
     std::fs::write(&summary_path, &json)
         .map_err(|e| Failure::run(format!("cannot write {}: {e}", summary_path.display())))?;
+    if let Some(e) = &summary.controller_error {
+        return Err(Failure::run(format!(
+            "{e}; the run stopped there ({} and the log end at that step)",
+            summary_path.display()
+        )));
+    }
     files.extend(crate::bridge::write_report(bridge.as_ref(), &out)?);
     let video = match &args.video {
         Some(path) => {

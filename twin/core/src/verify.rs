@@ -234,8 +234,13 @@ pub fn verify_runs(
                     }
                     let k = indices.start + i;
                     let seed = derive_seed(scene.seed, k as u64);
-                    let result = Twin::new(&scene, registry, seed)
-                        .map(|mut twin| RunRow::of(k, &twin.run(|_| {})));
+                    let result = Twin::new(&scene, registry, seed).and_then(|mut twin| {
+                        let s = twin.run(|_| {});
+                        match s.controller_error {
+                            Some(e) => Err(TwinError::Controller(format!("run {k}: {e}"))),
+                            None => Ok(RunRow::of(k, &s)),
+                        }
+                    });
                     results.lock().expect("no worker panicked")[i] = Some(result);
                     on_run(done.fetch_add(1, Ordering::Relaxed) + 1);
                 }

@@ -180,3 +180,28 @@ fn builtin_parameter_mistakes_are_located() {
     ));
     assert_eq!(e.field, "controller.leader_follower.leader", "{e}");
 }
+
+/// A controller that returns the wrong number of commands stops the run
+/// with a message naming it, instead of NaN padding or truncation.
+#[test]
+fn wrong_number_of_commands_is_an_error() {
+    use twin_core::control::{Commands, Controller, Observation};
+    struct One;
+    impl Controller for One {
+        fn command(&mut self, _: &Observation<'_>) -> Commands {
+            Commands::unicycle(vec![[0.1, 0.0]])
+        }
+    }
+    let scene = twin_core::scene::Scene::parse(
+        "duration_s = 2.0\n[[robots]]\nid = 0\npose = [0.0, 0.0, 0.0]\n[[robots]]\nid = 1\npose = [0.5, 0.0, 0.0]\n[controller.one]\n",
+        "wrong.toml",
+    )
+    .unwrap();
+    let mut twin = twin_core::pipeline::Twin::with_controller(&scene, Box::new(One), 0).unwrap();
+    let s = twin.run(|r| assert!(r.safe.iter().flatten().all(|v| *v == 0.0)));
+    assert_eq!(s.steps, 1, "the run stops at the mistake");
+    assert_eq!(
+        s.controller_error.as_deref(),
+        Some("the controller `one` returned 1 commands for 2 robots at step 0")
+    );
+}

@@ -1,5 +1,7 @@
-//! Same scene and seed, same run, bit for bit: a golden digest of a fixed
-//! scene with noise, collisions and walls.
+//! Same scene and seed, same run, bit for bit: golden digests of a fixed
+//! scene with noise, collisions and walls, with the barriers off and with
+//! each barrier profile on (the digest covers observed poses, nominal and
+//! safe commands, the filter's status and contacts).
 //!
 //! If a deliberate change to the simulation changes the digest, re-bless it
 //! with `TWIN_BLESS=1 cargo test --release -p twin-core --test determinism`
@@ -38,9 +40,14 @@ pose = [-0.5, -0.6, 1.57]
 goals = [[1.0, 0.0], [-1.0, 0.0], [0.5, -0.9], [1.55, 0.95]]
 "#;
 
-fn digest(seed: u64) -> String {
-    let scene = Scene::parse(SCENE, "golden.toml").unwrap();
-    let mut twin = Twin::new(&scene, &ControllerRegistry::builtin(), seed).unwrap();
+/// The scene with its `[safety]` table replaced.
+fn scene(safety: &str) -> Scene {
+    let text = SCENE.replace("[safety]\nenabled = false", safety);
+    Scene::parse(&text, "golden.toml").unwrap()
+}
+
+fn digest(scene: &Scene, seed: u64) -> String {
+    let mut twin = Twin::new(scene, &ControllerRegistry::builtin(), seed).unwrap();
     let mut d = RunDigest::default();
     twin.run(|r| d.add(r));
     d.hex()
@@ -48,17 +55,34 @@ fn digest(seed: u64) -> String {
 
 #[test]
 fn same_seed_same_digest_and_golden() {
-    let a = digest(7);
-    assert_eq!(a, digest(7), "two runs of the same scene and seed differ");
-    assert_ne!(a, digest(8), "the seed does not change the run");
-    let golden = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/golden/determinism.digest"
+    check(&scene("[safety]\nenabled = false"), "determinism.digest");
+}
+
+#[test]
+fn with_barriers_same_seed_same_digest_and_golden() {
+    check(
+        &scene("[safety]\nprofile = \"paper\""),
+        "determinism-paper.digest",
     );
+    check(
+        &scene("[safety]\nprofile = \"rps\""),
+        "determinism-rps.digest",
+    );
+}
+
+fn check(scene: &Scene, file: &str) {
+    let a = digest(scene, 7);
+    assert_eq!(
+        a,
+        digest(scene, 7),
+        "two runs of the same scene and seed differ"
+    );
+    assert_ne!(a, digest(scene, 8), "the seed does not change the run");
+    let golden = format!("{}/tests/golden/{file}", env!("CARGO_MANIFEST_DIR"));
     if std::env::var_os("TWIN_BLESS").is_some() {
-        std::fs::write(golden, format!("{a}\n")).unwrap();
+        std::fs::write(&golden, format!("{a}\n")).unwrap();
     }
-    let want = std::fs::read_to_string(golden).expect("golden digest (bless with TWIN_BLESS=1)");
+    let want = std::fs::read_to_string(&golden).expect("golden digest (bless with TWIN_BLESS=1)");
     assert_eq!(
         a,
         want.trim(),

@@ -264,12 +264,15 @@ pub fn run(job: &ScriptJob, observer: &mut dyn Observer) -> Result<ScriptRun, St
         restore_thread(&previous);
     }
 
-    // A script that said goodbye is exiting: give it a moment, then stop
-    // the whole process group whatever it is doing.
-    let grace = if matches!(outcome.ending, Ending::Finished { .. }) {
-        Duration::from_secs(5)
-    } else {
-        Duration::ZERO
+    // A script that said goodbye is exiting, one told the run is over
+    // prints why and exits: give it a moment, then stop the whole process
+    // group whatever it is doing.
+    let grace = match outcome.ending {
+        Ending::Finished { .. } => Duration::from_secs(5),
+        Ending::IterationCap { .. } | Ending::WallClock { .. } | Ending::Protocol { .. } => {
+            Duration::from_secs(1)
+        }
+        _ => Duration::ZERO,
     };
     let status = wait_then_kill(&mut child, pgid, grace)?;
     let mut log = log_thread.join().unwrap_or_default();
@@ -284,6 +287,25 @@ pub fn run(job: &ScriptJob, observer: &mut dyn Observer) -> Result<ScriptRun, St
         && log.truncated
     {
         *message = output_limit_message(job.limits.output_bytes);
+    }
+
+    // The log ends with the twin's word on how the run ended, unless the
+    // script finished as it should.
+    if !outcome.ending.is_normal() || status.code() != Some(0) {
+        if let Some(path) = &job.log_path {
+            if let Ok(mut f) = fs::OpenOptions::new().append(true).open(path) {
+                let _ = writeln!(
+                    f,
+                    "\n[twin] {} ({})",
+                    crate::session::describe(&outcome.ending),
+                    ChildExit {
+                        code: status.code(),
+                        signal: status.signal()
+                    }
+                    .describe()
+                );
+            }
+        }
     }
 
     let (data_files, data_skipped) = match &job.data_dir {

@@ -71,4 +71,7 @@ pub struct RunSummary {
     pub safety: SafetySummary,
     /// Wall-clock seconds per stage over the run.
     pub stage_time_s: StageTimes,
+    /// The controller's mistake that ended the run early, if any.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub controller_error: Option<String>,
 }

@@ -31,6 +31,9 @@ pub enum TwinError {
     /// The scene's `[safety]` settings do not make a valid barrier filter.
     #[error("invalid [safety] settings: {0}")]
     Safety(#[from] twin_barrier::ConfigError),
+    /// The controller returned the wrong number of commands.
+    #[error("{0}")]
+    Controller(String),
 }
 
 /// One run of a scene: the contact world, the controller, the filter and
@@ -55,6 +58,9 @@ pub struct Twin {
     mixed: Option<Mixed>,
     /// Neighbour sets and distance sensors (sense stage).
     senses: Senses,
+    /// The first mistake of the controller (it returned the wrong number
+    /// of commands): the run stops there.
+    controller_error: Option<String>,
     record: StepRecord,
     step: u64,
     /// The step whose sense stage has run (and its time).
@@ -178,6 +184,7 @@ impl Twin {
             ids: scene.robots.iter().map(|r| r.id).collect(),
             mixed: None,
             senses,
+            controller_error: None,
             record,
             step: 0,
             sensed: None,
@@ -246,10 +253,17 @@ impl Twin {
         self.step
     }
 
-    /// Whether the scene's duration has been simulated.
+    /// Whether the scene's duration has been simulated, or the controller
+    /// made a mistake ([`controller_error`](Self::controller_error)).
     #[must_use]
     pub fn is_finished(&self) -> bool {
-        self.step >= self.scene.steps()
+        self.step >= self.scene.steps() || self.controller_error.is_some()
+    }
+
+    /// The controller's mistake that ended the run, if it made one.
+    #[must_use]
+    pub fn controller_error(&self) -> Option<&str> {
+        self.controller_error.as_deref()
     }
 
     /// The record of the step in the making: after [`observe`](Self::observe)
@@ -289,8 +303,21 @@ impl Twin {
             &self.senses,
         );
         let clock = Instant::now();
-        let commands = self.controller.command(&obs);
+        let mut commands = self.controller.command(&obs);
         let control_time_s = clock.elapsed().as_secs_f64();
+        let n = self.ids.len();
+        if commands.values.len() != n {
+            // Not padded or cut: the robots stop and the run ends here.
+            self.controller_error.get_or_insert_with(|| {
+                format!(
+                    "the controller `{}` returned {} commands for {n} robots at step {}",
+                    self.scene.controller.name,
+                    commands.values.len(),
+                    self.step
+                )
+            });
+            commands.values = vec![[0.0, 0.0]; n];
+        }
         self.advance(
             commands,
             StepOptions {
@@ -596,6 +623,7 @@ impl Twin {
                 status_steps: t.status_counts.clone(),
             },
             stage_time_s: t.stage_time_s,
+            controller_error: self.controller_error.clone(),
         }
     }
 }
