@@ -282,14 +282,18 @@ struct Recording<'a> {
     recorder: Option<RunRecorder>,
     files: Vec<PathBuf>,
     figures: u64,
+    dt_s: f64,
+    /// The run's seed (the scene keeps the world's).
+    seed: u64,
 }
 
 impl Observer for Recording<'_> {
     fn started(&mut self, scene: &Scene, twin: &Twin) -> Result<(), String> {
-        let (recorder, files) = crate::run::recorder(self.args, scene, twin, scene.seed, self.out)
+        let (recorder, files) = crate::run::recorder(self.args, scene, twin, self.seed, self.out)
             .map_err(|f| f.message)?;
         self.recorder = Some(recorder);
         self.files = files;
+        self.dt_s = scene.dt_s;
         Ok(())
     }
 
@@ -303,6 +307,12 @@ impl Observer for Recording<'_> {
     fn figure(&mut self, figure: &Figure) {
         self.figures += 1;
         let _ = std::fs::write(self.out.join("figure.png"), &figure.png);
+        if let Some(r) = &mut self.recorder {
+            let t = figure.iteration as f64 * self.dt_s;
+            if let Err(e) = r.record_figure(t, figure.extent, &figure.png) {
+                eprintln!("warning: the script's figure was not logged: {e}");
+            }
+        }
     }
 }
 
@@ -336,6 +346,8 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         recorder: None,
         files: Vec::new(),
         figures: 0,
+        dt_s: 0.033,
+        seed,
     };
     let result = twin_script::child::run(&job, &mut rec).map_err(Failure::run)?;
     let outcome = result.outcome;
@@ -493,15 +505,24 @@ pub fn verify(args: &crate::verify::VerifyArgs, jobs: usize) -> Result<(), Failu
         jobs,
         barriers: args.barriers,
     };
-    let bar = crate::verify::progress(options.runs as u64);
-    let v = twin_script::verify::verify(&job, &exp.hash, &options, &|done| {
-        bar.set_position(done as u64)
-    })
-    .map_err(|e| Failure {
-        code: exit::SCRIPT_FAILED,
-        message: format!("verification of {} failed: {e}", exp.script.display()),
-    })?;
+    let range = match args.shard {
+        Some(spec) => twin_core::verify::shard_runs(options.runs, spec.k, spec.n),
+        None => 0..options.runs,
+    };
+    let bar = crate::verify::progress(range.len() as u64);
+    let (basis, rows) =
+        twin_script::verify::verify_runs(&job, &exp.hash, &options, range, &|done| {
+            bar.set_position(done as u64)
+        })
+        .map_err(|e| Failure {
+            code: exit::SCRIPT_FAILED,
+            message: format!("verification of {} failed: {e}", exp.script.display()),
+        })?;
     bar.finish_and_clear();
+    if let Some(spec) = args.shard {
+        return crate::verify::write_shard(basis, rows, &options, spec, &exp.name, args);
+    }
+    let v = twin_core::verify::aggregate_rows(&basis, options.barriers, &rows);
     crate::verify::finish(&v, &exp.script, &exp.name, args)
 }
 
