@@ -294,9 +294,9 @@ impl Bridge {
     /// than one already sent is dropped and counted. A robot that is not tracked, or
     /// a non-finite command, gets a stop instead. A probe that is due follows its
     /// robot's command at once, timed from this call. The batch is decided under the
-    /// state's lock and sent after it is released, robot by robot, so no robot's
-    /// command waits for the others' probes and the I/O thread takes the first
-    /// replies in while the last commands go out.
+    /// state's lock and sent after it is released, robot by robot (on Linux in one
+    /// `sendmmsg` call), so no robot's command waits for the others' probes and the
+    /// I/O thread takes the first replies in while the last commands go out.
     pub fn command(&mut self, step: u64, commands: &[[f64; 2]]) {
         let batch_start = Instant::now();
         let attached = &self.attached;

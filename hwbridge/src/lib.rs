@@ -32,8 +32,8 @@
 //! re-evaluates every robot and runs the failsafes, so a stalled caller cannot
 //! stop them. The caller's thread sends the commands (no hand-off on the latency
 //! path): it decides the step's batch under the state's lock and sends it, robot by
-//! robot, after releasing it, so the I/O thread takes the first replies in while
-//! the last commands go out. `observe` paces the caller in real time (config
+//! robot (on Linux in one `sendmmsg` call), after releasing it, so the I/O thread
+//! takes the first replies in while the last commands go out. `observe` paces the caller in real time (config
 //! `pace`).
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]

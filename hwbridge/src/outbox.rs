@@ -42,10 +42,54 @@ impl Outbox {
     }
 
     /// Sends every datagram in order; returns how many the OS refused.
+    #[cfg(not(target_os = "linux"))]
     pub fn send(&self, socket: &UdpSocket) -> u64 {
         self.datagrams()
             .filter(|(to, bytes)| socket.send_to(bytes, to).is_err())
             .count() as u64
+    }
+
+    /// Sends every datagram in order, many per system call (`sendmmsg`): a step's
+    /// batch of 200 costs a fraction of 200 `sendto` calls, which is most of the
+    /// last robot's latency. Returns how many the OS refused (each skipped; the
+    /// rest still go).
+    #[cfg(target_os = "linux")]
+    pub fn send(&self, socket: &UdpSocket) -> u64 {
+        use rustix::net::addr::SocketAddrArg;
+        use rustix::net::{MMsgHdr, SendAncillaryBuffer, SendFlags, sendmmsg};
+        use std::io::IoSlice;
+        let addrs: Vec<_> = self.datagrams.iter().map(|(to, _)| to.as_any()).collect();
+        let iovs: Vec<[IoSlice<'_>; 1]> = self
+            .datagrams()
+            .map(|(_, bytes)| [IoSlice::new(bytes)])
+            .collect();
+        let mut controls: Vec<SendAncillaryBuffer<'_, '_, '_>> = (0..addrs.len())
+            .map(|_| SendAncillaryBuffer::default())
+            .collect();
+        let mut msgs: Vec<MMsgHdr<'_>> = addrs
+            .iter()
+            .zip(&iovs)
+            .zip(&mut controls)
+            .map(|((addr, iov), control)| MMsgHdr::new_with_addr(addr, iov, control))
+            .collect();
+        let mut refused = 0;
+        let mut next = 0;
+        while next < msgs.len() {
+            match sendmmsg(socket, &mut msgs[next..], SendFlags::empty()) {
+                Ok(0) => {
+                    refused += (msgs.len() - next) as u64;
+                    break;
+                }
+                Ok(sent) => next += sent,
+                Err(rustix::io::Errno::INTR) => {}
+                // The first datagram left was refused: skip it, send the rest.
+                Err(_) => {
+                    refused += 1;
+                    next += 1;
+                }
+            }
+        }
+        refused
     }
 }
 
@@ -78,5 +122,39 @@ mod tests {
                 (a, Command::StopAllRobots)
             ]
         );
+    }
+
+    #[test]
+    fn sends_in_order_over_a_socket_and_skips_only_what_the_os_refuses() {
+        let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
+        // Room for the whole batch before the test reads it.
+        let rx = crate::net::bind_udp("127.0.0.1:0".parse().unwrap()).unwrap();
+        rx.set_read_timeout(Some(std::time::Duration::from_secs(2)))
+            .unwrap();
+        let to = rx.local_addr().unwrap();
+        // An IPv4 socket cannot send to an IPv6 address: refused, the rest still go.
+        let v6: SocketAddr = "[::1]:5000".parse().unwrap();
+        let mut out = Outbox::default();
+        let sent: Vec<Command> = (0..300)
+            .map(|i| Command::SetVelocities {
+                v_mps: i as f32 * 1e-3,
+                w_radps: 0.0,
+            })
+            .collect();
+        for (i, c) in sent.iter().enumerate() {
+            assert!(out.push(to, c));
+            if i % 100 == 50 {
+                assert!(out.push(v6, &Command::GetBattVolt));
+            }
+        }
+        assert_eq!(out.send(&tx), 3);
+        let mut buf = [0u8; 600];
+        let got: Vec<Command> = (0..sent.len())
+            .map(|_| {
+                let (n, _) = rx.recv_from(&mut buf).unwrap();
+                Command::parse(&buf[..n]).unwrap()
+            })
+            .collect();
+        assert_eq!(got, sent);
     }
 }
