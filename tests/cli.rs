@@ -38,7 +38,7 @@ fn run_json_has_the_documented_fields() {
     ] {
         assert!(v["checks"][k].is_u64(), "checks lack {k}");
     }
-    for k in ["sense", "control", "safety", "actuate", "physics", "score"] {
+    for k in twin_core::pipeline::Stage::ALL.map(twin_core::pipeline::Stage::name) {
         assert!(
             v["stage_time_s"][k].as_f64().unwrap() >= 0.0,
             "stage_time_s lacks {k}"

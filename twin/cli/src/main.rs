@@ -66,6 +66,7 @@ enum Command {
 }
 
 /// An error for the user: printed once, with the exit code it deserves.
+#[derive(Debug)]
 pub struct Failure {
     pub code: u8,
     pub message: String,

@@ -114,14 +114,8 @@ pub fn text(s: &RunSummary) -> String {
     let t = &s.stage_time_s;
     let total = t.total().max(1e-12);
     let _ = writeln!(w, "\n  time per stage (ms per step, share):");
-    for (name, v) in [
-        ("sense", t.sense),
-        ("control", t.control),
-        ("safety", t.safety),
-        ("actuate", t.actuate),
-        ("physics", t.physics),
-        ("score", t.score),
-    ] {
+    for stage in twin_core::pipeline::Stage::ALL {
+        let (name, v) = (stage.name(), t.get(stage));
         let _ = writeln!(
             w,
             "    {name:<8} {:>9.4} ms  {:>5.1} %",

@@ -53,25 +53,12 @@ impl Color {
         Color { a, ..self }
     }
 
-    /// A distinct colour for robot `index` (golden-angle hue walk), handy for tests and demos.
+    /// The colour of robot `id` (its scene id): the twin's one palette
+    /// (`twin_style::robot_rgb`), the same in rerun.
     #[must_use]
-    pub fn palette(index: u32) -> Color {
-        let hue = (f64::from(index) * 137.507_764) % 360.0;
-        let (s, v) = (0.65, 0.9);
-        let c = v * s;
-        let h = hue / 60.0;
-        let x = c * (1.0 - (h % 2.0 - 1.0).abs());
-        let (r, g, b) = match h as u32 {
-            0 => (c, x, 0.0),
-            1 => (x, c, 0.0),
-            2 => (0.0, c, x),
-            3 => (0.0, x, c),
-            4 => (x, 0.0, c),
-            _ => (c, 0.0, x),
-        };
-        let m = v - c;
-        let to8 = |f: f64| ((f + m) * 255.0).round() as u8;
-        Color::rgb(to8(r), to8(g), to8(b))
+    pub fn palette(id: u32) -> Color {
+        let [r, g, b] = twin_style::robot_rgb(id);
+        Color::rgb(r, g, b)
     }
 }
 

@@ -15,7 +15,10 @@ use crate::paths;
 use crate::style;
 
 /// Stage names, in pipeline order (the series of [`paths::STAGE_TIMES`]).
-pub const STAGES: [&str; 6] = ["sense", "control", "safety", "actuate", "physics", "score"];
+#[must_use]
+pub fn stages() -> [&'static str; 6] {
+    twin_core::pipeline::Stage::ALL.map(twin_core::pipeline::Stage::name)
+}
 
 fn f2(p: [f64; 2]) -> [f32; 2] {
     [p[0] as f32, p[1] as f32]
@@ -187,6 +190,6 @@ pub fn log_statics(
                 .with_colors(colors.clone()),
         )?;
     }
-    rec.log_static(paths::STAGE_TIMES, &SeriesLines::new().with_names(STAGES))?;
+    rec.log_static(paths::STAGE_TIMES, &SeriesLines::new().with_names(stages()))?;
     Ok(())
 }

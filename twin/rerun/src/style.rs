@@ -21,13 +21,11 @@ pub const CONTACT: Color = Color(Rgba32::from_rgb(220, 30, 30));
 pub const ACTIVE: Color = Color(Rgba32::from_rgb(230, 120, 0));
 pub const OBSERVED: Color = Color(Rgba32::from_rgb(20, 20, 20));
 
-/// The colour of the robot with scene id `id`: hues spread by the golden
-/// angle, so consecutive ids differ (the same rule and key as the video's,
-/// `twin_render::Color::palette`).
+/// The colour of the robot with scene id `id`: the twin's one palette
+/// (`twin_style::robot_rgb`), the same as the video's.
 #[must_use]
 pub fn robot(id: u32) -> Color {
-    let h = (f64::from(id) * 137.507_764) % 360.0;
-    let [r, g, b] = hsv(h, 0.65, 0.9);
+    let [r, g, b] = twin_style::robot_rgb(id);
     Color::from_rgb(r, g, b)
 }
 
@@ -36,20 +34,4 @@ pub fn robot(id: u32) -> Color {
 pub fn robot_translucent(id: u32, alpha: u8) -> Color {
     let [r, g, b, _] = robot(id).to_array();
     Color::from_unmultiplied_rgba(r, g, b, alpha)
-}
-
-fn hsv(h: f64, s: f64, v: f64) -> [u8; 3] {
-    let c = v * s;
-    let x = c * (1.0 - ((h / 60.0) % 2.0 - 1.0).abs());
-    let m = v - c;
-    let (r, g, b) = match (h / 60.0) as u32 {
-        0 => (c, x, 0.0),
-        1 => (x, c, 0.0),
-        2 => (0.0, c, x),
-        3 => (0.0, x, c),
-        4 => (x, 0.0, c),
-        _ => (c, 0.0, x),
-    };
-    let u = |f: f64| ((f + m) * 255.0).round() as u8;
-    [u(r), u(g), u(b)]
 }

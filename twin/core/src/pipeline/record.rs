@@ -74,6 +74,19 @@ impl StageTimes {
         }
     }
 
+    /// Seconds of `stage`.
+    #[must_use]
+    pub fn get(&self, stage: Stage) -> f64 {
+        match stage {
+            Stage::Sense => self.sense,
+            Stage::Control => self.control,
+            Stage::Safety => self.safety,
+            Stage::Actuate => self.actuate,
+            Stage::Physics => self.physics,
+            Stage::Score => self.score,
+        }
+    }
+
     /// Sum of all stages (s).
     #[must_use]
     pub fn total(&self) -> f64 {
