@@ -4,10 +4,12 @@
 //! reference marker 50 needs DICT_4X4_100.
 //!
 //! Marker layout: 6 x 6 cells, a black one-cell border around 4 x 4 data bits; row 0 is the
-//! top of the marker image, 1 = white. On a robot the marker's top edge faces the robot's
-//! heading, so OpenCV's corners 0, 1, 2, 3 (top-left, top-right, bottom-right, bottom-left)
-//! are the front-left, front-right, back-right and back-left corners of the marker, and a
-//! tracker's heading is the direction from the bottom edge's midpoint to the top edge's.
+//! top of the marker image, 1 = white. On a robot the marker is placed as the testbed's
+//! tracker reads it (ROBOTARIUM.md section 4): the robot faces the marker's right-hand edge
+//! as printed, so OpenCV's corners 0, 1, 2, 3 (top-left, top-right, bottom-right,
+//! bottom-left) are the back-left, front-left, front-right and back-right corners, a
+//! tracker's heading is `(c1 + c2 - c0 - c3) / 2`, and the marker's top edge faces the
+//! robot's left ([`marker_up_rad`]).
 
 use std::sync::OnceLock;
 
@@ -51,6 +53,14 @@ fn parse(text: &str) -> std::result::Result<Table, String> {
         return Err("not every id 0..100 is present".into());
     }
     Ok(out)
+}
+
+/// The world angle of a robot's marker's printed top edge (bottom -> top) for a robot
+/// heading `heading_rad`: a quarter turn counter-clockwise from the heading, so the printed
+/// right-hand edge faces forward (the testbed's convention).
+#[must_use]
+pub fn marker_up_rad(heading_rad: f64) -> f64 {
+    heading_rad + std::f64::consts::FRAC_PI_2
 }
 
 /// The 16 data bits of marker `id` packed MSB-first: bit 15 is row 0 column 0, bit 0 is

@@ -47,7 +47,8 @@
 //!   buffers are sRGB RGBA8, row 0 first, `width * 4` bytes a row.
 //! - The top view is a view from above, not a mirror image: world +x right, +y up.
 //! - The camera model, its pose and the distortion direction are stated in [`camera`];
-//!   the marker orientation on a robot (top edge = heading) in [`aruco`].
+//!   the marker orientation on a robot (the printed right-hand edge faces the heading, the
+//!   testbed's convention) in [`aruco::marker_up_rad`].
 //! - Antialiasing is analytic (signed distances in the fragment shader, markers 4x4
 //!   supersampled). The static layer is drawn once into a background texture that every
 //!   frame starts from; in the camera view that background is rendered undistorted at 2x and

@@ -3,7 +3,7 @@
 //! before the next part, so all robots take about ten draws (robots overlap only in a
 //! collision, where this order shows one robot's parts over the other's).
 
-use crate::aruco::marker_code;
+use crate::aruco::{marker_code, marker_up_rad};
 use crate::draw::palette;
 use crate::scene::{Color, RobotKind, RobotState, SceneStatic};
 use crate::shapes::ShapeList;
@@ -107,7 +107,7 @@ pub fn draw_robots(
         } else {
             1.0
         };
-        out.marker(centre(r), r.pose.theta_rad, side, *code, a);
+        out.marker(centre(r), marker_up_rad(r.pose.theta_rad), side, *code, a);
     }
     unknown
 }

@@ -1,6 +1,8 @@
 //! Decodes the ArUco markers in rendered frames with a small independent decoder (sample
 //! the 6x6 cells at the known pose, threshold, match DICT_4X4_100 in 4 rotations), so the
-//! drawn bits and their orientation (top edge = robot heading) are what a tracker reads.
+//! drawn bits and their orientation are what a tracker reads. The orientation is the
+//! testbed's (ROBOTARIUM.md section 4): the robot faces the marker's right-hand edge as
+//! printed, so the printed top edge faces a quarter turn counter-clockwise of the heading.
 
 mod common;
 
@@ -8,6 +10,12 @@ use common::{Decoded, decode};
 use twin_render::{
     CameraModel, Overlays, RectM, RenderOptions, Renderer, SceneStatic, TopView, View,
 };
+
+/// The printed top edge's world angle for a robot heading `theta_rad`, written out here
+/// independently of the crate's `aruco::marker_up_rad`.
+fn up_of_robot(theta_rad: f64) -> f64 {
+    theta_rad + std::f64::consts::FRAC_PI_2
+}
 
 /// Marker-local (right, down) in side units -> world, for a marker whose top faces `up_rad`.
 fn world_from_marker(centre: [f64; 2], up_rad: f64, side_m: f64, rd: [f64; 2]) -> [f64; 2] {
@@ -50,7 +58,7 @@ fn robot_markers_decode_in_the_top_view_at_1280x720() {
                 &fit,
                 1280,
                 720,
-                world_from_marker(c, r.pose.theta_rad, scene.marker_side_m, rd),
+                world_from_marker(c, up_of_robot(r.pose.theta_rad), scene.marker_side_m, rd),
             )
         });
         assert_eq!(
@@ -67,8 +75,9 @@ fn robot_markers_decode_in_the_top_view_at_1280x720() {
 }
 
 #[test]
-fn a_marker_read_with_the_wrong_heading_is_rotated() {
-    // Guards the test itself: sampling a quarter turn off finds the same id, rotated.
+fn a_marker_read_with_its_top_as_the_heading_is_rotated() {
+    // Guards the test and the convention: reading the marker with its printed top edge as
+    // the robot's front (the convention before issue 16) finds the same id, rotated.
     let scene = SceneStatic::robotarium();
     let frame = common::marker_frame();
     let fit = RectM {
@@ -85,7 +94,7 @@ fn a_marker_read_with_the_wrong_heading_is_rotated() {
         .unwrap();
     let r = &frame.robots[0];
     let c = [r.pose.x_m, r.pose.y_m];
-    let th = r.pose.theta_rad + std::f64::consts::FRAC_PI_2;
+    let th = r.pose.theta_rad;
     let got = decode(&img, |rd| {
         top_pixel(
             &fit,
@@ -115,7 +124,7 @@ fn robot_and_reference_markers_decode_in_the_camera_view() {
         let got = decode(&img, |rd| {
             project(world_from_marker(
                 c,
-                r.pose.theta_rad,
+                up_of_robot(r.pose.theta_rad),
                 scene.marker_side_m,
                 rd,
             ))

@@ -117,32 +117,37 @@ pub fn lift_to_height(floor_m: [f64; 2], camera_centre_m: [f64; 3], height_m: f6
 }
 
 /// A marker's pose from its corners in the floor frame, in OpenCV's order (top-left,
-/// top-right, bottom-right, bottom-left of the marker image = front-left, front-right,
-/// back-right, back-left on a robot).
+/// top-right, bottom-right, bottom-left of the marker as printed). The testbed's
+/// convention (its Python tracker): the robot faces the marker's right-hand edge as
+/// printed, so the corners are back-left, front-left, front-right and back-right on the
+/// robot.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SquarePose {
     pub centre_m: [f64; 2],
-    /// Direction from the back edge to the front edge, counter-clockwise from +x.
+    /// Direction from the marker's left edge to its right edge as printed
+    /// (`(c1 + c2 - c0 - c3) / 2`), counter-clockwise from +x.
     pub theta_rad: f64,
     /// RMS distance of the corners from a square of `side_m` at this pose.
     pub residual_m: f64,
 }
 
 /// Fits a square of side `side_m` to four corners: the centre is their mean; the heading
-/// sums the four edges' forward directions (both side edges back -> front, and the front
-/// and back edges turned by +90 degrees), so each edge's noise averages out.
+/// sums the four edges' forward directions (the top and bottom edges left -> right as
+/// printed, and the left and right edges bottom -> top turned by -90 degrees), so each
+/// edge's noise averages out. With a perfect square this is the testbed's
+/// `atan2(c1 + c2 - c0 - c3)`.
 #[must_use]
 pub fn square_pose(corners_m: &[[f64; 2]; 4], side_m: f64) -> SquarePose {
     let [c0, c1, c2, c3] = *corners_m;
     let sub = |a: [f64; 2], b: [f64; 2]| [a[0] - b[0], a[1] - b[1]];
-    // Turn by +90 degrees: (x, y) -> (-y, x). Front-left -> front-right points to the
-    // robot's right (-y in the robot frame); turned, it points forward.
-    let left = |v: [f64; 2]| [-v[1], v[0]];
+    // Turn by -90 degrees: (x, y) -> (y, -x). The printed up (bottom -> top) is the robot's
+    // left; turned clockwise, it points forward.
+    let right = |v: [f64; 2]| [v[1], -v[0]];
     let edges = [
-        sub(c0, c3),
-        sub(c1, c2),
-        left(sub(c1, c0)),
-        left(sub(c2, c3)),
+        sub(c1, c0),
+        sub(c2, c3),
+        right(sub(c0, c3)),
+        right(sub(c1, c2)),
     ];
     let fwd = edges
         .iter()
@@ -154,8 +159,9 @@ pub fn square_pose(corners_m: &[[f64; 2]; 4], side_m: f64) -> SquarePose {
     ];
     let (s, c) = theta_rad.sin_cos();
     let h = 0.5 * side_m;
-    // Ideal corners in the marker frame (x forward, y left).
-    let ideal = [[h, h], [h, -h], [-h, -h], [-h, h]];
+    // Ideal corners in the robot frame (x forward, y left): back-left, front-left,
+    // front-right, back-right.
+    let ideal = [[-h, h], [h, h], [h, -h], [-h, -h]];
     let sq: f64 = ideal
         .iter()
         .zip(corners_m)
@@ -368,7 +374,8 @@ mod tests {
         let (theta, side) = (2.5f64, 0.036);
         let (s, c) = theta.sin_cos();
         let h = side / 2.0;
-        let corners = [[h, h], [h, -h], [-h, -h], [-h, h]]
+        // Back-left, front-left, front-right, back-right (robot frame, x forward).
+        let corners = [[-h, h], [h, h], [h, -h], [-h, -h]]
             .map(|p| [0.4 + c * p[0] - s * p[1], -0.2 + s * p[0] + c * p[1]]);
         let pose = square_pose(&corners, side);
         assert!((pose.centre_m[0] - 0.4).abs() < 1e-12 && (pose.centre_m[1] + 0.2).abs() < 1e-12);
@@ -377,6 +384,30 @@ mod tests {
         // The same square 10 % too big has a residual of 5 % of the half-diagonal.
         let big = square_pose(&corners, side / 1.1);
         assert!(big.residual_m > 1e-3);
+    }
+
+    /// The testbed's convention (ROBOTARIUM.md section 4): forward is
+    /// `(c1 + c2 - c0 - c3) / 2`, the printed right-hand edge; a marker printed upright
+    /// (its top towards +y) faces +x, not +y.
+    #[test]
+    fn the_heading_is_the_printed_right_hand_edge() {
+        let h = 0.018;
+        // Upright as printed: top-left, top-right, bottom-right, bottom-left.
+        let upright = [[-h, h], [h, h], [h, -h], [-h, -h]];
+        assert!(square_pose(&upright, 2.0 * h).theta_rad.abs() < 1e-12);
+        for k in 0..16 {
+            let th = -3.0 + 0.4 * f64::from(k);
+            let (s, c) = th.sin_cos();
+            let q = upright.map(|p| [1.0 + c * p[0] - s * p[1], 0.5 + s * p[0] + c * p[1]]);
+            let fwd = [
+                0.5 * (q[1][0] + q[2][0] - q[0][0] - q[3][0]),
+                0.5 * (q[1][1] + q[2][1] - q[0][1] - q[3][1]),
+            ];
+            let testbed = fwd[1].atan2(fwd[0]);
+            let pose = square_pose(&q, 2.0 * h);
+            assert!(wrap_angle_rad(pose.theta_rad - testbed).abs() < 1e-12);
+            assert!(wrap_angle_rad(pose.theta_rad - th).abs() < 1e-12);
+        }
     }
 
     #[test]

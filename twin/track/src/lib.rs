@@ -40,9 +40,11 @@
 //! - Arena frame: metres, x right along the 3.2 m side, y along the 2 m side, origin at the
 //!   centre, z up from the floor; angles in radians, counter-clockwise from +x, in
 //!   `(-pi, pi]`. Pixels are OpenCV's (`(0, 0)` is the centre of the top-left pixel).
-//! - A robot's id is its marker's id. Its heading is the direction from the marker's
-//!   bottom edge to its top edge (OpenCV corners 3, 2 -> 0, 1: the marker's top faces the
-//!   robot's front), averaged over the four edges; its position is the marker's centre.
+//! - A robot's id is its marker's id. Its heading is the testbed's (its Python tracker's):
+//!   the direction from the marker's left edge to its right edge as printed, `(c1 + c2 -
+//!   c0 - c3) / 2` with OpenCV's corners c0..c3 (top-left, top-right, bottom-right,
+//!   bottom-left) in the arena frame: the robot faces the printed right-hand edge, not the
+//!   top. It is averaged over the four edges; the position is the marker's centre.
 //! - Dictionaries: robots in DICT_4X4_50 by default (the C++ tracker's), reference markers
 //!   in DICT_4X4_100 (the Python tracker's), since reference marker 50 is outside
 //!   DICT_4X4_50. DICT_4X4_50 is the first 50 markers of DICT_4X4_100, so one detection

@@ -10,15 +10,15 @@ pub struct TrackedPose {
     pub id: u32,
     pub x_m: f64,
     pub y_m: f64,
-    /// Heading from the marker's edges (back -> front), counter-clockwise from +x, in
-    /// `(-pi, pi]`.
+    /// Heading: the direction from the marker's left edge to its right edge as printed
+    /// (the testbed's convention), counter-clockwise from +x, in `(-pi, pi]`.
     pub theta_rad: f64,
     /// The frame's capture time.
     pub t_s: f64,
     pub quality: PoseQuality,
     /// The marker's corners in the image (pixels, OpenCV order: the marker image's
-    /// top-left, top-right, bottom-right, bottom-left = front-left, front-right,
-    /// back-right, back-left of the robot), refined when `quality.refined`.
+    /// top-left, top-right, bottom-right, bottom-left as printed = back-left, front-left,
+    /// front-right, back-right of the robot), refined when `quality.refined`.
     pub corners_px: [[f64; 2]; 4],
 }
 

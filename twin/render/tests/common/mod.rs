@@ -199,7 +199,7 @@ fn luminance(img: &FrameImage, u: f64, v: f64) -> f64 {
 pub struct Decoded {
     pub id: u32,
     /// Quarter turns (counter-clockwise in the image) between the expected and the found
-    /// orientation; 0 means the marker's top edge is where the pose says.
+    /// orientation; 0 means the marker's top edge is where the caller said.
     pub rotation: u32,
 }
 

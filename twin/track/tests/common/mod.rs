@@ -1,7 +1,10 @@
 //! Shared by the tracking tests: the testbed camera, robots at random poses (corners
-//! included), image noise and blur, error statistics.
+//! included), image noise and blur, error statistics; `opencv_frames`: frames made by
+//! OpenCV alone.
 
 #![allow(dead_code)]
+
+pub mod opencv_frames;
 
 use opencv::core::{self, Mat, Size};
 use opencv::imgproc;

@@ -1,0 +1,133 @@
+//! The tracker on frames made by OpenCV alone, independently of twin-render
+//! (`common::opencv_frames`: OpenCV's own marker images projected with `project_points`
+//! through the published camera model, a camera 3.2 m up, off-centre, yawed and tilted by
+//! about a degree; markers about 11 px). The truth follows the testbed's heading
+//! convention, `(c1 + c2 - c0 - c3) / 2` of the marker's corners as printed, so these
+//! tests pin it: a tracker a quarter turn off fails every heading. Run with `--nocapture`
+//! for the figures, next to OpenCV's default detector on the same frames.
+
+mod common;
+
+use common::opencv_frames::{self as cvf, Camera};
+use opencv::aruco;
+use opencv::core::{Point2f, Vector};
+use twin_track::geometry::wrap_angle_rad;
+use twin_track::{CameraCalibration, Frame, Tracker, TrackerConfig};
+
+const ROBOTS: usize = 16;
+const FRAMES: u64 = 5;
+
+/// What one case found, over its frames.
+#[derive(Debug, Default)]
+struct Case {
+    /// Robots found per frame.
+    found: Vec<usize>,
+    position_m: Vec<f64>,
+    heading_rad: Vec<f64>,
+    /// Robots OpenCV's `detect_markers` with default parameters finds per frame.
+    opencv_found: Vec<usize>,
+}
+
+impl Case {
+    fn mean(v: &[f64]) -> f64 {
+        v.iter().sum::<f64>() / v.len().max(1) as f64
+    }
+
+    fn max(v: &[f64]) -> f64 {
+        v.iter().copied().fold(0.0, f64::max)
+    }
+
+    fn report(&self, label: &str) {
+        println!(
+            "{label}: found {:?} of {ROBOTS} (OpenCV default {:?}); position mean {:.3} max {:.3} mm; heading mean {:.3} max {:.3} deg",
+            self.found,
+            self.opencv_found,
+            1e3 * Case::mean(&self.position_m),
+            1e3 * Case::max(&self.position_m),
+            Case::mean(&self.heading_rad).to_degrees(),
+            Case::max(&self.heading_rad).to_degrees(),
+        );
+    }
+}
+
+/// Each frame gets a fresh tracker (no prior from earlier frames) with a full search.
+fn run(blur_px: f64, noise: f64, seed: u64) -> Case {
+    let cam = Camera::off_centre();
+    let calib = CameraCalibration::robotarium_1280x720().unwrap();
+    let dict =
+        aruco::get_predefined_dictionary(aruco::PREDEFINED_DICTIONARY_NAME::DICT_4X4_100).unwrap();
+    let params = aruco::DetectorParameters::create().unwrap();
+    let mut case = Case::default();
+    for k in 0..FRAMES {
+        let robots = cvf::random_robots(ROBOTS, seed + k);
+        let g = cvf::frame(&cam, &robots, blur_px, noise, seed + k);
+        assert!(g.warp_error_px < 0.01, "warp error {} px", g.warp_error_px);
+        let config = TrackerConfig::robotarium(cvf::MARKER_HEIGHT_M);
+        let mut tracker = Tracker::new(calib.clone(), config).unwrap();
+        let frame = Frame {
+            index: 0,
+            t_s: 0.0,
+            image: g.image,
+        };
+        let tracked = tracker.track(&frame).unwrap();
+        let mut found = 0;
+        for r in &g.truth {
+            if let Some(p) = tracked.pose(r.id) {
+                found += 1;
+                case.position_m.push((p.x_m - r.x_m).hypot(p.y_m - r.y_m));
+                case.heading_rad
+                    .push(wrap_angle_rad(p.theta_rad - r.theta_rad).abs());
+            }
+        }
+        // Nothing is reported that is not there.
+        for p in &tracked.poses {
+            assert!(
+                g.truth.iter().any(|r| r.id == p.id),
+                "frame {k}: robot {} reported but not in the frame",
+                p.id
+            );
+        }
+        case.found.push(found);
+
+        let gray = frame.to_gray().unwrap();
+        let mut corners = Vector::<Vector<Point2f>>::new();
+        let mut ids = Vector::<i32>::new();
+        let mut rejected = Vector::<Vector<Point2f>>::new();
+        aruco::detect_markers(&gray, &dict, &mut corners, &mut ids, &params, &mut rejected)
+            .unwrap();
+        let robot_ids: Vec<i32> = g.truth.iter().map(|r| r.id as i32).collect();
+        case.opencv_found
+            .push(ids.iter().filter(|id| robot_ids.contains(id)).count());
+    }
+    case
+}
+
+#[test]
+fn the_generated_frames_follow_project_points() {
+    // The generator's own check: each marker's warp stays within a hundredth of a pixel
+    // of the lens model at its 7 x 7 cell corners, and the truth is the corners' own.
+    let cam = Camera::off_centre();
+    let robots = cvf::random_robots(ROBOTS, 1);
+    let g = cvf::frame(&cam, &robots, 0.0, 0.0, 1);
+    println!("largest warp error {:.5} px", g.warp_error_px);
+    assert!(g.warp_error_px < 0.01);
+    for (m, t) in robots.iter().zip(&g.truth) {
+        assert!((t.x_m - m.centre_m[0]).hypot(t.y_m - m.centre_m[1]) < 1e-12);
+        assert!(wrap_angle_rad(t.theta_rad - m.right_rad).abs() < 1e-12);
+    }
+    // The markers are about 11 px across from 3.2 m.
+    let c = cam.project(&robots[4].corners_m());
+    let side = (c[0][0] - c[1][0]).hypot(c[0][1] - c[1][1]);
+    assert!((10.0..12.5).contains(&side), "{side} px");
+}
+
+#[test]
+fn clean_independent_frames_every_robot_with_the_testbeds_heading() {
+    let case = run(0.0, 0.0, 100);
+    case.report("clean");
+    assert!(case.found.iter().all(|n| *n == ROBOTS), "{:?}", case.found);
+    assert!(Case::mean(&case.position_m) <= 1e-3);
+    assert!(Case::max(&case.position_m) <= 2e-3);
+    assert!(Case::mean(&case.heading_rad).to_degrees() <= 0.5);
+    assert!(Case::max(&case.heading_rad).to_degrees() <= 1.5);
+}
