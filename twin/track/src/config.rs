@@ -146,6 +146,13 @@ pub struct TrackerConfig {
     /// ArUco adaptive-threshold window, pixels (odd, >= 3): about half a marker's side
     /// in pixels suits small markers; one window means one thresholding pass.
     pub threshold_window_px: u32,
+    /// ArUco adaptive-threshold constant (grey levels below the window's mean that count
+    /// as dark): low enough that a blurred marker's black border is still dark.
+    pub threshold_constant: f64,
+    /// Gaussian smoothing (sigma, pixels) of the image the candidate outlines are searched
+    /// in (sensor noise otherwise breaks them into specks); 0 searches the frame as it is.
+    /// Markers are read and fitted on the frame itself.
+    pub smoothing_px: f64,
     /// Search the whole frame every this many frames (and whenever the windows around
     /// the last frame's markers lose one of them); in between a robot that was missing
     /// is not looked for (see [`crate::Tracker::track`]). 1 searches every frame in full.
@@ -165,6 +172,8 @@ impl TrackerConfig {
             marker_height_m,
             robot_ids: None,
             threshold_window_px: 7,
+            threshold_constant: 5.0,
+            smoothing_px: 0.7,
             full_search_every: 10,
         }
     }
@@ -206,6 +215,18 @@ impl TrackerConfig {
             return bad(
                 "threshold_window_px",
                 format!("{} must be odd and >= 3", self.threshold_window_px),
+            );
+        }
+        if !(self.threshold_constant.is_finite() && self.threshold_constant >= 0.0) {
+            return bad(
+                "threshold_constant",
+                format!("{} must be >= 0", self.threshold_constant),
+            );
+        }
+        if !(self.smoothing_px.is_finite() && (0.0..=3.0).contains(&self.smoothing_px)) {
+            return bad(
+                "smoothing_px",
+                format!("{} must be in 0..=3", self.smoothing_px),
             );
         }
         if self.full_search_every == 0 {

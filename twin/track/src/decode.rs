@@ -1,34 +1,73 @@
-//! A second reading of the quadrilaterals OpenCV rejected, on refined corners.
+//! Reading a marker's id from its pixels by a model of the blurred marker (`model`),
+//! robust where the cells are 2 px and blur leaves them grey.
 //!
-//! At 12 px a marker's cells are 2 px, and OpenCV 4.6 reads the bits through corners
-//! that are only good to half a pixel: about one marker in ten is rejected although its
-//! outline was found (OpenCV returns those outlines as rejected candidates). Here each
-//! rejected outline gets the sub-pixel corners of `refine`, then the 6 x 6 cells are
-//! sampled at their centres (in linear light), split at the middle of the darkest and
-//! brightest cell, and the 4 x 4 data bits are matched against OpenCV's own dictionary in
-//! all four rotations, with OpenCV's tolerance (the dictionary's `maxCorrectionBits`) and
-//! a black border (at most [`MAX_BORDER_ERRORS`] white border cells). When blur leaves
-//! cells between black and white, a soft reading fits each nearby code's blurred pattern
-//! to the cell values instead (see [`Codes::soft_read`]).
+//! Every hypothesis, a code of the dictionary in one of four rotations, predicts the
+//! pixels as `a + c W + e O` (see `model`); `W = W0 + sum_d bit_d F_d` is linear in the
+//! code's bits, so the weighted least-squares sums are accumulated once per candidate and
+//! blur (`W0`, `F_d`, `O` and the pixels, with `1` and `O` projected out), and each of the
+//! `4 x len` hypotheses then costs a few dozen additions. A reading is:
+//!
+//! 1. rank the hypotheses on the outline as found, at a few blurs; keep the best;
+//! 2. fit the outline and the blur to the pixels under that hypothesis (`align`);
+//! 3. rank again on the fitted outline and blur; if another hypothesis now wins, fit
+//!    that one (once).
+//!
+//! The winner is accepted if it explains the pixels well (weighted RMS residual under
+//! [`MAX_RELATIVE_RMS`] of its contrast, both in grey levels) and clearly better than every
+//! other id or rotation (by [`MIN_MARGIN`] in residual sum of squares, each side
+//! regularised by a noise floor).
 
 use opencv::aruco;
 use opencv::core::Ptr;
 use opencv::prelude::*;
 
+use crate::align::{Fit, align};
 use crate::error::Result;
-use crate::geometry::Homography;
+use crate::model::{Affine, Axis, Domain, Samples};
 use crate::refine::GrayView;
 
-/// White cells tolerated in a marker's black border ring.
-const MAX_BORDER_ERRORS: u32 = 1;
-/// Least difference between the brightest and darkest cell (linear light).
-const MIN_CONTRAST: f32 = 0.15;
+/// Blur of the first ranking, before the fit, pixels (the effective sigma of a sharp
+/// frame, lens blur with the pixel's own area, is about 0.3 px; of one blurred by 1 px,
+/// 1.04 px).
+const FIRST_BLUR_PX: f64 = 0.8;
+/// A candidate whose best first reading misfits by more than this (RMS over contrast) is
+/// no marker, or not this outline of one: not fitted.
+const FIRST_MAX_RELATIVE_RMS: f64 = 0.3;
+/// Largest weighted RMS residual of an accepted reading, as a fraction of its contrast.
+/// Right readings of OpenCV-drawn markers fit to 0.07 at most (clean, blurred or noisy);
+/// twin-render's markers (its own antialiasing, not a Gaussian) to 0.09-0.14. Wrong ids
+/// and rotations are told apart by [`MIN_MARGIN`], not by this.
+pub const MAX_RELATIVE_RMS: f64 = 0.2;
+/// The runner-up's residual sum of squares must be this many times the winner's.
+pub const MIN_MARGIN: f64 = 3.0;
+/// Residual RMS expected of a right reading, as a fraction of the contrast, added to both
+/// sides of the margin test (so that clean frames are not judged on rounding).
+const FLOOR_RELATIVE_RMS: f64 = 0.03;
+/// Least contrast (grey levels) between the white and the black of a reading.
+const MIN_CONTRAST: f64 = 25.0;
+/// How far into the quiet zone pixels are used, cells.
+pub const SAMPLE_MARGIN_CELLS: f64 = 0.5;
 
-/// A dictionary's codes as bit masks (row-major, first bit most significant, 1 = white).
+/// A dictionary's codes, each in its four rotations as masks of the outline's data cells.
 pub struct Codes {
     side_bits: usize,
-    codes: Vec<u64>,
-    max_correction_bits: u32,
+    /// `rotated[id][k]`: the data cells (row-major in the outline's frame, bit `r n + c`)
+    /// that are white when the outline's corner `k` is the marker's top-left.
+    rotated: Vec<[u64; 4]>,
+}
+
+/// What [`Codes::read`] found.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Reading {
+    pub id: u32,
+    /// The fitted outline, reordered so that the first corner is the marker's top-left.
+    pub corners_px: [[f64; 2]; 4],
+    /// Weighted RMS residual over the contrast.
+    pub relative_rms: f64,
+    /// Runner-up's over the winner's residual (regularised).
+    pub margin: f64,
+    /// The fitted blur, pixels.
+    pub blur_px: f64,
 }
 
 impl Codes {
@@ -47,139 +86,345 @@ impl Codes {
             }
             codes.push(code);
         }
-        Ok(Codes {
-            side_bits,
-            codes,
-            max_correction_bits: dict.max_correction_bits().max(0) as u32,
+        Ok(Codes::from_codes(side_bits, &codes))
+    }
+
+    /// Cells a side, the border included.
+    pub fn cells(&self) -> usize {
+        self.side_bits + 2
+    }
+
+    /// Codes as row-major bit masks (first bit most significant, 1 = white).
+    pub fn from_codes(side_bits: usize, codes: &[u64]) -> Codes {
+        let n = side_bits;
+        let rotated = codes
+            .iter()
+            .map(|&code| {
+                std::array::from_fn(|k| {
+                    let mut mask = 0u64;
+                    for r in 0..n {
+                        for c in 0..n {
+                            if code >> (n * n - 1 - (r * n + c)) & 1 == 1 {
+                                let (rr, cc) = rotate(n, k, r, c);
+                                mask |= 1 << (rr * n + cc);
+                            }
+                        }
+                    }
+                    mask
+                })
+            })
+            .collect();
+        Codes { side_bits, rotated }
+    }
+
+    /// The marker whose outline (any of the four starting corners, in the outline's
+    /// clockwise order) is near `corners_px`, with the fitted outline; `None` if no code
+    /// explains the pixels well and clearly better than the rest.
+    pub fn read(&self, img: &GrayView<'_>, corners_px: &[[f64; 2]; 4]) -> Option<Reading> {
+        let n = self.side_bits;
+        let cells = n + 2;
+        let start = Affine::from_corners(corners_px, cells as f64)?;
+        let gathered = Samples::gather(img, &start, cells as f64, SAMPLE_MARGIN_CELLS)?;
+        let mut stats = Stats::new(n * n);
+        let s = FIRST_BLUR_PX * start.scale();
+        // The domain whose best first reading fits better.
+        let mut first: Option<(Samples, Ranking, f64)> = None;
+        for domain in [Domain::Linear, Domain::Code] {
+            let samples = gathered.in_domain(domain);
+            stats.accumulate(&samples, &start, n, s);
+            let rank = self.rank(&stats);
+            let Some((_, relative_rms)) = relative_fit(&samples, &rank.best) else {
+                continue;
+            };
+            if first.as_ref().is_none_or(|f| relative_rms < f.2) {
+                first = Some((samples, rank, relative_rms));
+            }
+        }
+        let (samples, rank, relative_rms) = first?;
+        if relative_rms > FIRST_MAX_RELATIVE_RMS {
+            return None;
+        }
+        let mut fit = align(&samples, &start, n, rank.best.mask, s, rank.best.levels)?;
+        let mut tried = rank.best.mask;
+        let mut rank = Ranking::default();
+        for _ in 0..2 {
+            stats.accumulate(&samples, &fit.to_cells, n, fit.blur_cells);
+            rank = self.rank(&stats);
+            if rank.best.mask == tried {
+                break;
+            }
+            tried = rank.best.mask;
+            fit = align(
+                &samples,
+                &fit.to_cells,
+                n,
+                tried,
+                fit.blur_cells,
+                rank.best.levels,
+            )?;
+        }
+        self.accept(&samples, &fit, &rank, cells as f64)
+    }
+
+    fn accept(&self, samples: &Samples, fit: &Fit, rank: &Ranking, cells: f64) -> Option<Reading> {
+        let best = rank.best;
+        let (contrast, relative_rms) = relative_fit(samples, &best)?;
+        let count = samples.values.len() as f64;
+        let floor = count * (FLOOR_RELATIVE_RMS * contrast).powi(2);
+        let margin = (rank.second + floor) / (best.rss + floor);
+        let ok =
+            contrast >= MIN_CONTRAST && relative_rms <= MAX_RELATIVE_RMS && margin >= MIN_MARGIN;
+        let outline = fit.to_cells.corners(cells, 0.0)?;
+        ok.then(|| Reading {
+            id: best.id,
+            corners_px: std::array::from_fn(|i| outline[(i + best.k) % 4]),
+            relative_rms,
+            margin,
+            blur_px: fit.blur_cells / fit.to_cells.scale(),
         })
     }
 
-    /// The id of a marker whose outline (any of the four starting corners, in the
-    /// outline's clockwise order) is `corners_px`, with the corners reordered so that the
-    /// first is the marker image's top-left; `None` if it is no marker of this dictionary.
-    pub fn read(
-        &self,
-        img: &GrayView<'_>,
-        corners_px: &[[f64; 2]; 4],
-    ) -> Option<(u32, [[f64; 2]; 4])> {
-        let cells = self.side_bits + 2;
-        let unit = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
-        let to_image = Homography::fit(&unit, corners_px)?;
-        // Mean of 3 x 3 samples in the middle half of each cell.
-        let mut values = vec![0.0f32; cells * cells];
-        for r in 0..cells {
-            for c in 0..cells {
-                let mut acc = 0.0;
-                for sy in 0..3 {
-                    for sx in 0..3 {
-                        let u = (c as f64 + 0.25 + 0.25 * f64::from(sx)) / cells as f64;
-                        let v = (r as f64 + 0.25 + 0.25 * f64::from(sy)) / cells as f64;
-                        let p = to_image.apply([u, v])?;
-                        acc += img.sample(p[0], p[1])?;
-                    }
-                }
-                values[r * cells + c] = acc / 9.0;
-            }
-        }
-        let lo = values.iter().copied().fold(f32::INFINITY, f32::min);
-        let hi = values.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-        if hi - lo < MIN_CONTRAST {
-            return None;
-        }
-        let split = 0.5 * (lo + hi);
-        let white = |r: usize, c: usize| values[r * cells + c] > split;
-        let border_errors = (0..cells)
-            .flat_map(|r| (0..cells).map(move |c| (r, c)))
-            .filter(|&(r, c)| r == 0 || c == 0 || r == cells - 1 || c == cells - 1)
-            .filter(|&(r, c)| white(r, c))
-            .count() as u32;
-        if border_errors > MAX_BORDER_ERRORS {
-            return None;
-        }
-        let n = self.side_bits;
-        let mut best: Option<(u32, u32, usize)> = None; // (distance, id, k)
-        for k in 0..4 {
-            let code = read_bits(n, k, white);
-            for (id, want) in self.codes.iter().enumerate() {
-                let d = (code ^ want).count_ones();
-                if d <= self.max_correction_bits && best.is_none_or(|b| d < b.0) {
-                    best = Some((d, id as u32, k));
+    fn rank(&self, stats: &Stats) -> Ranking {
+        let mut rank = Ranking::default();
+        for (id, masks) in self.rotated.iter().enumerate() {
+            for (k, &mask) in masks.iter().enumerate() {
+                if let Some((rss, levels)) = stats.fit(mask) {
+                    rank.offer(Hypothesis {
+                        rss,
+                        id: id as u32,
+                        k,
+                        mask,
+                        levels,
+                    });
                 }
             }
         }
-        let (id, k) = match best {
-            Some((_, id, k)) => (id, k),
-            None => self.soft_read(&values, lo, hi, &white)?,
-        };
-        let reordered = std::array::from_fn(|i| corners_px[(i + k) % 4]);
-        Some((id, reordered))
-    }
-
-    /// When the cells are too blurred for a hard split: the code (and rotation) whose
-    /// pattern, blurred by a one-parameter kernel (centre `1 - 4 s`, each side neighbour
-    /// `s`, the quiet zone white around the border), best explains the cell values by least
-    /// squares. Only codes within [`SOFT_MAX_BITS`] of the hard reading compete; the best
-    /// must fit well and clearly better than the runner-up.
-    fn soft_read(
-        &self,
-        values: &[f32],
-        lo: f32,
-        hi: f32,
-        white: &dyn Fn(usize, usize) -> bool,
-    ) -> Option<(u32, usize)> {
-        let n = self.side_bits;
-        let cells = n + 2;
-        let norm: Vec<f64> = values
-            .iter()
-            .map(|v| f64::from((v - lo) / (hi - lo)))
-            .collect();
-        let mut fits: Vec<(f64, u32, usize)> = Vec::new();
-        for k in 0..4 {
-            let hard = read_bits(n, k, white);
-            for (id, want) in self.codes.iter().enumerate() {
-                if (hard ^ want).count_ones() > SOFT_MAX_BITS {
-                    continue;
-                }
-                // The hypothesis on a grid with the quiet-zone ring: (cells + 2)^2.
-                let g = cells + 2;
-                let mut pattern = vec![1.0f64; g * g];
-                for r in 0..cells {
-                    for c in 0..cells {
-                        pattern[(r + 1) * g + c + 1] = 0.0;
-                    }
-                }
-                for r in 0..n {
-                    for c in 0..n {
-                        let bit = want >> (n * n - 1 - (r * n + c)) & 1;
-                        let (rr, cc) = rotate(n, k, r, c);
-                        pattern[(rr + 2) * g + cc + 2] = bit as f64;
-                    }
-                }
-                let rms = BLUR_STEPS
-                    .iter()
-                    .map(|&s| fit_rms(&norm, &pattern, cells, s))
-                    .fold(f64::INFINITY, f64::min);
-                fits.push((rms, id as u32, k));
-            }
-        }
-        fits.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let (best, runner_up) = (fits.first()?, fits.get(1));
-        let clear = runner_up.is_none_or(|r| r.0 > SOFT_MARGIN * best.0);
-        (best.0 < SOFT_MAX_RMS && clear).then_some((best.1, best.2))
+        rank
     }
 }
 
-/// Hard-read codes this far from the best soft fit still compete.
-const SOFT_MAX_BITS: u32 = 4;
-/// Blur kernel side weights tried.
-const BLUR_STEPS: [f64; 5] = [0.0, 0.05, 0.1, 0.15, 0.2];
-/// Largest RMS misfit (in units of the cell contrast) of an accepted soft reading.
-const SOFT_MAX_RMS: f64 = 0.12;
-/// The runner-up must misfit this many times more.
-const SOFT_MARGIN: f64 = 1.5;
+/// A hypothesis's contrast (grey levels) and RMS residual over it; `None` if it has none.
+fn relative_fit(samples: &Samples, h: &Hypothesis) -> Option<(f64, f64)> {
+    let [black, white] = [h.levels[0], h.levels[0] + h.levels[1]];
+    let contrast = samples.domain.to_code(white) - samples.domain.to_code(black);
+    let count = samples.values.len() as f64;
+    (h.rss.is_finite() && contrast > 0.0).then(|| (contrast, (h.rss / count).sqrt() / contrast))
+}
+
+/// One code in one rotation, fitted: residual, and `[black, white - black]` (linear).
+#[derive(Debug, Clone, Copy)]
+struct Hypothesis {
+    rss: f64,
+    id: u32,
+    k: usize,
+    mask: u64,
+    levels: [f64; 2],
+}
+
+/// The best hypothesis and the runner-up's residual.
+#[derive(Debug, Clone, Copy)]
+struct Ranking {
+    best: Hypothesis,
+    second: f64,
+}
+
+impl Default for Ranking {
+    fn default() -> Ranking {
+        Ranking {
+            best: Hypothesis {
+                rss: f64::INFINITY,
+                id: 0,
+                k: 0,
+                mask: 0,
+                levels: [0.0; 2],
+            },
+            second: f64::INFINITY,
+        }
+    }
+}
+
+impl Ranking {
+    fn offer(&mut self, h: Hypothesis) {
+        if h.rss < self.best.rss {
+            self.second = self.best.rss;
+            self.best = h;
+        } else if h.rss < self.second {
+            self.second = h.rss;
+        }
+    }
+}
+
+/// Columns of the ranking regression: `W0`, then one per data cell.
+const MAX_COLS: usize = 1 + 49;
+
+/// The weighted least-squares sums of one candidate at one outline and blur, with the
+/// black level and the outside (`1`, `O`) projected out.
+struct Stats {
+    bits: usize,
+    /// Raw sums: `Z^T Z` (`Z = [1, O]`), `Z^T X`, `Z^T y`, `X^T X`, `X^T y`, `y^T y`.
+    zz: [[f64; 2]; 2],
+    zx: [Vec<f64>; 2],
+    zy: [f64; 2],
+    xx: Vec<f64>,
+    xy: Vec<f64>,
+    yy: f64,
+    /// Projected (`P = I - Z (Z^T Z)^-1 Z^T`): `X^T P X`, `X^T P y`, `y^T P y`.
+    pxx: Vec<f64>,
+    pxy: Vec<f64>,
+    pyy: f64,
+    /// `(Z^T Z)^-1 Z^T X` and `(Z^T Z)^-1 Z^T y`, for the levels.
+    bx: [Vec<f64>; 2],
+    by: [f64; 2],
+    x: Vec<f64>,
+}
+
+impl Stats {
+    fn new(bits: usize) -> Stats {
+        let cols = 1 + bits;
+        assert!(cols <= MAX_COLS);
+        Stats {
+            bits,
+            zz: [[0.0; 2]; 2],
+            zx: [vec![0.0; cols], vec![0.0; cols]],
+            zy: [0.0; 2],
+            xx: vec![0.0; cols * cols],
+            xy: vec![0.0; cols],
+            yy: 0.0,
+            pxx: vec![0.0; cols * cols],
+            pxy: vec![0.0; cols],
+            pyy: 0.0,
+            bx: [vec![0.0; cols], vec![0.0; cols]],
+            by: [0.0; 2],
+            x: vec![0.0; cols],
+        }
+    }
+
+    /// The sums over `samples` for the outline `to_cells` and a blur of `s` cells.
+    fn accumulate(&mut self, samples: &Samples, to_cells: &Affine, n: usize, s: f64) {
+        let cols = 1 + self.bits;
+        let cells = n + 2;
+        let top = cells as i32;
+        self.zz = [[0.0; 2]; 2];
+        self.zy = [0.0; 2];
+        self.yy = 0.0;
+        let [z0, z1] = &mut self.zx;
+        for v in [z0, z1, &mut self.xx, &mut self.xy] {
+            v.iter_mut().for_each(|x| *x = 0.0);
+        }
+        for ((y, w), p) in samples
+            .values
+            .iter()
+            .zip(&samples.weights)
+            .zip(&samples.at_px)
+        {
+            let (y, w) = (*y, *w);
+            let q = to_cells.apply(*p);
+            let (ax, ay) = (Axis::at(q[0], s, cells), Axis::at(q[1], s, cells));
+            let (qx, qy) = (ax.mass(-1, top + 1)[0], ay.mass(-1, top + 1)[0]);
+            let (mx, my) = (ax.mass(0, top)[0], ay.mass(0, top)[0]);
+            let o = 1.0 - qx * qy;
+            self.x[0] = qx * qy - mx * my;
+            for r in 0..n {
+                let dy = ay.mass(r as i32 + 1, r as i32 + 2)[0];
+                for c in 0..n {
+                    self.x[1 + r * n + c] = dy * ax.mass(c as i32 + 1, c as i32 + 2)[0];
+                }
+            }
+            self.zz[0][0] += w;
+            self.zz[0][1] += w * o;
+            self.zz[1][1] += w * o * o;
+            self.zy[0] += w * y;
+            self.zy[1] += w * o * y;
+            self.yy += w * y * y;
+            for i in 0..cols {
+                let wx = w * self.x[i];
+                if wx == 0.0 {
+                    continue;
+                }
+                self.zx[0][i] += wx;
+                self.zx[1][i] += wx * o;
+                self.xy[i] += wx * y;
+                let row = &mut self.xx[i * cols..(i + 1) * cols];
+                for (g, xj) in row.iter_mut().zip(&self.x).skip(i) {
+                    *g += wx * xj;
+                }
+            }
+        }
+        self.zz[1][0] = self.zz[0][1];
+        let det = self.zz[0][0] * self.zz[1][1] - self.zz[0][1] * self.zz[1][0];
+        let inv = if det.abs() > 1e-12 * self.zz[0][0].powi(2) {
+            [
+                [self.zz[1][1] / det, -self.zz[0][1] / det],
+                [-self.zz[1][0] / det, self.zz[0][0] / det],
+            ]
+        } else {
+            // No outside in view: project out the constant alone.
+            [[1.0 / self.zz[0][0], 0.0], [0.0, 0.0]]
+        };
+        let solve = |v: [f64; 2]| {
+            [
+                inv[0][0] * v[0] + inv[0][1] * v[1],
+                inv[1][0] * v[0] + inv[1][1] * v[1],
+            ]
+        };
+        self.by = solve(self.zy);
+        for i in 0..cols {
+            let b = solve([self.zx[0][i], self.zx[1][i]]);
+            self.bx[0][i] = b[0];
+            self.bx[1][i] = b[1];
+        }
+        self.pyy = self.yy - (self.by[0] * self.zy[0] + self.by[1] * self.zy[1]);
+        for i in 0..cols {
+            self.pxy[i] = self.xy[i] - (self.bx[0][i] * self.zy[0] + self.bx[1][i] * self.zy[1]);
+            for j in i..cols {
+                let p = self.xx[i * cols + j]
+                    - (self.bx[0][i] * self.zx[0][j] + self.bx[1][i] * self.zx[1][j]);
+                self.pxx[i * cols + j] = p;
+                self.pxx[j * cols + i] = p;
+            }
+        }
+    }
+
+    /// Weighted residual sum of squares (grey levels squared) and `[black, white -
+    /// black]` (linear light) of the best `a + c W + e O` with the white data cells
+    /// `mask`; `None` for a fit whose white is darker than its black.
+    fn fit(&self, mask: u64) -> Option<(f64, [f64; 2])> {
+        let cols = 1 + self.bits;
+        // W = X b with b = [1, bits of mask].
+        let (mut sxx, mut sxy) = (self.pxx[0], self.pxy[0]);
+        let mut m = mask;
+        while m != 0 {
+            let i = 1 + m.trailing_zeros() as usize;
+            m &= m - 1;
+            sxy += self.pxy[i];
+            sxx += 2.0 * self.pxx[i];
+            let row = &self.pxx[i * cols..(i + 1) * cols];
+            let mut rest = mask;
+            while rest != 0 {
+                let j = 1 + rest.trailing_zeros() as usize;
+                rest &= rest - 1;
+                sxx += row[j];
+            }
+        }
+        if sxx <= 1e-12 || sxy <= 0.0 {
+            return None;
+        }
+        let c = sxy / sxx;
+        let rss = (self.pyy - sxy * sxy / sxx).max(0.0);
+        // The black level: a = by[0] - c (bx[0] . b).
+        let mut bw = self.bx[0][0];
+        let mut m = mask;
+        while m != 0 {
+            let i = 1 + m.trailing_zeros() as usize;
+            m &= m - 1;
+            bw += self.bx[0][i];
+        }
+        Some((rss, [self.by[0] - c * bw, c]))
+    }
+}
 
 /// Data cell `(r, c)` of a marker read with corner `k` as its top-left -> the cell of
-/// the sampled grid (corner 0 at the top-left).
+/// the outline's grid (corner 0 at the top-left).
 fn rotate(n: usize, k: usize, r: usize, c: usize) -> (usize, usize) {
     match k {
         0 => (r, c),
@@ -187,55 +432,4 @@ fn rotate(n: usize, k: usize, r: usize, c: usize) -> (usize, usize) {
         2 => (n - 1 - r, n - 1 - c),
         _ => (n - 1 - c, r),
     }
-}
-
-/// The data bits read with corner `k` as the top-left (row-major, first bit most
-/// significant); `white(r, c)` is the sampled grid, border included.
-fn read_bits(n: usize, k: usize, white: impl Fn(usize, usize) -> bool) -> u64 {
-    let mut code = 0u64;
-    for r in 0..n {
-        for c in 0..n {
-            let (rr, cc) = rotate(n, k, r, c);
-            code = code << 1 | u64::from(white(rr + 1, cc + 1));
-        }
-    }
-    code
-}
-
-/// RMS residual of `values ~ a + b (K_s * pattern)` over the `cells x cells` marker,
-/// `pattern` on the grid with a one-cell ring around it.
-fn fit_rms(values: &[f64], pattern: &[f64], cells: usize, s: f64) -> f64 {
-    let g = cells + 2;
-    let m = (cells * cells) as f64;
-    let (mut sx, mut sy, mut sxx, mut sxy) = (0.0, 0.0, 0.0, 0.0);
-    let mut pred = Vec::with_capacity(cells * cells);
-    for r in 0..cells {
-        for c in 0..cells {
-            let at = |dr: isize, dc: isize| {
-                pattern[((r + 1) as isize + dr) as usize * g + ((c + 1) as isize + dc) as usize]
-            };
-            let x = (1.0 - 4.0 * s) * at(0, 0) + s * (at(-1, 0) + at(1, 0) + at(0, -1) + at(0, 1));
-            let y = values[r * cells + c];
-            pred.push(x);
-            sx += x;
-            sy += y;
-            sxx += x * x;
-            sxy += x * y;
-        }
-    }
-    let var = sxx - sx * sx / m;
-    if var <= 1e-12 {
-        return f64::INFINITY;
-    }
-    let b = (sxy - sx * sy / m) / var;
-    if b <= 0.0 {
-        return f64::INFINITY;
-    }
-    let a = (sy - b * sx) / m;
-    let sq: f64 = pred
-        .iter()
-        .zip(values)
-        .map(|(x, y)| (y - a - b * x).powi(2))
-        .sum();
-    (sq / m).sqrt()
 }

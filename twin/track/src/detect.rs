@@ -8,6 +8,7 @@
 
 use opencv::aruco::{self, DetectorParameters, PREDEFINED_DICTIONARY_NAME as Name};
 use opencv::core::{self, Mat, Point2f, Ptr, Rect, Scalar, Vector};
+use opencv::imgproc;
 use opencv::prelude::*;
 
 use crate::config::{Dictionary, TrackerConfig};
@@ -26,7 +27,8 @@ pub struct RawMarker {
 /// rejected (for `decode` to read again).
 #[derive(Debug, Default)]
 pub struct Detections {
-    pub accepted: Vec<RawMarker>,
+    /// `(pass, marker)`: OpenCV's readings.
+    pub accepted: Vec<(usize, RawMarker)>,
     /// `(pass, corners)`: outlines in OpenCV's clockwise order, any starting corner.
     pub rejected: Vec<(usize, [[f64; 2]; 4])>,
 }
@@ -35,6 +37,7 @@ pub struct Detector {
     passes: Vec<Ptr<aruco::Dictionary>>,
     codes: Vec<Codes>,
     params: Ptr<DetectorParameters>,
+    smoothing_px: f64,
 }
 
 fn predefined(d: Dictionary) -> Result<Name> {
@@ -82,6 +85,7 @@ impl Detector {
         params.set_adaptive_thresh_win_size_min(window);
         params.set_adaptive_thresh_win_size_max(window);
         params.set_adaptive_thresh_win_size_step(10);
+        params.set_adaptive_thresh_constant(config.threshold_constant);
         // Perimeter limits as fractions of the image's larger side: 0.015 of 1280 px is
         // a 5 px marker, 0.5 a 160 px one.
         params.set_min_marker_perimeter_rate(0.015);
@@ -96,6 +100,7 @@ impl Detector {
             passes,
             codes,
             params,
+            smoothing_px: config.smoothing_px,
         })
     }
 
@@ -157,13 +162,58 @@ impl Detector {
         };
         found
             .accepted
-            .retain_mut(|m| back(&mut m.corners_px).is_some());
+            .retain_mut(|(_, m)| back(&mut m.corners_px).is_some());
         found.rejected.retain_mut(|(_, q)| back(q).is_some());
         Ok(found)
     }
 
-    /// Every marker found in `gray` (8-bit grey) and the rejected outlines, unsorted.
+    /// Every marker found in `gray` (8-bit grey) and the rejected outlines, unsorted,
+    /// searched in `gray` smoothed by `smoothing_px`.
     pub fn detect(&self, gray: &Mat) -> Result<Detections> {
+        let smoothed = self.smoothed(gray)?;
+        self.detect_in(smoothed.as_ref().unwrap_or(gray))
+    }
+
+    /// The outlines of bright squares in `gray`: the search run on the negative image.
+    /// Under blur a small marker's thin black border rarely closes into an outline, while
+    /// its white margin (paper on the robot or the floor) still does. Everything found
+    /// here is returned as rejected (OpenCV's readings of the negative mean nothing).
+    pub fn detect_bright(&self, gray: &Mat) -> Result<Detections> {
+        let smoothed = self.smoothed(gray)?;
+        let mut negative = Mat::default();
+        core::bitwise_not(
+            smoothed.as_ref().unwrap_or(gray),
+            &mut negative,
+            &core::no_array(),
+        )?;
+        let mut found = self.detect_in(&negative)?;
+        let read: Vec<(usize, [[f64; 2]; 4])> = found
+            .accepted
+            .drain(..)
+            .map(|(pass, m)| (pass, m.corners_px))
+            .collect();
+        found.rejected.extend(read);
+        Ok(found)
+    }
+
+    /// `gray` smoothed by `smoothing_px` if it is noisy (see [`noise_level`]).
+    fn smoothed(&self, gray: &Mat) -> Result<Option<Mat>> {
+        if self.smoothing_px <= 0.0 || noise_level(gray)? < NOISY_GREY_LEVELS {
+            return Ok(None);
+        }
+        let mut s = Mat::default();
+        imgproc::gaussian_blur(
+            gray,
+            &mut s,
+            core::Size::new(0, 0),
+            self.smoothing_px,
+            self.smoothing_px,
+            core::BORDER_REPLICATE,
+        )?;
+        Ok(Some(s))
+    }
+
+    fn detect_in(&self, gray: &Mat) -> Result<Detections> {
         let mut out = Detections::default();
         for (pass, dict) in self.passes.iter().enumerate() {
             let mut corners = Vector::<Vector<Point2f>>::new();
@@ -179,7 +229,7 @@ impl Detector {
             )?;
             for (id, quad) in ids.iter().zip(corners.iter()) {
                 if let (Some(corners_px), Ok(id)) = (quad_of(&quad), u32::try_from(id)) {
-                    out.accepted.push(RawMarker { id, corners_px });
+                    out.accepted.push((pass, RawMarker { id, corners_px }));
                 }
             }
             out.rejected.extend(
@@ -191,6 +241,33 @@ impl Detector {
         }
         Ok(out)
     }
+}
+
+/// Frames noisier than this (grey levels) are smoothed before the outline search.
+const NOISY_GREY_LEVELS: f64 = 1.0;
+
+/// The frame's pixel noise, grey levels: the median absolute difference between a pixel
+/// and the mean of its four neighbours, on every fourth pixel of every fourth row, scaled
+/// to a Gaussian's sigma (`/ 0.6745`, and `sqrt(1 + 1/4)` for the neighbours' share). Flat
+/// floor dominates any frame, so edges hardly move the median.
+pub fn noise_level(gray: &Mat) -> Result<f64> {
+    let (w, h) = (gray.cols() as usize, gray.rows() as usize);
+    let step = gray.mat_step().first().copied().unwrap_or(0);
+    let data = gray.data_bytes()?;
+    let mut diffs: Vec<i32> = Vec::with_capacity((w / 4) * (h / 4));
+    for y in (1..h.saturating_sub(1)).step_by(4) {
+        for x in (1..w.saturating_sub(1)).step_by(4) {
+            let at = |x: usize, y: usize| i32::from(data[y * step + x]);
+            let around = at(x - 1, y) + at(x + 1, y) + at(x, y - 1) + at(x, y + 1);
+            diffs.push((4 * at(x, y) - around).abs());
+        }
+    }
+    if diffs.is_empty() {
+        return Ok(0.0);
+    }
+    let mid = diffs.len() / 2;
+    let (_, median, _) = diffs.select_nth_unstable(mid);
+    Ok(f64::from(*median) / 4.0 / 0.6745 / 1.25f64.sqrt())
 }
 
 fn quad_of(quad: &Vector<Point2f>) -> Option<[[f64; 2]; 4]> {

@@ -23,9 +23,14 @@
 //! - [`calib`]: [`CameraCalibration`], FileStorage `camera_calib.yml` in and out; the
 //!   published 1280 x 720 calibration in `data/camera_calib_1280x720.yml`.
 //! - [`config`]: [`TrackerConfig`], [`Dictionary`], [`ReferenceMarker`].
-//! - `detect`: OpenCV ArUco detection (ids, rough corners, rejected outlines); `refine`:
-//!   sub-pixel corners from the marker's edges; `decode`: a second reading of the
-//!   outlines OpenCV rejected, on refined corners; [`geometry`]: homography, camera centre, height correction,
+//! - `detect`: OpenCV ArUco detection (ids, rough corners, rejected outlines), on the
+//!   frame smoothed first when it is noisy ([`noise_level`]), and a search of the negative
+//!   for bright outlines (quiet zones) when a full search misses something; `refine`:
+//!   sub-pixel corners from the marker's edges; `candidates`: which outlines are read and
+//!   how; `model`: the blurred marker `a + c W + e O` in cell coordinates; `decode`: the
+//!   id of a rejected outline as the code (and rotation) whose blurred pattern explains its
+//!   pixels; `align`: the outline and blur fitted to the pixels for a known code
+//!   (Levenberg-Marquardt); [`geometry`]: homography, camera centre, height correction,
 //!   pose of a square, in plain `f64`.
 //! - `tracker`: [`Tracker`], the stages `convert -> detect -> refine -> undistort ->
 //!   arena -> poses`, each timed; [`output`]: [`TrackedFrame`], [`TrackedPose`] and their
@@ -59,15 +64,18 @@
 //!   about 4 cm.
 //! - Time: a pose carries its frame's `t_s` (see [`VideoSource`] for each source's clock).
 
+mod align;
 #[cfg(feature = "hwbridge")]
 pub mod bridge;
 pub mod calib;
+mod candidates;
 pub mod config;
 mod decode;
 mod detect;
 mod error;
 pub mod geometry;
 pub mod log;
+mod model;
 pub mod output;
 mod refine;
 pub mod source;
@@ -77,6 +85,7 @@ mod tracker;
 pub use bridge::{CameraFeed, CameraPoseSource, camera_feed};
 pub use calib::CameraCalibration;
 pub use config::{Dictionary, ReferenceMarker, TrackerConfig, robotarium_reference_markers};
+pub use detect::noise_level;
 pub use error::{Result, TrackError};
 pub use log::PoseLog;
 pub use output::{ArenaStatus, PoseQuality, StageTimes, TrackedFrame, TrackedPose};

@@ -20,7 +20,7 @@ pub struct GrayView<'a> {
 }
 
 /// sRGB code value -> linear light in 0..=1.
-fn linear_lut() -> &'static [f32; 256] {
+pub fn linear_lut() -> &'static [f32; 256] {
     static LUT: std::sync::OnceLock<[f32; 256]> = std::sync::OnceLock::new();
     LUT.get_or_init(|| {
         std::array::from_fn(|i| {

@@ -13,12 +13,13 @@ use opencv::core::{self, Mat, Point2d, Rect, TermCriteria};
 use opencv::prelude::*;
 
 use crate::calib::CameraCalibration;
+use crate::candidates::{mean_side, read_candidates};
 use crate::config::TrackerConfig;
-use crate::detect::{Detections, Detector, RawMarker};
+use crate::detect::{Detector, RawMarker};
 use crate::error::{Result, TrackError};
 use crate::geometry::{self, Homography};
 use crate::output::{ArenaStatus, PoseQuality, StageTimes, TrackedFrame, TrackedPose};
-use crate::refine::{GrayView, refine_corners};
+use crate::refine::GrayView;
 use crate::source::Frame;
 
 /// The calibration for one image size, as OpenCV wants it.
@@ -146,8 +147,15 @@ impl Tracker {
         lap(&mut times.detect_s);
 
         let view = gray_view(gray)?;
-        let refined = self.refine(&view, found);
+        let mut refined = Vec::new();
+        read_candidates(&view, &self.detector, &self.config, found, &mut refined);
         lap(&mut times.refine_s);
+        if !windowed && self.needs_bright_search(&refined) {
+            let bright = self.detector.detect_bright(gray)?;
+            lap(&mut times.detect_s);
+            read_candidates(&view, &self.detector, &self.config, bright, &mut refined);
+            lap(&mut times.refine_s);
+        }
 
         let markers = self.undistort(&refined)?;
         lap(&mut times.undistort_s);
@@ -166,62 +174,22 @@ impl Tracker {
         Ok(out)
     }
 
-    /// Sub-pixel corners for OpenCV's markers, then a second reading of the outlines it
-    /// rejected that are not around a marker already found.
-    fn refine(&self, view: &GrayView<'_>, found: Detections) -> Vec<(RawMarker, bool)> {
-        let wanted = |id: u32| self.config.is_robot_id(id) || self.is_reference(id);
-        let mut out: Vec<(RawMarker, bool)> = Vec::new();
-        for m in found.accepted.into_iter().filter(|m| wanted(m.id)) {
-            out.push(match refine_corners(view, &m.corners_px) {
-                Some(corners_px) => (
-                    RawMarker {
-                        id: m.id,
-                        corners_px,
-                    },
-                    true,
-                ),
-                None => (m, false),
-            });
-        }
-        // Rejected outlines worth a second reading: square-ish and, once some markers are
-        // found, of about their size (robot parts and quiet zones are neither).
-        let mut sides: Vec<f64> = out.iter().map(|(m, _)| mean_side(&m.corners_px)).collect();
-        sides.sort_by(f64::total_cmp);
-        let typical = sides.get(sides.len() / 2).copied();
-        let plausible = |q: &[[f64; 2]; 4]| {
-            let s: [f64; 4] = std::array::from_fn(|i| {
-                let (a, b) = (q[i], q[(i + 1) % 4]);
-                (a[0] - b[0]).hypot(a[1] - b[1])
-            });
-            let (lo, hi) = (
-                s.iter().copied().fold(f64::INFINITY, f64::min),
-                s.iter().copied().fold(0.0, f64::max),
-            );
-            let mean = s.iter().sum::<f64>() / 4.0;
-            hi <= 1.6 * lo && typical.is_none_or(|t| (0.6 * t..=1.6 * t).contains(&mean))
+    /// Whether a full search should look for bright outlines too: when the arena cannot be
+    /// fitted (fewer than four reference markers read and no earlier fit) or an expected
+    /// robot (the configured ones, or those of the last frame) was not read.
+    fn needs_bright_search(&self, read: &[(RawMarker, bool)]) -> bool {
+        let ids: BTreeSet<u32> = read.iter().map(|(m, _)| m.id).collect();
+        let references = ids.iter().filter(|id| self.is_reference(**id)).count();
+        let arena_missing = references < 4 && self.arena.is_none();
+        let robot_missing = match &self.config.robot_ids {
+            Some(expected) => expected.iter().any(|id| !ids.contains(id)),
+            // Seen so far and not missing in the last frame: tracked in the last frame.
+            None => self
+                .seen
+                .iter()
+                .any(|id| !self.last_missing.contains(id) && !ids.contains(id)),
         };
-        for (pass, quad) in found.rejected.into_iter().filter(|(_, q)| plausible(q)) {
-            let centre = mean4(&quad);
-            let taken = out.iter().any(|(m, _)| {
-                let c = mean4(&m.corners_px);
-                let side = (m.corners_px[0][0] - m.corners_px[1][0])
-                    .hypot(m.corners_px[0][1] - m.corners_px[1][1]);
-                (c[0] - centre[0]).hypot(c[1] - centre[1]) < 0.5 * side
-            });
-            if taken {
-                continue;
-            }
-            let (corners, ok) = match refine_corners(view, &quad) {
-                Some(q) => (q, true),
-                None => (quad, false),
-            };
-            if let Some((id, corners_px)) = self.detector.codes(pass).read(view, &corners)
-                && wanted(id)
-            {
-                out.push((RawMarker { id, corners_px }, ok));
-            }
-        }
-        out
+        arena_missing || robot_missing
     }
 
     fn is_reference(&self, id: u32) -> bool {
@@ -441,13 +409,6 @@ impl Tracker {
     }
 }
 
-fn mean4(c: &[[f64; 2]; 4]) -> [f64; 2] {
-    [
-        0.25 * (c[0][0] + c[1][0] + c[2][0] + c[3][0]),
-        0.25 * (c[0][1] + c[1][1] + c[2][1] + c[3][1]),
-    ]
-}
-
 /// The window searched for a marker in the next frame: its bounding box grown by a side
 /// and 6 px (a robot at 0.2 m/s moves about 2 px a frame at 30 Hz), clipped to the image.
 fn search_window(c: &[[f64; 2]; 4], size_px: [i32; 2]) -> Option<Rect> {
@@ -459,16 +420,6 @@ fn search_window(c: &[[f64; 2]; 4], size_px: [i32; 2]) -> Option<Rect> {
     let x1 = (hi(0).ceil() as i32).min(size_px[0]);
     let y1 = (hi(1).ceil() as i32).min(size_px[1]);
     (x1 - x0 >= 8 && y1 - y0 >= 8).then(|| Rect::new(x0, y0, x1 - x0, y1 - y0))
-}
-
-fn mean_side(c: &[[f64; 2]; 4]) -> f64 {
-    (0..4)
-        .map(|i| {
-            let (a, b) = (c[i], c[(i + 1) % 4]);
-            (a[0] - b[0]).hypot(a[1] - b[1])
-        })
-        .sum::<f64>()
-        / 4.0
 }
 
 /// The projective centre of a quadrilateral: where its diagonals cross.

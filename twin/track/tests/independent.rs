@@ -8,7 +8,7 @@
 
 mod common;
 
-use common::opencv_frames::{self as cvf, Camera};
+use common::opencv_frames::{self as cvf, BlurIn, Camera};
 use opencv::aruco;
 use opencv::core::{Point2f, Vector};
 use twin_track::geometry::wrap_angle_rad;
@@ -60,7 +60,7 @@ fn run(blur_px: f64, noise: f64, seed: u64) -> Case {
     let mut case = Case::default();
     for k in 0..FRAMES {
         let robots = cvf::random_robots(ROBOTS, seed + k);
-        let g = cvf::frame(&cam, &robots, blur_px, noise, seed + k);
+        let g = cvf::frame(&cam, &robots, blur_px, BlurIn::Light, noise, seed + k);
         assert!(g.warp_error_px < 0.01, "warp error {} px", g.warp_error_px);
         let config = TrackerConfig::robotarium(cvf::MARKER_HEIGHT_M);
         let mut tracker = Tracker::new(calib.clone(), config).unwrap();
@@ -108,7 +108,7 @@ fn the_generated_frames_follow_project_points() {
     // of the lens model at its 7 x 7 cell corners, and the truth is the corners' own.
     let cam = Camera::off_centre();
     let robots = cvf::random_robots(ROBOTS, 1);
-    let g = cvf::frame(&cam, &robots, 0.0, 0.0, 1);
+    let g = cvf::frame(&cam, &robots, 0.0, BlurIn::Light, 0.0, 1);
     println!("largest warp error {:.5} px", g.warp_error_px);
     assert!(g.warp_error_px < 0.01);
     for (m, t) in robots.iter().zip(&g.truth) {
@@ -130,4 +130,46 @@ fn clean_independent_frames_every_robot_with_the_testbeds_heading() {
     assert!(Case::max(&case.position_m) <= 2e-3);
     assert!(Case::mean(&case.heading_rad).to_degrees() <= 0.5);
     assert!(Case::max(&case.heading_rad).to_degrees() <= 1.5);
+}
+
+#[test]
+fn blurred_independent_frames_fifteen_of_sixteen() {
+    // Gaussian blur of 0.8 px (in linear light, a lens's) and sensor noise of 2 grey levels.
+    let case = run(0.8, 2.0, 200);
+    case.report("blur 0.8 px + noise 2");
+    assert!(case.found.iter().all(|n| *n >= 15), "{:?}", case.found);
+    assert!(Case::mean(&case.position_m) <= 2e-3);
+    assert!(Case::mean(&case.heading_rad).to_degrees() <= 1.0);
+}
+
+#[test]
+fn noisier_independent_frames_twelve_of_sixteen() {
+    // Blur of 1 px and noise of 4 grey levels: a webcam's frame.
+    let case = run(1.0, 4.0, 300);
+    case.report("blur 1.0 px + noise 4");
+    assert!(case.found.iter().all(|n| *n >= 12), "{:?}", case.found);
+    assert!(Case::mean(&case.position_m) <= 2e-3);
+    assert!(Case::mean(&case.heading_rad).to_degrees() <= 1.0);
+}
+
+#[test]
+fn the_noise_estimate_finds_opencvs_noise() {
+    // `noise_level` decides whether the outline search smooths the frame first: it must
+    // read OpenCV's `randn` noise on these frames, blurred or not, and nothing on a clean one.
+    let cam = Camera::off_centre();
+    let robots = cvf::random_robots(ROBOTS, 7);
+    for (blur_px, noise) in [(0.0, 0.0), (0.8, 1.0), (0.8, 2.0), (1.0, 4.0), (0.0, 4.0)] {
+        let g = cvf::frame(&cam, &robots, blur_px, BlurIn::Light, noise, 7);
+        let frame = Frame {
+            index: 0,
+            t_s: 0.0,
+            image: g.image,
+        };
+        let estimate = twin_track::noise_level(&frame.to_gray().unwrap()).unwrap();
+        println!("blur {blur_px} px, noise {noise}: estimated {estimate:.2}");
+        assert!(
+            (estimate - noise).abs() <= 0.1 * noise + 0.25,
+            "blur {blur_px} noise {noise}: estimated {estimate}"
+        );
+    }
 }

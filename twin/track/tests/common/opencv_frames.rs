@@ -237,9 +237,26 @@ pub struct Generated {
     pub warp_error_px: f64,
 }
 
-/// Draws `robots` and the reference markers seen by `cam`, then blurs by `blur_px` (0: none)
-/// and adds Gaussian noise of `noise` grey levels (0: none, seeded by `seed`).
-pub fn frame(cam: &Camera, robots: &[Placed], blur_px: f64, noise: f64, seed: u64) -> Generated {
+/// Where the blur is applied.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BlurIn {
+    /// In linear light, before the frame is encoded: what a lens does.
+    Light,
+    /// On the encoded 8-bit frame (a filter applied to a finished image).
+    CodeValues,
+}
+
+/// Draws `robots` and the reference markers seen by `cam`, blurs by `blur_px` (0: none)
+/// and adds Gaussian noise of `noise` grey levels to the encoded frame (0: none; OpenCV's
+/// `randn`, seeded by `seed`).
+pub fn frame(
+    cam: &Camera,
+    robots: &[Placed],
+    blur_px: f64,
+    blur_in: BlurIn,
+    noise: f64,
+    seed: u64,
+) -> Generated {
     let mut lin =
         Mat::new_rows_cols_with_default(HEIGHT, WIDTH, core::CV_32FC1, Scalar::all(FLOOR)).unwrap();
     let mut warp_error_px: f64 = 0.0;
@@ -260,6 +277,22 @@ pub fn frame(cam: &Camera, robots: &[Placed], blur_px: f64, noise: f64, seed: u6
             *px *= (1.0 - 0.18 * r2 / r2max) as f32;
         }
     }
+    let gauss = |m: &Mat| {
+        let mut out = Mat::default();
+        imgproc::gaussian_blur(
+            m,
+            &mut out,
+            Size::new(0, 0),
+            blur_px,
+            blur_px,
+            core::BORDER_REPLICATE,
+        )
+        .unwrap();
+        out
+    };
+    if blur_px > 0.0 && blur_in == BlurIn::Light {
+        lin = gauss(&lin);
+    }
     let mut grey =
         Mat::new_rows_cols_with_default(HEIGHT, WIDTH, core::CV_8UC1, Scalar::all(0.0)).unwrap();
     for v in 0..HEIGHT {
@@ -269,18 +302,8 @@ pub fn frame(cam: &Camera, robots: &[Placed], blur_px: f64, noise: f64, seed: u6
             *d = srgb_code(f64::from(*s));
         }
     }
-    if blur_px > 0.0 {
-        let mut out = Mat::default();
-        imgproc::gaussian_blur(
-            &grey,
-            &mut out,
-            Size::new(0, 0),
-            blur_px,
-            blur_px,
-            core::BORDER_REPLICATE,
-        )
-        .unwrap();
-        grey = out;
+    if blur_px > 0.0 && blur_in == BlurIn::CodeValues {
+        grey = gauss(&grey);
     }
     if noise > 0.0 {
         core::set_rng_seed(seed as i32).unwrap();

@@ -1,0 +1,226 @@
+//! Fitting a marker's outline and the blur to its pixels, for a known code: the model of
+//! `model` (`a + c W + e O` in linear light, blurred by `s` cells, through an affine
+//! outline) by Levenberg-Marquardt over its ten parameters, the affine map (6), the blur
+//! and the three levels, in weighted least squares (grey levels). Every pixel on the
+//! marker and its quiet zone pulls on the outline, not only the outer edges: where blur
+//! leaves the black border grey, the edges alone are biased by the cells next to them,
+//! the whole pattern is not.
+
+use crate::model::{Affine, Axis, Samples};
+
+/// Most Levenberg-Marquardt evaluations.
+const MAX_EVALUATIONS: usize = 8;
+/// A step that moves no corner by more than this ends the fit, pixels.
+const CONVERGED_PX: f64 = 5e-3;
+/// Smallest blur, cells (a sharp frame still spreads an edge over its pixel).
+const MIN_BLUR_CELLS: f64 = 0.05;
+
+const PARAMS: usize = 10;
+
+/// A fitted outline.
+#[derive(Debug, Clone, Copy)]
+pub struct Fit {
+    pub to_cells: Affine,
+    /// Blur, cells.
+    pub blur_cells: f64,
+}
+
+/// The parameters: `[L00, L01, L10, L11, u0, u1, s, a, c, e]`.
+type Params = [f64; PARAMS];
+
+fn params_of(to_cells: &Affine, s: f64, levels: [f64; 3]) -> Params {
+    let l = to_cells.l;
+    [
+        l[0][0],
+        l[0][1],
+        l[1][0],
+        l[1][1],
+        to_cells.u[0],
+        to_cells.u[1],
+        s,
+        levels[0],
+        levels[1],
+        levels[2],
+    ]
+}
+
+fn affine_of(p: &Params, origin: [f64; 2]) -> Affine {
+    Affine {
+        l: [[p[0], p[1]], [p[2], p[3]]],
+        u: [p[4], p[5]],
+        origin,
+    }
+}
+
+/// Fits the outline `to_cells` and blur `s` (cells) of a marker of `n x n` bits whose
+/// white data cells are `mask` (outline frame) to `samples`; `levels` are the starting
+/// `[black, white - black]`. `None` if the fit diverges.
+pub fn align(
+    samples: &Samples,
+    to_cells: &Affine,
+    n: usize,
+    mask: u64,
+    s: f64,
+    levels: [f64; 2],
+) -> Option<Fit> {
+    let cells = (n + 2) as f64;
+    let origin = to_cells.origin;
+    let mut p = params_of(to_cells, s, [levels[0], levels[1], 0.5 * levels[1]]);
+    // The outside's level is unknown: start it from the levels' least squares.
+    let (mut cost, mut jtj, mut jtr) = normal_equations(samples, &p, n, mask);
+    let mut lambda = 1e-3;
+    for _ in 0..MAX_EVALUATIONS {
+        let mut a = jtj;
+        for i in 0..PARAMS {
+            a[i][i] += lambda * jtj[i][i].max(1e-12);
+        }
+        let Some(step) = solve(a, jtr) else {
+            lambda *= 10.0;
+            continue;
+        };
+        let mut q = p;
+        for i in 0..PARAMS {
+            q[i] += step[i];
+        }
+        q[6] = q[6].max(MIN_BLUR_CELLS);
+        let (c2, jtj2, jtr2) = normal_equations(samples, &q, n, mask);
+        if c2 < cost {
+            let before = affine_of(&p, origin).corners(cells, 0.0)?;
+            let after = affine_of(&q, origin).corners(cells, 0.0)?;
+            let moved = before
+                .iter()
+                .zip(&after)
+                .map(|(a, b)| (a[0] - b[0]).hypot(a[1] - b[1]))
+                .fold(0.0, f64::max);
+            (p, cost, jtj, jtr) = (q, c2, jtj2, jtr2);
+            lambda = (lambda * 0.3).max(1e-7);
+            if moved < CONVERGED_PX {
+                break;
+            }
+        } else {
+            lambda *= 10.0;
+            if lambda > 1e6 {
+                break;
+            }
+        }
+    }
+    let to_cells = affine_of(&p, origin);
+    let sane = p.iter().all(|v| v.is_finite()) && to_cells.scale() > 0.0;
+    sane.then_some(Fit {
+        to_cells,
+        blur_cells: p[6],
+    })
+}
+
+/// The weighted cost and Gauss-Newton's `J^T W J` and `J^T W r` at `p`.
+fn normal_equations(
+    samples: &Samples,
+    p: &Params,
+    n: usize,
+    mask: u64,
+) -> (f64, [[f64; PARAMS]; PARAMS], [f64; PARAMS]) {
+    let cells = n + 2;
+    let top = cells as i32;
+    let (s, a, c, e) = (p[6], p[7], p[8], p[9]);
+    let mut jtj = [[0.0; PARAMS]; PARAMS];
+    let mut jtr = [0.0; PARAMS];
+    let mut cost = 0.0;
+    for ((y, w), at) in samples
+        .values
+        .iter()
+        .zip(&samples.weights)
+        .zip(&samples.at_px)
+    {
+        let q = [
+            p[0] * at[0] + p[1] * at[1] + p[4],
+            p[2] * at[0] + p[3] * at[1] + p[5],
+        ];
+        let (ax, ay) = (Axis::at(q[0], s, cells), Axis::at(q[1], s, cells));
+        // [value, d/dq (own axis), d/ds] per axis.
+        let (qx, qy) = (ax.mass(-1, top + 1), ay.mass(-1, top + 1));
+        let (mx, my) = (ax.mass(0, top), ay.mass(0, top));
+        let mut white = [
+            qx[0] * qy[0] - mx[0] * my[0],
+            qx[1] * qy[0] - mx[1] * my[0],
+            qx[0] * qy[1] - mx[0] * my[1],
+            qx[2] * qy[0] + qx[0] * qy[2] - mx[2] * my[0] - mx[0] * my[2],
+        ];
+        let mut m = mask;
+        while m != 0 {
+            let bit = m.trailing_zeros() as i32;
+            m &= m - 1;
+            let (r, col) = (bit / n as i32, bit % n as i32);
+            let dx = ax.mass(col + 1, col + 2);
+            let dy = ay.mass(r + 1, r + 2);
+            white[0] += dx[0] * dy[0];
+            white[1] += dx[1] * dy[0];
+            white[2] += dx[0] * dy[1];
+            white[3] += dx[2] * dy[0] + dx[0] * dy[2];
+        }
+        let outside = [
+            1.0 - qx[0] * qy[0],
+            -qx[1] * qy[0],
+            -qx[0] * qy[1],
+            -(qx[2] * qy[0] + qx[0] * qy[2]),
+        ];
+        let model = a + c * white[0] + e * outside[0];
+        let r = y - model;
+        let dm_dx = c * white[1] + e * outside[1];
+        let dm_dy = c * white[2] + e * outside[2];
+        let g: Params = [
+            dm_dx * at[0],
+            dm_dx * at[1],
+            dm_dy * at[0],
+            dm_dy * at[1],
+            dm_dx,
+            dm_dy,
+            c * white[3] + e * outside[3],
+            1.0,
+            white[0],
+            outside[0],
+        ];
+        cost += w * r * r;
+        for i in 0..PARAMS {
+            let wg = w * g[i];
+            jtr[i] += wg * r;
+            for j in i..PARAMS {
+                jtj[i][j] += wg * g[j];
+            }
+        }
+    }
+    for i in 0..PARAMS {
+        for j in 0..i {
+            jtj[i][j] = jtj[j][i];
+        }
+    }
+    (cost, jtj, jtr)
+}
+
+/// Gaussian elimination with partial pivoting; `None` if singular.
+fn solve(mut a: [[f64; PARAMS]; PARAMS], mut b: [f64; PARAMS]) -> Option<[f64; PARAMS]> {
+    for col in 0..PARAMS {
+        let pivot = (col..PARAMS).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
+        if a[pivot][col].abs() < 1e-300 || !a[pivot][col].is_finite() {
+            return None;
+        }
+        a.swap(col, pivot);
+        b.swap(col, pivot);
+        for row in col + 1..PARAMS {
+            let f = a[row][col] / a[col][col];
+            if f == 0.0 {
+                continue;
+            }
+            let pivot_row = a[col];
+            for (x, p) in a[row].iter_mut().zip(pivot_row).skip(col) {
+                *x -= f * p;
+            }
+            b[row] -= f * b[col];
+        }
+    }
+    let mut x = [0.0; PARAMS];
+    for row in (0..PARAMS).rev() {
+        let tail: f64 = (row + 1..PARAMS).map(|k| a[row][k] * x[k]).sum();
+        x[row] = (b[row] - tail) / a[row][row];
+    }
+    x.iter().all(|v| v.is_finite()).then_some(x)
+}

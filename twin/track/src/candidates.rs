@@ -1,0 +1,165 @@
+//! From candidate outlines to markers: which outlines are read, and how.
+//!
+//! OpenCV's markers keep OpenCV's id, on sub-pixel corners from the marker's edges
+//! (`refine`). Every outline OpenCV rejected is read by the model of the blurred marker
+//! (`decode`, which also fits the outline), as the marker's own outline or as its quiet
+//! zone's (a cell wider each side: under blur the white margin is often the only closed
+//! outline); outlines of neither size are read again at the side of the markers found.
+//! An outline is skipped where a marker was already read.
+
+use crate::config::TrackerConfig;
+use crate::detect::{Detections, Detector, RawMarker};
+use crate::refine::{GrayView, refine_corners};
+
+/// A marker read from a candidate, and whether its corners are sub-pixel.
+pub type Read = (RawMarker, bool);
+
+/// Reads the candidates `found` in `view`, adding to `out` (markers already read, skipped
+/// over); only robot and reference ids are kept.
+pub fn read_candidates(
+    view: &GrayView<'_>,
+    detector: &Detector,
+    config: &TrackerConfig,
+    found: Detections,
+    out: &mut Vec<Read>,
+) {
+    let wanted =
+        |id: u32| config.is_robot_id(id) || config.reference_markers.iter().any(|r| r.id == id);
+    let mut sides: Vec<f64> = found
+        .accepted
+        .iter()
+        .map(|(_, m)| mean_side(&m.corners_px))
+        .chain(out.iter().map(|(m, _)| mean_side(&m.corners_px)))
+        .collect();
+    sides.sort_by(f64::total_cmp);
+    let typical = sides.get(sides.len() / 2).copied();
+    let candidates = found
+        .accepted
+        .into_iter()
+        .map(|(pass, m)| (pass, m.corners_px, Some(m.id)))
+        .chain(
+            found
+                .rejected
+                .into_iter()
+                .filter(|(_, q)| plausible(q, typical))
+                .map(|(pass, q)| (pass, q, None)),
+        );
+    let mut unread = Vec::new();
+    for (pass, quad, opencv_id) in candidates {
+        if taken(out, &quad) {
+            continue;
+        }
+        let marker = match opencv_id {
+            Some(id) => Some(match refine_corners(view, &quad) {
+                Some(corners_px) => (RawMarker { id, corners_px }, true),
+                None => (
+                    RawMarker {
+                        id,
+                        corners_px: quad,
+                    },
+                    false,
+                ),
+            }),
+            None => {
+                let cells = detector.codes(pass).cells() as f64;
+                read_outline(view, detector, pass, &quad, &[1.0, cells / (cells + 2.0)])
+            }
+        };
+        match marker {
+            Some((m, refined)) if wanted(m.id) => out.push((m, refined)),
+            Some(_) => {}
+            None => unread.push((pass, quad)),
+        }
+    }
+    // Outlines of neither size (blur merges the white margin with what is around it):
+    // read again at the side of the markers found.
+    let mut sides: Vec<f64> = out.iter().map(|(m, _)| mean_side(&m.corners_px)).collect();
+    sides.sort_by(f64::total_cmp);
+    if let Some(&typical) = sides.get(sides.len() / 2) {
+        for (pass, quad) in unread {
+            if taken(out, &quad) {
+                continue;
+            }
+            let scale = typical / mean_side(&quad);
+            if let Some((m, refined)) = read_outline(view, detector, pass, &quad, &[scale])
+                && wanted(m.id)
+            {
+                out.push((m, refined));
+            }
+        }
+    }
+}
+
+/// Square-ish and, once the side of markers is known, from 0.6 of it up to a quiet
+/// zone's outline (8 / 6 of it) 60 % too big.
+fn plausible(q: &[[f64; 2]; 4], typical: Option<f64>) -> bool {
+    let s: [f64; 4] = std::array::from_fn(|i| {
+        let (a, b) = (q[i], q[(i + 1) % 4]);
+        (a[0] - b[0]).hypot(a[1] - b[1])
+    });
+    let (lo, hi) = (
+        s.iter().copied().fold(f64::INFINITY, f64::min),
+        s.iter().copied().fold(0.0, f64::max),
+    );
+    let mean = s.iter().sum::<f64>() / 4.0;
+    hi <= 1.6 * lo && typical.is_none_or(|t| (0.6 * t..=2.1 * t).contains(&mean))
+}
+
+/// Whether a marker was read within half its side of the outline's centre.
+fn taken(out: &[Read], quad: &[[f64; 2]; 4]) -> bool {
+    let centre = mean4(quad);
+    out.iter().any(|(m, _)| {
+        let c = mean4(&m.corners_px);
+        (c[0] - centre[0]).hypot(c[1] - centre[1]) < 0.5 * mean_side(&m.corners_px)
+    })
+}
+
+/// Reads an outline scaled about its centre by each of `scales` in turn (1: as it is,
+/// with sub-pixel edges first), until one reads.
+fn read_outline(
+    view: &GrayView<'_>,
+    detector: &Detector,
+    pass: usize,
+    quad: &[[f64; 2]; 4],
+    scales: &[f64],
+) -> Option<Read> {
+    let codes = detector.codes(pass);
+    let centre = mean4(quad);
+    let r = scales.iter().find_map(|&k| {
+        let start = if k == 1.0 {
+            refine_corners(view, quad).unwrap_or(*quad)
+        } else {
+            quad.map(|p| {
+                [
+                    centre[0] + k * (p[0] - centre[0]),
+                    centre[1] + k * (p[1] - centre[1]),
+                ]
+            })
+        };
+        codes.read(view, &start)
+    })?;
+    Some((
+        RawMarker {
+            id: r.id,
+            corners_px: r.corners_px,
+        },
+        true,
+    ))
+}
+
+pub fn mean4(c: &[[f64; 2]; 4]) -> [f64; 2] {
+    [
+        0.25 * (c[0][0] + c[1][0] + c[2][0] + c[3][0]),
+        0.25 * (c[0][1] + c[1][1] + c[2][1] + c[3][1]),
+    ]
+}
+
+pub fn mean_side(c: &[[f64; 2]; 4]) -> f64 {
+    (0..4)
+        .map(|i| {
+            let (a, b) = (c[i], c[(i + 1) % 4]);
+            (a[0] - b[0]).hypot(a[1] - b[1])
+        })
+        .sum::<f64>()
+        / 4.0
+}
