@@ -1,7 +1,8 @@
 //! From candidate outlines to markers: which outlines are read, and how.
 //!
 //! OpenCV's markers keep OpenCV's id, on sub-pixel corners from the marker's edges
-//! (`refine`). Every outline OpenCV rejected is read by the model of the blurred marker
+//! (`refine`). Every outline OpenCV rejected is read quickly if its cells are clear
+//! (`Codes::read_sharp`, on sub-pixel corners), else by the model of the blurred marker
 //! (`decode`, which also fits the outline), as the marker's own outline or as its quiet
 //! zone's (a cell wider each side: under blur the white margin is often the only closed
 //! outline); outlines of neither size are read again at the side of the markers found.
@@ -115,7 +116,7 @@ fn taken(out: &[Read], quad: &[[f64; 2]; 4]) -> bool {
 }
 
 /// Reads an outline scaled about its centre by each of `scales` in turn (1: as it is,
-/// with sub-pixel edges first), until one reads.
+/// with sub-pixel edges first, and read quickly if it is sharp), until one reads.
 fn read_outline(
     view: &GrayView<'_>,
     detector: &Detector,
@@ -125,6 +126,12 @@ fn read_outline(
 ) -> Option<Read> {
     let codes = detector.codes(pass);
     let centre = mean4(quad);
+    if scales.first() == Some(&1.0)
+        && let Some(corners_px) = refine_corners(view, quad)
+        && let Some((id, corners_px)) = codes.read_sharp(view, &corners_px)
+    {
+        return Some((RawMarker { id, corners_px }, true));
+    }
     let r = scales.iter().find_map(|&k| {
         let start = if k == 1.0 {
             refine_corners(view, quad).unwrap_or(*quad)

@@ -23,7 +23,8 @@ use opencv::prelude::*;
 
 use crate::align::{Fit, align};
 use crate::error::Result;
-use crate::model::{Affine, Axis, Domain, Samples};
+use crate::geometry::Homography;
+use crate::model::{Affine, Axis, Domain, MAX_CELLS, Samples};
 use crate::refine::GrayView;
 
 /// Blur of the first ranking, before the fit, pixels (the effective sigma of a sharp
@@ -45,6 +46,12 @@ pub const MIN_MARGIN: f64 = 3.0;
 const FLOOR_RELATIVE_RMS: f64 = 0.03;
 /// Least contrast (grey levels) between the white and the black of a reading.
 const MIN_CONTRAST: f64 = 25.0;
+/// Least difference between the brightest and the darkest cell of a sharp reading
+/// (linear light).
+const SHARP_MIN_CONTRAST: f32 = 0.15;
+/// Least distance of every cell of a sharp reading from the split, as a fraction of the
+/// contrast: grey cells (blur, noise) are left to the model.
+pub const SHARP_MIN_SEPARATION: f32 = 0.2;
 /// How far into the quiet zone pixels are used, cells.
 pub const SAMPLE_MARGIN_CELLS: f64 = 0.5;
 
@@ -115,6 +122,72 @@ impl Codes {
             })
             .collect();
         Codes { side_bits, rotated }
+    }
+
+    /// The quick reading of a sharp marker, tried before the model: the cells sampled in
+    /// their middle (3 x 3 samples in the middle half, linear light) through the outline
+    /// `corners_px`, split halfway between the darkest and the brightest cell. It reads
+    /// only when every cell is clearly on one side ([`SHARP_MIN_SEPARATION`] of the
+    /// contrast), the border is black and the data cells are exactly one code in one
+    /// rotation; the id and the outline reordered so that its first corner is the
+    /// marker's top-left. Anything less clear is left to [`Codes::read`]. It costs about
+    /// a hundredth of the model's fit.
+    pub fn read_sharp(
+        &self,
+        img: &GrayView<'_>,
+        corners_px: &[[f64; 2]; 4],
+    ) -> Option<(u32, [[f64; 2]; 4])> {
+        let n = self.side_bits;
+        let cells = n + 2;
+        let unit = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
+        let to_image = Homography::fit(&unit, corners_px)?;
+        let mut values = [0.0f32; MAX_CELLS * MAX_CELLS];
+        for r in 0..cells {
+            for c in 0..cells {
+                let mut acc = 0.0;
+                for sy in 0..3 {
+                    for sx in 0..3 {
+                        let u = (c as f64 + 0.25 + 0.25 * f64::from(sx)) / cells as f64;
+                        let v = (r as f64 + 0.25 + 0.25 * f64::from(sy)) / cells as f64;
+                        let p = to_image.apply([u, v])?;
+                        acc += img.sample(p[0], p[1])?;
+                    }
+                }
+                values[r * cells + c] = acc / 9.0;
+            }
+        }
+        let values = &values[..cells * cells];
+        let lo = values.iter().copied().fold(f32::INFINITY, f32::min);
+        let hi = values.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+        if hi - lo < SHARP_MIN_CONTRAST {
+            return None;
+        }
+        let split = 0.5 * (lo + hi);
+        if values
+            .iter()
+            .any(|v| (v - split).abs() < SHARP_MIN_SEPARATION * (hi - lo))
+        {
+            return None;
+        }
+        let white = |r: usize, c: usize| values[r * cells + c] > split;
+        let border_white = (0..cells)
+            .any(|i| white(0, i) || white(cells - 1, i) || white(i, 0) || white(i, cells - 1));
+        if border_white {
+            return None;
+        }
+        let mut mask = 0u64;
+        for r in 0..n {
+            for c in 0..n {
+                if white(r + 1, c + 1) {
+                    mask |= 1 << (r * n + c);
+                }
+            }
+        }
+        let (id, k) = self.rotated.iter().enumerate().find_map(|(id, masks)| {
+            let k = masks.iter().position(|&m| m == mask)?;
+            Some((id as u32, k))
+        })?;
+        Some((id, std::array::from_fn(|i| corners_px[(i + k) % 4])))
     }
 
     /// The marker whose outline (any of the four starting corners, in the outline's
