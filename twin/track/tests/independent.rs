@@ -26,6 +26,8 @@ struct Case {
     heading_rad: Vec<f64>,
     /// Robots OpenCV's `detect_markers` with default parameters finds per frame.
     opencv_found: Vec<usize>,
+    /// The tracker's time per frame (all stages), for the report only.
+    frame_s: Vec<f64>,
 }
 
 impl Case {
@@ -39,13 +41,14 @@ impl Case {
 
     fn report(&self, label: &str) {
         println!(
-            "{label}: found {:?} of {ROBOTS} (OpenCV default {:?}); position mean {:.3} max {:.3} mm; heading mean {:.3} max {:.3} deg",
+            "{label}: found {:?} of {ROBOTS} (OpenCV default {:?}); position mean {:.3} max {:.3} mm; heading mean {:.3} max {:.3} deg; {:.1} ms a frame (mean, as loaded as the machine is)",
             self.found,
             self.opencv_found,
             1e3 * Case::mean(&self.position_m),
             1e3 * Case::max(&self.position_m),
             Case::mean(&self.heading_rad).to_degrees(),
             Case::max(&self.heading_rad).to_degrees(),
+            1e3 * Case::mean(&self.frame_s),
         );
     }
 }
@@ -70,6 +73,7 @@ fn run(blur_px: f64, noise: f64, seed: u64) -> Case {
             image: g.image,
         };
         let tracked = tracker.track(&frame).unwrap();
+        case.frame_s.push(tracked.stage_time_s.total_s());
         let mut found = 0;
         for r in &g.truth {
             if let Some(p) = tracked.pose(r.id) {
