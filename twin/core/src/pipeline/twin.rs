@@ -10,7 +10,7 @@ use super::record::{Stage, StageTimes, StepRecord};
 use super::safety::{SafetyOut, SafetyStage};
 use super::summary::{RobotSummary, RunSummary, SafetySummary};
 use crate::checks::StepViolations;
-use crate::checks::{CheckSettings, Checker};
+use crate::checks::{CheckSettings, Checker, WallPush};
 use crate::control::{CommandKind, Commands, Controller, ControllerRegistry, Observation};
 use crate::model::RobotModel;
 use crate::noise::{Stream, gaussian, stream};
@@ -18,6 +18,7 @@ use crate::proximity::Sweep;
 use crate::scene::{Scene, SceneError};
 use crate::score::DamageMeter;
 use crate::sensors::Senses;
+use crate::world::Body;
 use crate::world::ContactWorld;
 use twin_control::mapping::si_to_uni;
 
@@ -30,6 +31,9 @@ pub enum TwinError {
     /// The scene's `[safety]` settings do not make a valid barrier filter.
     #[error("invalid [safety] settings: {0}")]
     Safety(#[from] twin_barrier::ConfigError),
+    /// The controller returned the wrong number of commands.
+    #[error("{0}")]
+    Controller(String),
 }
 
 /// One run of a scene: the contact world, the controller, the filter and
@@ -44,6 +48,8 @@ pub struct Twin {
     safety: SafetyStage,
     damage: DamageMeter,
     checker: Checker,
+    /// Robots pressing into boundary walls, for the boundary check.
+    wall_push: WallPush,
     sweep: Sweep,
     observation_rng: ChaCha8Rng,
     dynamics_rng: ChaCha8Rng,
@@ -52,6 +58,9 @@ pub struct Twin {
     mixed: Option<Mixed>,
     /// Neighbour sets and distance sensors (sense stage).
     senses: Senses,
+    /// The first mistake of the controller (it returned the wrong number
+    /// of commands): the run stops there.
+    controller_error: Option<String>,
     record: StepRecord,
     step: u64,
     /// The step whose sense stage has run (and its time).
@@ -168,12 +177,14 @@ impl Twin {
             safety: SafetyStage::new(scene, &scene.model)?,
             damage: DamageMeter::new(scene.model.mass_kg, &vec![0.0; n]),
             checker: Checker::new(CheckSettings::for_scene(scene)),
+            wall_push: WallPush::default(),
             sweep: Sweep::default(),
             observation_rng: stream(seed, Stream::Observation),
             dynamics_rng: stream(seed, Stream::Dynamics),
             ids: scene.robots.iter().map(|r| r.id).collect(),
             mixed: None,
             senses,
+            controller_error: None,
             record,
             step: 0,
             sensed: None,
@@ -242,10 +253,17 @@ impl Twin {
         self.step
     }
 
-    /// Whether the scene's duration has been simulated.
+    /// Whether the scene's duration has been simulated, or the controller
+    /// made a mistake ([`controller_error`](Self::controller_error)).
     #[must_use]
     pub fn is_finished(&self) -> bool {
-        self.step >= self.scene.steps()
+        self.step >= self.scene.steps() || self.controller_error.is_some()
+    }
+
+    /// The controller's mistake that ended the run, if it made one.
+    #[must_use]
+    pub fn controller_error(&self) -> Option<&str> {
+        self.controller_error.as_deref()
     }
 
     /// The record of the step in the making: after [`observe`](Self::observe)
@@ -285,8 +303,21 @@ impl Twin {
             &self.senses,
         );
         let clock = Instant::now();
-        let commands = self.controller.command(&obs);
+        let mut commands = self.controller.command(&obs);
         let control_time_s = clock.elapsed().as_secs_f64();
+        let n = self.ids.len();
+        if commands.values.len() != n {
+            // Not padded or cut: the robots stop and the run ends here.
+            self.controller_error.get_or_insert_with(|| {
+                format!(
+                    "the controller `{}` returned {} commands for {n} robots at step {}",
+                    self.scene.controller.name,
+                    commands.values.len(),
+                    self.step
+                )
+            });
+            commands.values = vec![[0.0, 0.0]; n];
+        }
         self.advance(
             commands,
             StepOptions {
@@ -425,9 +456,10 @@ impl Twin {
         let mut targets = Vec::with_capacity(n);
         let vel_std = self.scene.noise.velocity_std_frac;
         for (i, u) in r.safe.iter().enumerate() {
-            r.actuator_exceeded
-                .push(self.model.exceeds_wheel_limits(*u));
-            let a = self.model.clip_to_wheel_limits(*u);
+            // v1 clamps speeds first and does not count what it clamped.
+            let u = self.model.clamp_speed(*u);
+            r.actuator_exceeded.push(self.model.exceeds_wheel_limits(u));
+            let a = self.model.clip_to_wheel_limits(u);
             r.applied.push(a);
             let rng = &mut self.dynamics_rng;
             let achieved = [
@@ -469,15 +501,27 @@ impl Twin {
         r.damage_j.extend_from_slice(self.damage.damage_j());
         r.poses_after.clear();
         r.poses_after.extend((0..n).map(|i| self.world.pose(i)));
-        // The testbed's simulator validates the poses a step starts from.
+        // The testbed's simulator validates the poses a step starts from,
+        // where its robots (which meet no walls) would be.
         r.violations = if options.checked {
-            self.checker.check_step(&r.true_poses, &r.actuator_exceeded)
+            let poses = self.wall_push.apply(&r.true_poses);
+            self.checker.check_step(&poses, &r.actuator_exceeded)
         } else {
             if options.counted {
                 self.checker.skip_step();
             }
             StepViolations::default()
         };
+        let mut walls = vec![None; n];
+        for c in &r.contacts {
+            match (c.a, c.b) {
+                (Body::Robot(i), Body::Wall) => walls[i] = Some(c.normal),
+                (Body::Wall, Body::Robot(i)) => walls[i] = Some([-c.normal[0], -c.normal[1]]),
+                _ => {}
+            }
+        }
+        self.wall_push
+            .update(&walls, &r.true_poses, &r.applied, self.scene.dt_s);
         let centres: Vec<[f64; 2]> = r.poses_after.iter().map(|p| [p[0], p[1]]).collect();
         r.min_pair_distance_m = self.sweep.closest_pair(&centres).map(|c| c.0);
         lap(Stage::Score, &mut times);
@@ -579,6 +623,7 @@ impl Twin {
                 status_steps: t.status_counts.clone(),
             },
             stage_time_s: t.stage_time_s,
+            controller_error: self.controller_error.clone(),
         }
     }
 }
