@@ -23,9 +23,14 @@
 //! - [`calib`]: [`CameraCalibration`], FileStorage `camera_calib.yml` in and out; the
 //!   published 1280 x 720 calibration in `data/camera_calib_1280x720.yml`.
 //! - [`config`]: [`TrackerConfig`], [`Dictionary`], [`ReferenceMarker`].
-//! - `detect`: OpenCV ArUco detection (ids, rough corners, rejected outlines); `refine`:
-//!   sub-pixel corners from the marker's edges; `decode`: a second reading of the
-//!   outlines OpenCV rejected, on refined corners; [`geometry`]: homography, camera centre, height correction,
+//! - `detect`: OpenCV ArUco detection (ids, rough corners, rejected outlines), on the
+//!   frame smoothed first when it is noisy ([`noise_level`]), and a search of the negative
+//!   for bright outlines (quiet zones) when a full search misses something; `refine`:
+//!   sub-pixel corners from the marker's edges; `candidates`: which outlines are read and
+//!   how; `model`: the blurred marker `a + c W + e O` in cell coordinates; `decode`: the
+//!   id of a rejected outline as the code (and rotation) whose blurred pattern explains its
+//!   pixels; `align`: the outline and blur fitted to the pixels for a known code
+//!   (Levenberg-Marquardt); [`geometry`]: homography, camera centre, height correction,
 //!   pose of a square, in plain `f64`.
 //! - `tracker`: [`Tracker`], the stages `convert -> detect -> refine -> undistort ->
 //!   arena -> poses`, each timed; [`output`]: [`TrackedFrame`], [`TrackedPose`] and their
@@ -40,9 +45,11 @@
 //! - Arena frame: metres, x right along the 3.2 m side, y along the 2 m side, origin at the
 //!   centre, z up from the floor; angles in radians, counter-clockwise from +x, in
 //!   `(-pi, pi]`. Pixels are OpenCV's (`(0, 0)` is the centre of the top-left pixel).
-//! - A robot's id is its marker's id. Its heading is the direction from the marker's
-//!   bottom edge to its top edge (OpenCV corners 3, 2 -> 0, 1: the marker's top faces the
-//!   robot's front), averaged over the four edges; its position is the marker's centre.
+//! - A robot's id is its marker's id. Its heading is the testbed's (its Python tracker's):
+//!   the direction from the marker's left edge to its right edge as printed, `(c1 + c2 -
+//!   c0 - c3) / 2` with OpenCV's corners c0..c3 (top-left, top-right, bottom-right,
+//!   bottom-left) in the arena frame: the robot faces the printed right-hand edge, not the
+//!   top. It is averaged over the four edges; the position is the marker's centre.
 //! - Dictionaries: robots in DICT_4X4_50 by default (the C++ tracker's), reference markers
 //!   in DICT_4X4_100 (the Python tracker's), since reference marker 50 is outside
 //!   DICT_4X4_50. DICT_4X4_50 is the first 50 markers of DICT_4X4_100, so one detection
@@ -57,15 +64,18 @@
 //!   about 4 cm.
 //! - Time: a pose carries its frame's `t_s` (see [`VideoSource`] for each source's clock).
 
+mod align;
 #[cfg(feature = "hwbridge")]
 pub mod bridge;
 pub mod calib;
+mod candidates;
 pub mod config;
 mod decode;
 mod detect;
 mod error;
 pub mod geometry;
 pub mod log;
+mod model;
 pub mod output;
 mod refine;
 pub mod source;
@@ -75,6 +85,7 @@ mod tracker;
 pub use bridge::{CameraFeed, CameraPoseSource, camera_feed};
 pub use calib::CameraCalibration;
 pub use config::{Dictionary, ReferenceMarker, TrackerConfig, robotarium_reference_markers};
+pub use detect::noise_level;
 pub use error::{Result, TrackError};
 pub use log::PoseLog;
 pub use output::{ArenaStatus, PoseQuality, StageTimes, TrackedFrame, TrackedPose};
