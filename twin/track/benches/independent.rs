@@ -1,0 +1,230 @@
+//! Milliseconds per frame on the frames made by OpenCV alone (`tests/common/opencv_frames`:
+//! OpenCV's own markers projected through the published lens, a camera 3.2 m up,
+//! off-centre, yawed and tilted; 16 robots and the 4 reference markers, markers about
+//! 11 px), blurred and noisy as issue 16 item 6 asks (blur 0.8 px + noise 2, blur 1.0 px +
+//! noise 4), as a sequence: the robots drive (up to about 0.19 m/s, turning at 1 rad/s) over
+//! `FRAMES` frames at 30 Hz, each frame with its own noise. Three ways of tracking:
+//!
+//! - **no prior**: a fresh tracker per frame (what `tests/independent.rs` measures), a
+//!   full search of a frame nothing is known about;
+//! - **full search every frame**: one tracker, `full_search_every = 1`;
+//! - **tracking**: one tracker with its defaults (the previous frame's markers as the
+//!   prior, a full search every `full_search_every` frames).
+//!
+//! Next to them, in the same run, the baseline: OpenCV's `detect_markers` with its default
+//! parameters on the same grey frames. Found robots and the errors are over every frame
+//! of every repeat. Prints tables; `cargo bench -p twin-track --bench independent`.
+
+#[allow(dead_code)]
+#[path = "../tests/common/opencv_frames.rs"]
+mod opencv_frames;
+
+use std::time::Instant;
+
+use opencv::aruco;
+use opencv::core::{Point2f, Vector};
+use opencv_frames::{self as cvf, BlurIn, Camera, Placed, Truth};
+use twin_track::geometry::wrap_angle_rad;
+use twin_track::{CameraCalibration, Frame, TrackedFrame, Tracker, TrackerConfig};
+
+const ROBOTS: usize = 16;
+const FRAMES: u64 = 30;
+const REPEATS: usize = 3;
+const DT_S: f64 = 1.0 / 30.0;
+
+/// The robots at frame `k`: all swing 3 cm either way along one direction once a second
+/// (at most 0.19 m/s), each turning at 1 rad/s one way or the other.
+fn at(start: &[Placed], k: u64) -> Vec<Placed> {
+    let t = k as f64 * DT_S;
+    let swing = 0.03 * (std::f64::consts::TAU * t).sin();
+    let dir = 0.6f64;
+    start
+        .iter()
+        .enumerate()
+        .map(|(i, r)| Placed {
+            centre_m: [
+                r.centre_m[0] + swing * dir.cos(),
+                r.centre_m[1] + swing * dir.sin(),
+            ],
+            right_rad: r.right_rad + if i % 2 == 0 { t } else { -t },
+            ..*r
+        })
+        .collect()
+}
+
+/// Mean, median, 95th percentile and minimum, milliseconds.
+fn stats(mut v: Vec<f64>) -> [f64; 4] {
+    v.sort_by(f64::total_cmp);
+    let mean = v.iter().sum::<f64>() / v.len() as f64;
+    let p = |q: f64| v[((v.len() - 1) as f64 * q).round() as usize];
+    [mean * 1e3, p(0.5) * 1e3, p(0.95) * 1e3, v[0] * 1e3]
+}
+
+/// What one way of tracking found and took.
+#[derive(Default)]
+struct Run {
+    frame_s: Vec<f64>,
+    found: Vec<usize>,
+    position_m: Vec<f64>,
+    heading_rad: Vec<f64>,
+    full: usize,
+    wrong: usize,
+}
+
+impl Run {
+    fn score(&mut self, tracked: &TrackedFrame, truth: &[Truth]) {
+        self.frame_s.push(tracked.stage_time_s.total_s());
+        self.full += usize::from(tracked.full_search);
+        let mut found = 0;
+        for r in truth {
+            if let Some(p) = tracked.pose(r.id) {
+                found += 1;
+                self.position_m.push((p.x_m - r.x_m).hypot(p.y_m - r.y_m));
+                self.heading_rad
+                    .push(wrap_angle_rad(p.theta_rad - r.theta_rad).abs());
+            }
+        }
+        self.wrong += tracked
+            .poses
+            .iter()
+            .filter(|p| !truth.iter().any(|r| r.id == p.id))
+            .count();
+        self.found.push(found);
+    }
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let cam = Camera::off_centre();
+    let calib = CameraCalibration::robotarium_1280x720()?;
+    let config = TrackerConfig::robotarium(cvf::MARKER_HEIGHT_M);
+    let dict = aruco::get_predefined_dictionary(aruco::PREDEFINED_DICTIONARY_NAME::DICT_4X4_100)?;
+    let params = aruco::DetectorParameters::create()?;
+    let load = || {
+        std::fs::read_to_string("/proc/loadavg")
+            .unwrap_or_default()
+            .trim()
+            .to_string()
+    };
+    println!(
+        "twin-track on independent frames: {ROBOTS} robots + 4 reference markers, 1280 x 720, {FRAMES} frames x {REPEATS} repeats (after one to warm up), {} OpenCV threads; load average at the start: {}",
+        opencv::core::get_num_threads()?,
+        load()
+    );
+    for (blur_px, noise, seed) in [(0.8, 2.0, 200), (1.0, 4.0, 300)] {
+        let start = cvf::random_robots(ROBOTS, seed);
+        let frames: Vec<(Frame, Vec<Truth>)> = (0..FRAMES)
+            .map(|k| {
+                let g = cvf::frame(
+                    &cam,
+                    &at(&start, k),
+                    blur_px,
+                    BlurIn::Light,
+                    noise,
+                    seed + k,
+                );
+                let frame = Frame {
+                    index: k,
+                    t_s: k as f64 * DT_S,
+                    image: g.image,
+                };
+                (frame, g.truth)
+            })
+            .collect();
+
+        let mut runs: Vec<(&str, Run)> = Vec::new();
+        for (name, every, fresh) in [
+            ("no prior (fresh tracker per frame)", 1, true),
+            ("full search every frame", 1, false),
+            ("tracking (prior: the last frame's markers)", 0, false),
+        ] {
+            let mut cfg = config.clone();
+            if every > 0 {
+                cfg.full_search_every = every;
+            }
+            let mut run = Run::default();
+            for repeat in 0..=REPEATS {
+                let mut tracker = Tracker::new(calib.clone(), cfg.clone())?;
+                for (frame, truth) in &frames {
+                    if fresh {
+                        tracker = Tracker::new(calib.clone(), cfg.clone())?;
+                    }
+                    let tracked = tracker.track(frame)?;
+                    if repeat > 0 {
+                        run.score(&tracked, truth);
+                    }
+                }
+            }
+            runs.push((name, run));
+        }
+
+        let grays: Vec<_> = frames
+            .iter()
+            .map(|(f, _)| f.to_gray())
+            .collect::<Result<_, _>>()?;
+        let mut baseline = Vec::new();
+        let mut baseline_found = 0;
+        for repeat in 0..=REPEATS {
+            for (g, (_, truth)) in grays.iter().zip(&frames) {
+                let mut corners = Vector::<Vector<Point2f>>::new();
+                let mut ids = Vector::<i32>::new();
+                let mut rejected = Vector::<Vector<Point2f>>::new();
+                let t0 = Instant::now();
+                aruco::detect_markers(g, &dict, &mut corners, &mut ids, &params, &mut rejected)?;
+                if repeat > 0 {
+                    baseline.push(t0.elapsed().as_secs_f64());
+                    baseline_found += ids
+                        .iter()
+                        .filter(|id| truth.iter().any(|r| r.id as i32 == *id))
+                        .count();
+                }
+            }
+        }
+        let n = (FRAMES as usize * REPEATS) as f64;
+        let b = stats(baseline);
+        println!();
+        println!("blur {blur_px} px + noise {noise} (load average after: {})", load());
+        println!();
+        println!(
+            "| ms per frame | found of {ROBOTS} (mean, min) | wrong ids | position mean / max mm | heading mean / max deg | mean | median | p95 | min |"
+        );
+        println!("|---|---|---|---|---|---:|---:|---:|---:|");
+        println!(
+            "| baseline `detect_markers` (default parameters) | {:.1} | | | | {:.2} | {:.2} | {:.2} | {:.2} |",
+            baseline_found as f64 / n,
+            b[0],
+            b[1],
+            b[2],
+            b[3]
+        );
+        for (name, run) in &runs {
+            let s = stats(run.frame_s.clone());
+            let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+            let max = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
+            let found: Vec<f64> = run.found.iter().map(|&f| f as f64).collect();
+            println!(
+                "| {name}{} | {:.2}, {} | {} | {:.2} / {:.2} | {:.2} / {:.2} | {:.2} ({:.2}x) | {:.2} | {:.2} | {:.2} ({:.2}x) |",
+                if run.full < run.frame_s.len() {
+                    format!(", {} of {} frames searched in full", run.full, run.frame_s.len())
+                } else {
+                    String::new()
+                },
+                mean(&found),
+                run.found.iter().min().copied().unwrap_or(0),
+                run.wrong,
+                1e3 * mean(&run.position_m),
+                1e3 * max(&run.position_m),
+                mean(&run.heading_rad).to_degrees(),
+                max(&run.heading_rad).to_degrees(),
+                s[0],
+                s[0] / b[0],
+                s[1],
+                s[2],
+                s[3],
+                s[3] / b[3],
+            );
+        }
+    }
+    println!();
+    println!("load average at the end: {}", load());
+    Ok(())
+}
