@@ -9,11 +9,13 @@
 //! An outline is skipped where a marker was already read.
 
 use crate::config::TrackerConfig;
+use crate::decode::Hint;
 use crate::detect::{Detections, Detector, RawMarker};
 use crate::refine::{GrayView, refine_corners};
 
-/// A marker read from a candidate, and whether its corners are sub-pixel.
-pub type Read = (RawMarker, bool);
+/// A marker read from a candidate, whether its corners are sub-pixel, and the model's fit
+/// where the model read it (the start of the next frame's, `Codes::follow`).
+pub type Read = (RawMarker, bool, Option<Hint>);
 
 /// Reads the candidates `found` in `view`, adding to `out` (markers already read, skipped
 /// over); only robot and reference ids are kept.
@@ -30,7 +32,7 @@ pub fn read_candidates(
         .accepted
         .iter()
         .map(|(_, m)| mean_side(&m.corners_px))
-        .chain(out.iter().map(|(m, _)| mean_side(&m.corners_px)))
+        .chain(out.iter().map(|(m, _, _)| mean_side(&m.corners_px)))
         .collect();
     sides.sort_by(f64::total_cmp);
     let typical = sides.get(sides.len() / 2).copied();
@@ -52,13 +54,14 @@ pub fn read_candidates(
         }
         let marker = match opencv_id {
             Some(id) => Some(match refine_corners(view, &quad) {
-                Some(corners_px) => (RawMarker { id, corners_px }, true),
+                Some(corners_px) => (RawMarker { id, corners_px }, true, None),
                 None => (
                     RawMarker {
                         id,
                         corners_px: quad,
                     },
                     false,
+                    None,
                 ),
             }),
             None => {
@@ -67,14 +70,14 @@ pub fn read_candidates(
             }
         };
         match marker {
-            Some((m, refined)) if wanted(m.id) => out.push((m, refined)),
+            Some(read) if wanted(read.0.id) => out.push(read),
             Some(_) => {}
             None => unread.push((pass, quad)),
         }
     }
     // Outlines of neither size (blur merges the white margin with what is around it):
     // read again at the side of the markers found.
-    let mut sides: Vec<f64> = out.iter().map(|(m, _)| mean_side(&m.corners_px)).collect();
+    let mut sides: Vec<f64> = out.iter().map(|(m, _, _)| mean_side(&m.corners_px)).collect();
     sides.sort_by(f64::total_cmp);
     if let Some(&typical) = sides.get(sides.len() / 2) {
         for (pass, quad) in unread {
@@ -82,10 +85,10 @@ pub fn read_candidates(
                 continue;
             }
             let scale = typical / mean_side(&quad);
-            if let Some((m, refined)) = read_outline(view, detector, pass, &quad, &[scale])
-                && wanted(m.id)
+            if let Some(read) = read_outline(view, detector, pass, &quad, &[scale])
+                && wanted(read.0.id)
             {
-                out.push((m, refined));
+                out.push(read);
             }
         }
     }
@@ -109,7 +112,7 @@ fn plausible(q: &[[f64; 2]; 4], typical: Option<f64>) -> bool {
 /// Whether a marker was read within half its side of the outline's centre.
 fn taken(out: &[Read], quad: &[[f64; 2]; 4]) -> bool {
     let centre = mean4(quad);
-    out.iter().any(|(m, _)| {
+    out.iter().any(|(m, _, _)| {
         let c = mean4(&m.corners_px);
         (c[0] - centre[0]).hypot(c[1] - centre[1]) < 0.5 * mean_side(&m.corners_px)
     })
@@ -130,7 +133,7 @@ fn read_outline(
         && let Some(corners_px) = refine_corners(view, quad)
         && let Some((id, corners_px)) = codes.read_sharp(view, &corners_px)
     {
-        return Some((RawMarker { id, corners_px }, true));
+        return Some((RawMarker { id, corners_px }, true, None));
     }
     let r = scales.iter().find_map(|&k| {
         let start = if k == 1.0 {
@@ -151,6 +154,7 @@ fn read_outline(
             corners_px: r.corners_px,
         },
         true,
+        Some(r.hint),
     ))
 }
 

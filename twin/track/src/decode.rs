@@ -75,6 +75,17 @@ pub struct Reading {
     pub margin: f64,
     /// The fitted blur, pixels.
     pub blur_px: f64,
+    /// What the model fitted, to follow the marker in the next frame ([`Codes::follow`]).
+    pub hint: Hint,
+}
+
+/// A reading's model, the start of the next frame's fit: the domain, the blur and the
+/// levels `[black, white - black]` in that domain.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Hint {
+    pub domain: Domain,
+    pub blur_px: f64,
+    pub levels: [f64; 2],
 }
 
 impl Codes {
@@ -239,6 +250,47 @@ impl Codes {
         self.accept(&samples, &fit, &rank, cells as f64)
     }
 
+    /// Follows marker `id` from the previous frame: its pattern (corner 0 of
+    /// `corners_px`, the predicted outline, is the marker's top-left) fitted to the pixels
+    /// from there, outline and blur, starting from `hint` (the last frame's model, when
+    /// there was one), with none of the ranking before the fit that [`Codes::read`]
+    /// needs. The fit is then ranked against every code in every rotation and accepted
+    /// as `read` accepts (explains the pixels, clearly better than the rest), and only
+    /// as `id` the right way up: about a third of a reading's cost, and no OpenCV search.
+    pub fn follow(
+        &self,
+        img: &GrayView<'_>,
+        id: u32,
+        corners_px: &[[f64; 2]; 4],
+        hint: Option<Hint>,
+    ) -> Option<Reading> {
+        let n = self.side_bits;
+        let cells = n + 2;
+        let mask = self.rotated.get(id as usize)?[0];
+        let start = Affine::from_corners(corners_px, cells as f64)?;
+        let gathered = Samples::gather(img, &start, cells as f64, SAMPLE_MARGIN_CELLS)?;
+        let samples = match hint {
+            Some(h) if h.domain != Domain::Linear => gathered.in_domain(h.domain),
+            _ => gathered,
+        };
+        let s = hint.map_or(FIRST_BLUR_PX, |h| h.blur_px) * start.scale();
+        let mut stats = Stats::new(n * n);
+        let levels = match hint {
+            Some(h) => h.levels,
+            None => {
+                stats.accumulate(&samples, &start, n, s);
+                stats.fit(mask)?.1
+            }
+        };
+        let fit = align(&samples, &start, n, mask, s, levels)?;
+        stats.accumulate(&samples, &fit.to_cells, n, fit.blur_cells);
+        let rank = self.rank(&stats);
+        if rank.best.id != id || rank.best.k != 0 {
+            return None;
+        }
+        self.accept(&samples, &fit, &rank, cells as f64)
+    }
+
     fn accept(&self, samples: &Samples, fit: &Fit, rank: &Ranking, cells: f64) -> Option<Reading> {
         let best = rank.best;
         let (contrast, relative_rms) = relative_fit(samples, &best)?;
@@ -254,6 +306,11 @@ impl Codes {
             relative_rms,
             margin,
             blur_px: fit.blur_cells / fit.to_cells.scale(),
+            hint: Hint {
+                domain: samples.domain,
+                blur_px: fit.blur_cells / fit.to_cells.scale(),
+                levels: best.levels,
+            },
         })
     }
 
@@ -392,15 +449,17 @@ impl Stats {
         {
             let (y, w) = (*y, *w);
             let q = to_cells.apply(*p);
-            let (ax, ay) = (Axis::at(q[0], s, cells), Axis::at(q[1], s, cells));
-            let (qx, qy) = (ax.mass(-1, top + 1)[0], ay.mass(-1, top + 1)[0]);
-            let (mx, my) = (ax.mass(0, top)[0], ay.mass(0, top)[0]);
+            let (ax, ay) = (Axis::cdf_at(q[0], s, cells), Axis::cdf_at(q[1], s, cells));
+            // Boundary b is at index b + 1.
+            let t = top as usize;
+            let (qx, qy) = (ax[t + 2] - ax[0], ay[t + 2] - ay[0]);
+            let (mx, my) = (ax[t + 1] - ax[1], ay[t + 1] - ay[1]);
             let o = 1.0 - qx * qy;
             self.x[0] = qx * qy - mx * my;
             for r in 0..n {
-                let dy = ay.mass(r as i32 + 1, r as i32 + 2)[0];
+                let dy = ay[r + 3] - ay[r + 2];
                 for c in 0..n {
-                    self.x[1 + r * n + c] = dy * ax.mass(c as i32 + 1, c as i32 + 2)[0];
+                    self.x[1 + r * n + c] = dy * (ax[c + 3] - ax[c + 2]);
                 }
             }
             self.zz[0][0] += w;

@@ -104,6 +104,11 @@ impl Detector {
         })
     }
 
+    /// The pass that reads a reference marker (`reference`) or a robot's.
+    pub fn pass_of(&self, reference: bool) -> usize {
+        usize::from(reference && self.passes.len() > 1)
+    }
+
     /// The codes of pass `pass`'s dictionary.
     pub fn codes(&self, pass: usize) -> &Codes {
         &self.codes[pass]

@@ -223,21 +223,50 @@ pub struct Axis {
 }
 
 impl Axis {
+    /// Boundaries further than this many blurs from `x` are taken as exactly 0 or 1 (the
+    /// normal CDF is within 3e-7 of them there), with no derivatives.
+    const REACH_BLURS: f64 = 5.0;
+
     pub fn at(x: f64, s: f64, cells: usize) -> Axis {
         let mut out = Axis {
             cdf: [0.0; MAX_BOUNDS],
             d_dx: [0.0; MAX_BOUNDS],
             d_ds: [0.0; MAX_BOUNDS],
         };
+        let bounds = cells + 3;
         let inv = 1.0 / s;
-        for k in 0..cells + 3 {
+        // Boundary k is at k - 1: those in (x - reach, x + reach) are computed, those above
+        // are 1.
+        let reach = Axis::REACH_BLURS * s;
+        let first = (x - reach + 1.0).ceil().clamp(0.0, bounds as f64) as usize;
+        let end = ((x + reach + 1.0).floor() + 1.0).clamp(first as f64, bounds as f64) as usize;
+        let table = normal_table();
+        for k in first..end {
             let z = (k as f64 - 1.0 - x) * inv;
-            let (cdf, pdf) = normal(z);
+            let (cdf, pdf) = normal_in(table, z);
             out.cdf[k] = cdf;
             out.d_dx[k] = -pdf * inv;
             out.d_ds[k] = -pdf * z * inv;
         }
+        out.cdf[end..bounds].fill(1.0);
         out
+    }
+
+    /// The CDF alone at the boundaries (what [`Axis::at`] gives as `cdf`), for sums that
+    /// need no derivatives.
+    pub fn cdf_at(x: f64, s: f64, cells: usize) -> [f64; MAX_BOUNDS] {
+        let mut cdf = [0.0; MAX_BOUNDS];
+        let bounds = cells + 3;
+        let inv = 1.0 / s;
+        let reach = Axis::REACH_BLURS * s;
+        let first = (x - reach + 1.0).ceil().clamp(0.0, bounds as f64) as usize;
+        let end = ((x + reach + 1.0).floor() + 1.0).clamp(first as f64, bounds as f64) as usize;
+        let table = normal_table();
+        for (k, c) in cdf.iter_mut().enumerate().take(end).skip(first) {
+            *c = normal_in(table, (k as f64 - 1.0 - x) * inv).0;
+        }
+        cdf[end..bounds].fill(1.0);
+        cdf
     }
 
     /// Blurred mass between boundaries `from` and `to` (cell coordinates, `-1..=cells+1`)
@@ -257,18 +286,28 @@ impl Axis {
 /// linearly interpolated (error under 1e-5 in the CDF, 2e-5 in the density), exact
 /// outside.
 #[must_use]
-pub fn normal(z: f64) -> (f64, f64) {
-    const STEPS: f64 = 64.0;
-    const HALF: usize = 7 * 64;
+#[cfg(test)]
+fn normal(z: f64) -> (f64, f64) {
+    normal_in(normal_table(), z)
+}
+
+const NORMAL_STEPS: f64 = 64.0;
+const NORMAL_HALF: usize = 7 * 64;
+
+fn normal_table() -> &'static [[f64; 2]] {
     static TABLE: std::sync::OnceLock<Vec<[f64; 2]>> = std::sync::OnceLock::new();
-    let table = TABLE.get_or_init(|| {
-        (0..=2 * HALF + 1)
-            .map(|i| normal_exact((i as f64 - HALF as f64) / STEPS))
+    TABLE.get_or_init(|| {
+        (0..=2 * NORMAL_HALF + 1)
+            .map(|i| normal_exact((i as f64 - NORMAL_HALF as f64) / NORMAL_STEPS))
             .map(|(c, d)| [c, d])
             .collect()
-    });
-    let t = z * STEPS + HALF as f64;
-    if !(t >= 0.0 && t < (2 * HALF) as f64) {
+    })
+}
+
+#[inline]
+fn normal_in(table: &[[f64; 2]], z: f64) -> (f64, f64) {
+    let t = z * NORMAL_STEPS + NORMAL_HALF as f64;
+    if !(t >= 0.0 && t < (2 * NORMAL_HALF) as f64) {
         return if z > 0.0 { (1.0, 0.0) } else { (0.0, 0.0) };
     }
     let i = t as usize;

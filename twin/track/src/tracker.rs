@@ -13,9 +13,10 @@ use opencv::core::{self, Mat, Point2d, Rect, TermCriteria};
 use opencv::prelude::*;
 
 use crate::calib::CameraCalibration;
-use crate::candidates::{mean_side, read_candidates};
+use crate::candidates::{Read, mean_side, read_candidates};
+use crate::decode::Hint;
 use crate::config::TrackerConfig;
-use crate::detect::{Detector, RawMarker};
+use crate::detect::{Detections, Detector, RawMarker};
 use crate::error::{Result, TrackError};
 use crate::geometry::{self, Homography};
 use crate::output::{ArenaStatus, PoseQuality, StageTimes, TrackedFrame, TrackedPose};
@@ -47,6 +48,29 @@ struct Marker {
     refined: bool,
 }
 
+/// A marker of the last frame, followed into the next one (`Codes::follow`).
+#[derive(Debug, Clone, Copy)]
+struct Followed {
+    id: u32,
+    corners_px: [[f64; 2]; 4],
+    /// Its corners the frame before, for the velocity.
+    before_px: Option<[[f64; 2]; 4]>,
+    hint: Option<Hint>,
+}
+
+impl Followed {
+    /// Where it should be in the next frame: moved on at its last velocity.
+    fn predicted_px(&self) -> [[f64; 2]; 4] {
+        let Some(b) = self.before_px else {
+            return self.corners_px;
+        };
+        std::array::from_fn(|k| {
+            let c = self.corners_px[k];
+            [2.0 * c[0] - b[k][0], 2.0 * c[1] - b[k][1]]
+        })
+    }
+}
+
 /// Tracks robots in frames of one fixed camera.
 pub struct Tracker {
     config: TrackerConfig,
@@ -57,8 +81,8 @@ pub struct Tracker {
     frames_since_fit: u64,
     /// Robots seen so far (the expected set when the config names none).
     seen: BTreeSet<u32>,
-    /// Where the last frame's markers were (searched next, between full searches).
-    windows: Vec<Rect>,
+    /// The last frame's markers (the prior: followed first in the next frame).
+    followed: Vec<Followed>,
     frames_since_full: u32,
     /// The last frame's missing robots.
     last_missing: Vec<u32>,
@@ -76,7 +100,7 @@ impl Tracker {
             arena: None,
             frames_since_fit: 0,
             seen: BTreeSet::new(),
-            windows: Vec::new(),
+            followed: Vec::new(),
             frames_since_full: 0,
             last_missing: Vec::new(),
         })
@@ -104,14 +128,14 @@ impl Tracker {
         times.convert_s = clock.elapsed().as_secs_f64();
 
         let windowed =
-            !self.windows.is_empty() && self.frames_since_full + 1 < self.config.full_search_every;
-        let before = (self.arena, self.frames_since_fit);
+            !self.followed.is_empty() && self.frames_since_full + 1 < self.config.full_search_every;
+        let before = (self.arena, self.frames_since_fit, self.followed.clone());
         let mut out = self.track_gray(frame, &gray, windowed, &mut times)?;
         // Nothing the last frame saw may be lost to the windows.
         let kept = out.missing.iter().all(|id| self.last_missing.contains(id))
             && matches!(out.arena, ArenaStatus::Fitted { .. });
         if windowed && !kept {
-            (self.arena, self.frames_since_fit) = before;
+            (self.arena, self.frames_since_fit, self.followed) = before;
             out = self.track_gray(frame, &gray, false, &mut times)?;
         }
         self.last_missing.clone_from(&out.missing);
@@ -139,15 +163,42 @@ impl Tracker {
             clock = now;
         };
 
-        let found = if windowed {
-            self.detector.detect_near(gray, &self.windows)?
-        } else {
+        // The prior first: each of the last frame's markers fitted where it should be.
+        let view = gray_view(gray)?;
+        let size = [view.width as i32, view.height as i32];
+        let mut refined: Vec<Read> = Vec::new();
+        let mut lost = Vec::new();
+        for f in &self.followed {
+            let predicted = f.predicted_px();
+            let pass = self.detector.pass_of(self.is_reference(f.id));
+            match self
+                .detector
+                .codes(pass)
+                .follow(&view, f.id, &predicted, f.hint)
+            {
+                Some(r) => refined.push((
+                    RawMarker {
+                        id: r.id,
+                        corners_px: r.corners_px,
+                    },
+                    true,
+                    Some(r.hint),
+                )),
+                None => lost.extend(search_window(&predicted, size)),
+            }
+        }
+        lap(&mut times.refine_s);
+
+        // Then OpenCV's search: of the whole frame, or of the windows around the markers
+        // the prior lost.
+        let found = if !windowed {
             self.detector.detect(gray)?
+        } else if lost.is_empty() {
+            Detections::default()
+        } else {
+            self.detector.detect_near(gray, &lost)?
         };
         lap(&mut times.detect_s);
-
-        let view = gray_view(gray)?;
-        let mut refined = Vec::new();
         read_candidates(&view, &self.detector, &self.config, found, &mut refined);
         lap(&mut times.refine_s);
         if !windowed && self.needs_bright_search(&refined) {
@@ -165,20 +216,37 @@ impl Tracker {
 
         let mut out = self.poses(frame, &markers, arena, references_seen);
         out.full_search = !windowed;
-        let size = [view.width as i32, view.height as i32];
-        self.windows = markers
-            .iter()
-            .filter_map(|m| search_window(&m.corners_px, size))
-            .collect();
+        self.followed = self.next_prior(&refined);
         lap(&mut times.poses_s);
         Ok(out)
+    }
+
+    /// The markers read this frame (ids read once), with their corners the frame before.
+    fn next_prior(&self, read: &[Read]) -> Vec<Followed> {
+        let mut count: BTreeMap<u32, usize> = BTreeMap::new();
+        for (m, _, _) in read {
+            *count.entry(m.id).or_default() += 1;
+        }
+        read.iter()
+            .filter(|(m, _, _)| count[&m.id] == 1)
+            .map(|(m, _, hint)| Followed {
+                id: m.id,
+                corners_px: m.corners_px,
+                before_px: self
+                    .followed
+                    .iter()
+                    .find(|f| f.id == m.id)
+                    .map(|f| f.corners_px),
+                hint: *hint,
+            })
+            .collect()
     }
 
     /// Whether a full search should look for bright outlines too: when the arena cannot be
     /// fitted (fewer than four reference markers read and no earlier fit) or an expected
     /// robot (the configured ones, or those of the last frame) was not read.
-    fn needs_bright_search(&self, read: &[(RawMarker, bool)]) -> bool {
-        let ids: BTreeSet<u32> = read.iter().map(|(m, _)| m.id).collect();
+    fn needs_bright_search(&self, read: &[Read]) -> bool {
+        let ids: BTreeSet<u32> = read.iter().map(|(m, _, _)| m.id).collect();
         let references = ids.iter().filter(|id| self.is_reference(**id)).count();
         let arena_missing = references < 4 && self.arena.is_none();
         let robot_missing = match &self.config.robot_ids {
@@ -228,7 +296,7 @@ impl Tracker {
     }
 
     /// All corners through the inverse lens model at once.
-    fn undistort(&self, markers: &[(RawMarker, bool)]) -> Result<Vec<Marker>> {
+    fn undistort(&self, markers: &[Read]) -> Result<Vec<Marker>> {
         let Some(lens) = &self.lens else {
             return Ok(Vec::new());
         };
@@ -237,7 +305,7 @@ impl Tracker {
         }
         let pts: Vec<Point2d> = markers
             .iter()
-            .flat_map(|(m, _)| m.corners_px.map(|c| Point2d::new(c[0], c[1])))
+            .flat_map(|(m, _, _)| m.corners_px.map(|c| Point2d::new(c[0], c[1])))
             .collect();
         let src = Mat::from_slice(&pts)?;
         let mut dst = Mat::default();
@@ -256,7 +324,7 @@ impl Tracker {
         Ok(markers
             .iter()
             .enumerate()
-            .map(|(i, (m, refined))| {
+            .map(|(i, (m, refined, _))| {
                 let side_px = mean_side(&m.corners_px);
                 Marker {
                     id: m.id,
