@@ -13,7 +13,10 @@
 //!
 //! Next to them, in the same run, the baseline: OpenCV's `detect_markers` with its default
 //! parameters on the same grey frames. Found robots and the errors are over every frame
-//! of every repeat. Prints tables; `cargo bench -p twin-track --bench independent`.
+//! of every repeat. Times are the tracker's own per frame (wall clock, all stages) and the
+//! process's CPU time per frame (every thread; on a machine shared with other work the
+//! wall clock includes waiting for a core). Prints tables; `cargo bench -p twin-track
+//! --bench independent`.
 
 #[allow(dead_code)]
 #[path = "../tests/common/opencv_frames.rs"]
@@ -52,6 +55,21 @@ fn at(start: &[Placed], k: u64) -> Vec<Placed> {
         .collect()
 }
 
+/// CPU time of the whole process (every thread, user and system), seconds: on a shared
+/// machine the wall clock includes waiting for a core, this does not.
+fn cpu_s() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    let fields: Vec<&str> = stat
+        .rsplit(')')
+        .next()
+        .unwrap_or_default()
+        .split_whitespace()
+        .collect();
+    let ticks = |i: usize| fields.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
+    // utime and stime, in clock ticks of 1/100 s (Linux's USER_HZ).
+    (ticks(11) + ticks(12)) / 100.0
+}
+
 /// Mean, median, 95th percentile and minimum, milliseconds.
 fn stats(mut v: Vec<f64>) -> [f64; 4] {
     v.sort_by(f64::total_cmp);
@@ -69,6 +87,7 @@ struct Run {
     heading_rad: Vec<f64>,
     full: usize,
     wrong: usize,
+    cpu_s: f64,
 }
 
 impl Run {
@@ -142,7 +161,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 cfg.full_search_every = every;
             }
             let mut run = Run::default();
+            let mut cpu0 = 0.0;
             for repeat in 0..=REPEATS {
+                if repeat == 1 {
+                    cpu0 = cpu_s();
+                }
                 let mut tracker = Tracker::new(calib.clone(), cfg.clone())?;
                 for (frame, truth) in &frames {
                     if fresh {
@@ -154,6 +177,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     }
                 }
             }
+            run.cpu_s = cpu_s() - cpu0;
             runs.push((name, run));
         }
 
@@ -163,7 +187,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .collect::<Result<_, _>>()?;
         let mut baseline = Vec::new();
         let mut baseline_found = 0;
+        let mut cpu0 = 0.0;
         for repeat in 0..=REPEATS {
+            if repeat == 1 {
+                cpu0 = cpu_s();
+            }
             for (g, (_, truth)) in grays.iter().zip(&frames) {
                 let mut corners = Vector::<Vector<Point2f>>::new();
                 let mut ids = Vector::<i32>::new();
@@ -179,22 +207,24 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 }
             }
         }
+        let baseline_cpu_ms = 1e3 * (cpu_s() - cpu0) / (FRAMES as usize * REPEATS) as f64;
         let n = (FRAMES as usize * REPEATS) as f64;
         let b = stats(baseline);
         println!();
         println!("blur {blur_px} px + noise {noise} (load average after: {})", load());
         println!();
         println!(
-            "| ms per frame | found of {ROBOTS} (mean, min) | wrong ids | position mean / max mm | heading mean / max deg | mean | median | p95 | min |"
+            "| ms per frame | found of {ROBOTS} (mean, min) | wrong ids | position mean / max mm | heading mean / max deg | mean | median | p95 | min | CPU mean |"
         );
-        println!("|---|---|---|---|---|---:|---:|---:|---:|");
+        println!("|---|---|---|---|---|---:|---:|---:|---:|---:|");
         println!(
-            "| baseline `detect_markers` (default parameters) | {:.1} | | | | {:.2} | {:.2} | {:.2} | {:.2} |",
+            "| baseline `detect_markers` (default parameters) | {:.1} | | | | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |",
             baseline_found as f64 / n,
             b[0],
             b[1],
             b[2],
-            b[3]
+            b[3],
+            baseline_cpu_ms
         );
         for (name, run) in &runs {
             let s = stats(run.frame_s.clone());
@@ -202,7 +232,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let max = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
             let found: Vec<f64> = run.found.iter().map(|&f| f as f64).collect();
             println!(
-                "| {name}{} | {:.2}, {} | {} | {:.2} / {:.2} | {:.2} / {:.2} | {:.2} ({:.2}x) | {:.2} | {:.2} | {:.2} ({:.2}x) |",
+                "| {name}{} | {:.2}, {} | {} | {:.2} / {:.2} | {:.2} / {:.2} | {:.2} ({:.2}x) | {:.2} | {:.2} | {:.2} ({:.2}x) | {:.2} ({:.2}x) |",
                 if run.full < run.frame_s.len() {
                     format!(", {} of {} frames searched in full", run.full, run.frame_s.len())
                 } else {
@@ -221,6 +251,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 s[2],
                 s[3],
                 s[3] / b[3],
+                1e3 * run.cpu_s / n,
+                1e3 * run.cpu_s / n / baseline_cpu_ms,
             );
         }
     }

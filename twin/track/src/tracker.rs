@@ -20,7 +20,7 @@ use crate::detect::{Detections, Detector, RawMarker};
 use crate::error::{Result, TrackError};
 use crate::geometry::{self, Homography};
 use crate::output::{ArenaStatus, PoseQuality, StageTimes, TrackedFrame, TrackedPose};
-use crate::refine::GrayView;
+use crate::refine::{GrayView, refine_corners};
 use crate::source::Frame;
 
 /// The calibration for one image size, as OpenCV wants it.
@@ -170,12 +170,16 @@ impl Tracker {
         let mut lost = Vec::new();
         for f in &self.followed {
             let predicted = f.predicted_px();
-            let pass = self.detector.pass_of(self.is_reference(f.id));
-            match self
-                .detector
-                .codes(pass)
-                .follow(&view, f.id, &predicted, f.hint)
-            {
+            let codes = self.detector.codes(self.detector.pass_of(self.is_reference(f.id)));
+            // A sharp marker is read as a full search reads it: edges, then its cells.
+            let sharp = refine_corners(&view, &predicted)
+                .and_then(|c| codes.read_sharp(&view, &c))
+                .filter(|(id, c)| *id == f.id && refine_corners_kept_order(c, &predicted));
+            if let Some((id, corners_px)) = sharp {
+                refined.push((RawMarker { id, corners_px }, true, None));
+                continue;
+            }
+            match codes.follow(&view, f.id, &predicted, f.hint) {
                 Some(r) => refined.push((
                     RawMarker {
                         id: r.id,
@@ -488,6 +492,13 @@ fn search_window(c: &[[f64; 2]; 4], size_px: [i32; 2]) -> Option<Rect> {
     let x1 = (hi(0).ceil() as i32).min(size_px[0]);
     let y1 = (hi(1).ceil() as i32).min(size_px[1]);
     (x1 - x0 >= 8 && y1 - y0 >= 8).then(|| Rect::new(x0, y0, x1 - x0, y1 - y0))
+}
+
+/// Whether `read`'s first corner is `predicted`'s (within half its side): the marker read
+/// the same way up as it was followed.
+fn refine_corners_kept_order(read: &[[f64; 2]; 4], predicted: &[[f64; 2]; 4]) -> bool {
+    let d = (read[0][0] - predicted[0][0]).hypot(read[0][1] - predicted[0][1]);
+    d < 0.5 * mean_side(predicted)
 }
 
 /// The projective centre of a quadrilateral: where its diagonals cross.

@@ -85,7 +85,13 @@ fn no_arena_frame_before_the_reference_markers_then_the_last_one_is_held() {
         }
     );
     let held = t.pose(5).unwrap();
-    assert!((held.x_m - fitted.x_m).abs() < 1e-9 && (held.y_m - fitted.y_m).abs() < 1e-9);
+    // The held fit maps the robot where the fitted one did. Its corners are measured
+    // again (followed from the last frame's, not from OpenCV's outline), so the same to
+    // a few hundredths of a millimetre, not bit for bit.
+    assert!(
+        (held.x_m - fitted.x_m).abs() < 5e-5 && (held.y_m - fitted.y_m).abs() < 5e-5,
+        "held {held:?} vs fitted {fitted:?}"
+    );
 }
 
 #[test]
@@ -230,10 +236,15 @@ fn windowed_frames_give_the_full_searchs_poses_and_lose_nothing() {
         // Robot 6 is new at frame 8: found at the next full search, frame 16 (the full
         // search at frame 6, when robot 5 was lost, restarted the count of 10).
         assert_eq!(b.pose(6).is_some(), k >= 16, "frame {k}");
+        // The same poses to a few hundredths of a millimetre: a marker's corners are
+        // refined from where it was last seen, which differs between the two where one
+        // found it at a full search the other did not make.
         for p in &b.poses {
             let q = a.pose(p.id).unwrap();
             assert!(
-                (p.x_m - q.x_m).abs() < 1e-6 && (p.theta_rad - q.theta_rad).abs() < 1e-6,
+                (p.x_m - q.x_m).abs() < 5e-5
+                    && (p.y_m - q.y_m).abs() < 5e-5
+                    && (p.theta_rad - q.theta_rad).abs() < 1e-3,
                 "frame {k} robot {}: windowed {p:?} vs full {q:?}",
                 p.id
             );
