@@ -65,7 +65,12 @@ fn cpu_s() -> f64 {
         .unwrap_or_default()
         .split_whitespace()
         .collect();
-    let ticks = |i: usize| fields.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
+    let ticks = |i: usize| {
+        fields
+            .get(i)
+            .and_then(|v| v.parse::<f64>().ok())
+            .unwrap_or(0.0)
+    };
     // utime and stime, in clock ticks of 1/100 s (Linux's USER_HZ).
     (ticks(11) + ticks(12)) / 100.0
 }
@@ -211,7 +216,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let n = (FRAMES as usize * REPEATS) as f64;
         let b = stats(baseline);
         println!();
-        println!("blur {blur_px} px + noise {noise} (load average after: {})", load());
+        println!(
+            "blur {blur_px} px + noise {noise} (load average after: {})",
+            load()
+        );
         println!();
         println!(
             "| ms per frame | found of {ROBOTS} (mean, min) | wrong ids | position mean / max mm | heading mean / max deg | mean | median | p95 | min | CPU mean |"
@@ -234,7 +242,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             println!(
                 "| {name}{} | {:.2}, {} | {} | {:.2} / {:.2} | {:.2} / {:.2} | {:.2} ({:.2}x) | {:.2} | {:.2} | {:.2} ({:.2}x) | {:.2} ({:.2}x) |",
                 if run.full < run.frame_s.len() {
-                    format!(", {} of {} frames searched in full", run.full, run.frame_s.len())
+                    format!(
+                        ", {} of {} frames searched in full",
+                        run.full,
+                        run.frame_s.len()
+                    )
                 } else {
                     String::new()
                 },

@@ -77,7 +77,10 @@ pub fn read_candidates(
     }
     // Outlines of neither size (blur merges the white margin with what is around it):
     // read again at the side of the markers found.
-    let mut sides: Vec<f64> = out.iter().map(|(m, _, _)| mean_side(&m.corners_px)).collect();
+    let mut sides: Vec<f64> = out
+        .iter()
+        .map(|(m, _, _)| mean_side(&m.corners_px))
+        .collect();
     sides.sort_by(f64::total_cmp);
     if let Some(&typical) = sides.get(sides.len() / 2) {
         for (pass, quad) in unread {

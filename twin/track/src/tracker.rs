@@ -14,8 +14,8 @@ use opencv::prelude::*;
 
 use crate::calib::CameraCalibration;
 use crate::candidates::{Read, mean_side, read_candidates};
-use crate::decode::Hint;
 use crate::config::TrackerConfig;
+use crate::decode::Hint;
 use crate::detect::{Detections, Detector, RawMarker};
 use crate::error::{Result, TrackError};
 use crate::geometry::{self, Homography};
@@ -170,9 +170,16 @@ impl Tracker {
         let mut lost = Vec::new();
         for f in &self.followed {
             let predicted = f.predicted_px();
-            let codes = self.detector.codes(self.detector.pass_of(self.is_reference(f.id)));
-            // A sharp marker is read as a full search reads it: edges, then its cells.
-            let sharp = refine_corners(&view, &predicted)
+            let codes = self
+                .detector
+                .codes(self.detector.pass_of(self.is_reference(f.id)));
+            // A marker read sharp last frame is read as a full search reads it: edges,
+            // then its cells; one the model read (grey cells) goes to the model at once.
+            let sharp = f
+                .hint
+                .is_none()
+                .then(|| refine_corners(&view, &predicted))
+                .flatten()
                 .and_then(|c| codes.read_sharp(&view, &c))
                 .filter(|(id, c)| *id == f.id && refine_corners_kept_order(c, &predicted));
             if let Some((id, corners_px)) = sharp {

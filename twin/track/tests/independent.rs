@@ -41,9 +41,13 @@ impl Case {
 
     fn report(&self, label: &str) {
         println!(
-            "{label}: found {:?} of {ROBOTS} (OpenCV default {:?}); position mean {:.3} max {:.3} mm; heading mean {:.3} max {:.3} deg; {:.1} ms a frame (mean, as loaded as the machine is)",
+            "{label}: found {:?} of {ROBOTS}{}; position mean {:.3} max {:.3} mm; heading mean {:.3} max {:.3} deg; {:.1} ms a frame (mean, as loaded as the machine is)",
             self.found,
-            self.opencv_found,
+            if self.opencv_found.is_empty() {
+                String::new()
+            } else {
+                format!(" (OpenCV default {:?})", self.opencv_found)
+            },
             1e3 * Case::mean(&self.position_m),
             1e3 * Case::max(&self.position_m),
             Case::mean(&self.heading_rad).to_degrees(),
@@ -154,6 +158,77 @@ fn noisier_independent_frames_twelve_of_sixteen() {
     assert!(case.found.iter().all(|n| *n >= 12), "{:?}", case.found);
     assert!(Case::mean(&case.position_m) <= 2e-3);
     assert!(Case::mean(&case.heading_rad).to_degrees() <= 1.0);
+}
+
+/// A sequence tracked by one tracker with its defaults (the previous frame's markers as
+/// the prior, a full search every 10th frame): the robots drive (swinging 3 cm either way
+/// once a second, turning at 1 rad/s), each frame with its own noise.
+fn run_sequence(blur_px: f64, noise: f64, seed: u64, frames: u64) -> Case {
+    let cam = Camera::off_centre();
+    let calib = CameraCalibration::robotarium_1280x720().unwrap();
+    let start = cvf::random_robots(ROBOTS, seed);
+    let mut tracker = Tracker::new(calib, TrackerConfig::robotarium(cvf::MARKER_HEIGHT_M)).unwrap();
+    let mut case = Case::default();
+    for k in 0..frames {
+        let t = k as f64 / 30.0;
+        let swing = 0.03 * (std::f64::consts::TAU * t).sin();
+        let robots: Vec<cvf::Placed> = start
+            .iter()
+            .enumerate()
+            .map(|(i, r)| cvf::Placed {
+                centre_m: [
+                    r.centre_m[0] + swing * 0.6f64.cos(),
+                    r.centre_m[1] + swing * 0.6f64.sin(),
+                ],
+                right_rad: r.right_rad + if i % 2 == 0 { t } else { -t },
+                ..*r
+            })
+            .collect();
+        let g = cvf::frame(&cam, &robots, blur_px, BlurIn::Light, noise, seed + k);
+        let frame = Frame {
+            index: k,
+            t_s: t,
+            image: g.image,
+        };
+        let tracked = tracker.track(&frame).unwrap();
+        // The first frame is a full search with no prior; the time is the rest's.
+        if k > 0 {
+            case.frame_s.push(tracked.stage_time_s.total_s());
+        }
+        let mut found = 0;
+        for r in &g.truth {
+            if let Some(p) = tracked.pose(r.id) {
+                found += 1;
+                case.position_m.push((p.x_m - r.x_m).hypot(p.y_m - r.y_m));
+                case.heading_rad
+                    .push(wrap_angle_rad(p.theta_rad - r.theta_rad).abs());
+            }
+        }
+        for p in &tracked.poses {
+            assert!(
+                g.truth.iter().any(|r| r.id == p.id),
+                "frame {k}: robot {} reported but not in the frame",
+                p.id
+            );
+        }
+        case.found.push(found);
+    }
+    case
+}
+
+#[test]
+fn a_tracked_sequence_of_blurred_and_noisier_independent_frames() {
+    for (blur_px, noise, seed, least) in [(0.8, 2.0, 400, 15), (1.0, 4.0, 500, 12)] {
+        let case = run_sequence(blur_px, noise, seed, 12);
+        case.report(&format!(
+            "tracked sequence, blur {blur_px} px + noise {noise}"
+        ));
+        assert!(case.found.iter().all(|n| *n >= least), "{:?}", case.found);
+        assert!(Case::mean(&case.position_m) <= 2e-3);
+        assert!(Case::max(&case.position_m) <= 2e-3);
+        assert!(Case::mean(&case.heading_rad).to_degrees() <= 1.0);
+        assert!(Case::max(&case.heading_rad).to_degrees() <= 2.0);
+    }
 }
 
 #[test]
