@@ -18,7 +18,7 @@ use std::time::Instant;
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use twin_core::scene::RobotKind as SceneRobotKind;
-use twin_record::schema::{Body, ObstacleInfo, RunInfo};
+use twin_record::schema::{Battery, Body, ChargerState, ObstacleInfo, RunInfo};
 use twin_record::{Frame, LogReader};
 use twin_render::scene::{boundary_walls, robotarium_reference_markers};
 use twin_render::timing::frame_schedule;
@@ -266,10 +266,15 @@ pub fn render_log(log: &Path, job: &RenderJob) -> Result<RenderSummary, Failure>
         batch.clear();
         Ok(())
     };
+    // The batteries as last logged (`/twin/battery` is not in every step).
+    let mut power: Option<Battery<'static>> = None;
     // Pass 2: every step feeds the trails; the scheduled ones are drawn.
     for (i, f) in reader.frames().enumerate() {
         let f = f.map_err(bad_log)?;
-        let mut state = frame_state(&looks, &f);
+        if let Some(b) = &f.battery {
+            power = Some(b.clone().into_owned());
+        }
+        let mut state = frame_state(&looks, &f, power.as_ref());
         trails.record(&mut state);
         if next < schedule.len() && schedule[next] == i {
             let mut due = None;
@@ -445,7 +450,7 @@ pub fn scene_static(info: &RunInfo) -> SceneStatic {
         .chargers
         .iter()
         .map(|c| Charger {
-            centre_m: *c,
+            centre_m: c.position,
             side_m: 0.1,
         })
         .collect();
@@ -515,9 +520,38 @@ fn robot_looks(info: &RunInfo) -> Vec<RobotLook> {
         .collect()
 }
 
+/// A robot's two LEDs show its battery in the video: the first its state
+/// of charge (green from 50 %, amber from 20 %, red below, off when cut
+/// off), the second its charger (blue charging, green charged, red
+/// "charging failed", off unplugged). Both off in runs without batteries.
+fn battery_leds(b: Option<&Battery<'_>>, i: usize) -> [Color; 2] {
+    let Some(b) = b else {
+        return [Color::OFF; 2];
+    };
+    let soc = b.soc.get(i).copied().unwrap_or(f64::NAN);
+    let cut_off = b.cut_off.get(i).copied().unwrap_or(false);
+    let level = if cut_off || !soc.is_finite() {
+        Color::OFF
+    } else if soc >= 0.5 {
+        Color::rgb(40, 220, 60)
+    } else if soc >= 0.2 {
+        Color::rgb(255, 170, 0)
+    } else {
+        Color::rgb(230, 30, 30)
+    };
+    let charger = match b.charger.get(i) {
+        Some(ChargerState::Charging) => Color::rgb(40, 120, 255),
+        Some(ChargerState::Charged) => Color::rgb(40, 220, 60),
+        Some(ChargerState::Fault) => Color::rgb(230, 30, 30),
+        _ => Color::OFF,
+    };
+    [level, charger]
+}
+
 /// One logged step as the renderer's frame (trails empty: the caller's
-/// [`TrailRecorder`] fills them).
-fn frame_state(looks: &[RobotLook], f: &Frame<'_>) -> FrameState {
+/// [`TrailRecorder`] fills them), the LEDs lit by the batteries `power`
+/// as last logged.
+fn frame_state(looks: &[RobotLook], f: &Frame<'_>, power: Option<&Battery<'_>>) -> FrameState {
     let mut robots: Vec<RobotState> = looks
         .iter()
         .enumerate()
@@ -529,7 +563,7 @@ fn frame_state(looks: &[RobotLook], f: &Frame<'_>) -> FrameState {
                 marker_id: look.marker,
                 pose: Pose2::new(x, y, theta),
                 color: look.color,
-                leds: [Color::OFF; 2],
+                leds: battery_leds(power, i),
                 kind: look.kind,
                 safety_radius_m: look.safety_radius_m,
                 barrier_active: flag(&f.barrier.modified) || flag(&f.barrier.braked),

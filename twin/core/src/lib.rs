@@ -20,6 +20,8 @@
 //! - [`control`]: the controller API, the registry, built-in controllers.
 //! - [`pipeline`]: the step pipeline ([`Twin`](pipeline::Twin)), step
 //!   records, run summaries, the safety stage.
+//! - [`battery`]: the robots' batteries and the chargers (the firmware's
+//!   own cell, charger and monitor).
 //! - [`score`]: damage and safety scores.
 //! - [`checks`]: the testbed simulator's end-of-run checks.
 //! - [`proximity`]: closest pairs without all-pairs loops.
@@ -30,6 +32,7 @@
 //! - [`verify`]: Monte Carlo verification: expected damage and safety.
 //! - [`gap`]: calibration of the gap coefficients, trajectory error.
 
+pub mod battery;
 pub mod checks;
 pub mod control;
 pub mod digest;

@@ -69,7 +69,7 @@ pub fn scene_update(info: &RunInfo) -> Value {
         }
     }
     for c in &info.chargers {
-        cylinders.push(disc(*c, 0.05, 0.002, color(0.95, 0.8, 0.1, 0.8)));
+        cylinders.push(disc(c.position, 0.05, 0.002, color(0.95, 0.8, 0.1, 0.8)));
     }
     json!({
         "deletions": [],

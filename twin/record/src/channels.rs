@@ -39,7 +39,8 @@ impl Encoding {
 pub enum Cadence {
     /// One message, at the start (log time 0).
     Start,
-    /// One message per step, log time `t_k`, sequence `k`.
+    /// One message per step, log time `t_k`, sequence `k` (`/twin/battery`:
+    /// only in some steps, see its schema).
     Step,
     /// At the end of the run (absent if it was cut short).
     End,
@@ -122,10 +123,12 @@ channel!(
     End
 );
 channel!(SUMMARY, "/twin/summary", "twin.RunEnd", json, End);
+channel!(BATTERY, "/twin/battery", "twin.Battery", protobuf, Step);
 
 /// Every channel, in the order they are registered (their MCAP channel ids
-/// are 1, 2, ... in this order).
-pub const ALL: [ChannelSpec; 13] = [
+/// are 1, 2, ... in this order). `/twin/battery` came last, so the older
+/// channels keep their ids.
+pub const ALL: [ChannelSpec; 14] = [
     RUN,
     ARENA,
     TRUE_POSES,
@@ -139,6 +142,7 @@ pub const ALL: [ChannelSpec; 13] = [
     TIMING,
     CHECK_EVENTS,
     SUMMARY,
+    BATTERY,
 ];
 
 /// Index of a channel in [`ALL`].
@@ -157,10 +161,11 @@ pub(crate) enum Slot {
     Timing,
     CheckEvents,
     Summary,
+    Battery,
 }
 
 impl Slot {
-    pub(crate) const ALL: [Slot; 13] = [
+    pub(crate) const ALL: [Slot; 14] = [
         Slot::Run,
         Slot::Arena,
         Slot::TruePoses,
@@ -174,6 +179,7 @@ impl Slot {
         Slot::Timing,
         Slot::CheckEvents,
         Slot::Summary,
+        Slot::Battery,
     ];
 
     /// The slot of `topic`, if it is one of the twin's.

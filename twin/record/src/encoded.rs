@@ -7,7 +7,7 @@ use crate::frame::StepMessages;
 use crate::proto::{Encoder, codec};
 
 /// The per-step channels, in the order they are written.
-pub(crate) const STEP_SLOTS: [Slot; 9] = [
+pub(crate) const STEP_SLOTS: [Slot; 10] = [
     Slot::TruePoses,
     Slot::ObservedPoses,
     Slot::State,
@@ -17,6 +17,7 @@ pub(crate) const STEP_SLOTS: [Slot; 9] = [
     Slot::Damage,
     Slot::Checks,
     Slot::Timing,
+    Slot::Battery,
 ];
 
 /// A step's encoded messages.
@@ -26,8 +27,9 @@ pub struct EncodedStep {
     pub(crate) log_time_ns: u64,
     enc: Encoder,
     /// `(start, end)` of each [`STEP_SLOTS`] message in the buffer; `None`
-    /// when the step has none on that channel (no stage timings).
-    spans: [Option<(usize, usize)>; 9],
+    /// when the step has none on that channel (no stage timings, no battery
+    /// message this step).
+    spans: [Option<(usize, usize)>; 10],
 }
 
 impl EncodedStep {
@@ -56,6 +58,9 @@ impl EncodedStep {
                 (Some(st), true) => span(e, &|e| codec::encode_stage_times(e, st)),
                 _ => None,
             },
+            m.battery
+                .as_ref()
+                .and_then(|b| span(e, &|e| codec::encode_battery(e, b))),
         ];
     }
 

@@ -15,8 +15,8 @@ use twin_core::world;
 
 use crate::error::ReadError;
 use crate::schema::{
-    ActiveConstraint, Barrier, Body, Commands, Contact, Contacts, Damage, FRAME_ID, Pose,
-    PosesInFrame, RobotState, RunInfo, StageTimes, StepChecks, Time,
+    ActiveConstraint, Barrier, Battery, Body, Commands, Contact, Contacts, Damage, FRAME_ID, Pose,
+    PosesInFrame, PowerEventInfo, RobotState, RunInfo, StageTimes, StepChecks, Time,
 };
 
 /// The messages of one step, one per per-step channel.
@@ -36,6 +36,17 @@ pub struct StepMessages<'a> {
     pub checks: StepChecks,
     /// Absent from logs written without stage timings.
     pub stage_times: Option<StageTimes>,
+    /// The batteries, in the steps that have them (see [`Battery`]).
+    pub battery: Option<Battery<'a>>,
+}
+
+/// Whether step `k` of a run with time step `dt_s` writes `/twin/battery`:
+/// step 0, every step that ends a whole simulated second, and steps with
+/// power events.
+#[must_use]
+pub fn battery_step(k: u64, dt_s: f64, events: bool) -> bool {
+    let per_second = (1.0 / dt_s).round().max(1.0) as u64;
+    k == 0 || events || (k + 1) % per_second == 0
 }
 
 fn body(b: world::Body) -> Body {
@@ -73,6 +84,28 @@ impl<'a> StepMessages<'a> {
             .map(|(d, max)| 1.0 - d / max)
             .collect();
         let st = r.stage_time_s;
+        let battery = (!r.battery.is_empty()
+            && battery_step(step, info.dt_s, !r.power_events.is_empty()))
+        .then(|| Battery {
+            step,
+            time_s,
+            soc: Cow::Owned(r.battery.iter().map(|b| b.soc).collect()),
+            voltage_v: Cow::Owned(r.battery.iter().map(|b| b.voltage_v).collect()),
+            current_a: Cow::Owned(r.battery.iter().map(|b| b.current_a).collect()),
+            charger: Cow::Owned(r.battery.iter().map(|b| b.charger).collect()),
+            cut_off: Cow::Owned(r.battery.iter().map(|b| b.cut_off).collect()),
+            reported: Cow::Owned(r.battery.iter().map(|b| b.reported).collect()),
+            events: Cow::Owned(
+                r.power_events
+                    .iter()
+                    .map(|e| PowerEventInfo {
+                        robot: e.robot as u32,
+                        text: e.kind.text().to_string(),
+                        voltage_v: e.voltage_v,
+                    })
+                    .collect(),
+            ),
+        });
         Self {
             step,
             log_time_ns,
@@ -160,6 +193,7 @@ impl<'a> StepMessages<'a> {
                 score_s: st.score,
                 total_s: st.total(),
             }),
+            battery,
         }
     }
 }
@@ -194,6 +228,10 @@ pub struct Frame<'a> {
     pub checks: StepChecks,
     /// Wall-clock time per stage (absent if the log has none).
     pub stage_times: Option<StageTimes>,
+    /// The robots' batteries at `t_{k+1}`, in the steps that log them
+    /// (step 0, each whole simulated second, power events); `None` in the
+    /// others and in runs without batteries.
+    pub battery: Option<Battery<'a>>,
 }
 
 impl<'a> Frame<'a> {
@@ -213,6 +251,7 @@ impl<'a> Frame<'a> {
             damage: m.damage,
             checks: m.checks,
             stage_times: m.stage_times,
+            battery: m.battery,
         }
     }
 
@@ -232,6 +271,7 @@ impl<'a> Frame<'a> {
             damage: self.damage.into_owned(),
             checks: self.checks,
             stage_times: self.stage_times,
+            battery: self.battery.map(Battery::into_owned),
         }
     }
 
@@ -284,6 +324,23 @@ pub(crate) fn validate(m: &StepMessages<'_>, info: &RunInfo) -> Result<(), ReadE
     check("/twin/damage", "increment_j", d.increment_j.len())?;
     check("/twin/damage", "damage_j", d.damage_j.len())?;
     check("/twin/damage", "safety_score", d.safety_score.len())?;
+    if let Some(b) = &m.battery {
+        check("/twin/battery", "soc", b.soc.len())?;
+        check("/twin/battery", "voltage_v", b.voltage_v.len())?;
+        check("/twin/battery", "current_a", b.current_a.len())?;
+        check("/twin/battery", "charger", b.charger.len())?;
+        check("/twin/battery", "cut_off", b.cut_off.len())?;
+        check("/twin/battery", "reported", b.reported.len())?;
+        if let Some(e) = b.events.iter().find(|e| e.robot as usize >= n) {
+            return Err(ReadError::Inconsistent {
+                step: Some(k),
+                what: format!(
+                    "/twin/battery `events` names robot index {} of {n}",
+                    e.robot
+                ),
+            });
+        }
+    }
     let bad = |what: String| ReadError::Inconsistent {
         step: Some(k),
         what,

@@ -28,6 +28,7 @@ struct Pending {
     damage: Option<crate::schema::Damage<'static>>,
     checks: Option<crate::schema::StepChecks>,
     stage_times: Option<crate::schema::StageTimes>,
+    battery: Option<crate::schema::Battery<'static>>,
 }
 
 macro_rules! step_of {
@@ -59,6 +60,7 @@ impl Pending {
             Slot::Damage => self.damage = Some(codec::decode_damage(data).map_err(bad)?),
             Slot::Checks => self.checks = Some(codec::decode_checks(data).map_err(bad)?),
             Slot::Timing => self.stage_times = Some(codec::decode_stage_times(data).map_err(bad)?),
+            Slot::Battery => self.battery = Some(codec::decode_battery(data).map_err(bad)?),
             _ => {}
         }
         Ok(())
@@ -92,6 +94,7 @@ impl Pending {
             damage: p.damage.ok_or_else(|| missing(channels::DAMAGE.topic))?,
             checks: p.checks.ok_or_else(|| missing(channels::CHECKS.topic))?,
             stage_times: p.stage_times,
+            battery: p.battery,
         };
         let inner = [
             step_of!(Some(&m.state)),
@@ -101,6 +104,7 @@ impl Pending {
             step_of!(Some(&m.damage)),
             step_of!(Some(&m.checks)),
             step_of!(m.stage_times),
+            step_of!(m.battery),
         ];
         if let Some(other) = inner.into_iter().flatten().find(|k| *k != step) {
             return Err(ReadError::Inconsistent {

@@ -100,8 +100,13 @@ fn a_log_cut_before_its_first_step_has_no_frames() {
 fn a_corrupt_chunk_in_a_whole_log_is_an_error() {
     let run = run(LogOptions::default());
     let (offset, length, _) = chunks(&run.bytes)[2];
+    let _ = length;
     let mut bytes = run.bytes.clone();
-    bytes[offset + length - 5] ^= 0xff;
+    // The chunk's CRC of its records (opcode 1, length 8, start and end
+    // times 8 + 8, uncompressed size 8, then the CRC): the records no
+    // longer match it. (Flipping a byte of the records themselves may hit
+    // a message's field lengths first, which reads as a bad message.)
+    bytes[offset + 33] ^= 0xff;
     let log = LogReader::from_bytes(bytes).unwrap();
     let err = log.frames().find_map(Result::err).expect("an error");
     assert!(matches!(err, ReadError::Corrupt(_)), "{err}");

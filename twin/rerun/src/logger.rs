@@ -224,6 +224,33 @@ impl FrameLogger {
             paths::CONTACT_COUNT,
             &Scalars::single(f.contacts.contacts.len() as f64),
         )?;
+        if let Some(b) = &f.battery {
+            rec.log(paths::BATTERY_SOC, &Scalars::new(b.soc.iter().copied()))?;
+            rec.log(
+                paths::BATTERY_VOLTAGE,
+                &Scalars::new(b.voltage_v.iter().copied()),
+            )?;
+            for e in b.events.iter() {
+                let id = self
+                    .info
+                    .robots
+                    .get(e.robot as usize)
+                    .map_or(e.robot, |r| r.id);
+                let level = match e.text.as_str() {
+                    "charging failed" | "cut off" => "ERROR",
+                    "battery warning" => "WARN",
+                    _ => "INFO",
+                };
+                rec.log(
+                    paths::POWER_EVENTS,
+                    &TextLog::new(format!(
+                        "t = {:.1} s: robot {id}: {} ({:.2} V)",
+                        b.time_s, e.text, e.voltage_v
+                    ))
+                    .with_level(level),
+                )?;
+            }
+        }
         if let Some(t) = &f.stage_times {
             rec.log(
                 paths::STAGE_TIMES,

@@ -55,6 +55,15 @@ pub const CONTACT_COUNT: &str = "metrics/contacts/pairs";
 /// Wall-clock seconds per stage (series `sense`, `control`, ...).
 pub const STAGE_TIMES: &str = "metrics/stage_time_s";
 
+/// State of charge per robot (`Scalars`, series `robot <id>`; only in runs
+/// with batteries, once per simulated second and at power events).
+pub const BATTERY_SOC: &str = "metrics/battery/soc";
+/// Terminal voltage per robot (V; series `robot <id>`).
+pub const BATTERY_VOLTAGE: &str = "metrics/battery/voltage_v";
+/// The robots' power statuses ("charging", "charged", "charging failed",
+/// "battery warning", "cut off", "revived") as they report them (`TextLog`).
+pub const POWER_EVENTS: &str = "events/power";
+
 /// Check violations as they start and end, and the end-of-run verdict
 /// (`TextLog`).
 pub const CHECKS: &str = "events/checks";
@@ -62,7 +71,7 @@ pub const CHECKS: &str = "events/checks";
 pub const SCENE: &str = "scene";
 
 /// Every fixed path (the trajectories' children are numbered).
-pub const ALL: [&str; 26] = [
+pub const ALL: [&str; 29] = [
     BOUNDARY,
     OBSTACLES,
     CHARGERS,
@@ -86,6 +95,9 @@ pub const ALL: [&str; 26] = [
     MIN_DISTANCE,
     CONTACT_COUNT,
     STAGE_TIMES,
+    BATTERY_SOC,
+    BATTERY_VOLTAGE,
+    POWER_EVENTS,
     CHECKS,
     SCENE,
     "metrics",

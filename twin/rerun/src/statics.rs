@@ -106,7 +106,7 @@ pub fn log_statics(
     if !info.chargers.is_empty() {
         rec.log_static(
             paths::CHARGERS,
-            &Points2D::new(info.chargers.iter().copied().map(f2))
+            &Points2D::new(info.chargers.iter().map(|c| f2(c.position)))
                 .with_radii([style::CHARGER_RADIUS_M])
                 .with_colors([style::CHARGER])
                 .with_labels((0..info.chargers.len()).map(|k| format!("charger {k}"))),
@@ -179,7 +179,13 @@ pub fn log_statics(
             .with_radii([0.005]),
     )?;
     let names: Vec<String> = info.robots.iter().map(series_name).collect();
-    for path in [paths::DAMAGE, paths::SAFETY_SCORE, paths::DEVIATION] {
+    for path in [
+        paths::DAMAGE,
+        paths::SAFETY_SCORE,
+        paths::DEVIATION,
+        paths::BATTERY_SOC,
+        paths::BATTERY_VOLTAGE,
+    ] {
         rec.log_static(
             path,
             &SeriesLines::new()

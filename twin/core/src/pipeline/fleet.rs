@@ -7,6 +7,8 @@
 //! treat both alike. A [`Fleet`] (e.g. `hwbridge`'s bridge) supplies those
 //! poses and carries the twin's safe commands to the real robots.
 
+use crate::battery::ReportedPower;
+
 /// A physical robot's pose as its tracker (motion capture, camera) reported
 /// it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -52,4 +54,11 @@ pub trait Fleet: Send {
 
     /// The run ends: stop every robot.
     fn finish(&mut self) {}
+
+    /// The physical robots' batteries as they last reported them (their
+    /// heartbeats and status messages), same order; `None` where nothing
+    /// was reported. The default reports nothing.
+    fn power(&mut self, robots: &mut [Option<ReportedPower>]) {
+        robots.iter_mut().for_each(|r| *r = None);
+    }
 }

@@ -2,6 +2,7 @@
 //! [`Fleet`] as kinematic bodies of the contact world.
 
 use super::fleet::{Fleet, FleetRobot, Lost};
+use crate::battery::{BatteryState, ReportedPower};
 use crate::world::ContactWorld;
 
 /// The physical side of a run.
@@ -13,6 +14,7 @@ pub(super) struct Mixed {
     /// Last pose each physical robot was tracked at.
     last_pose: Vec<[f64; 3]>,
     commands: Vec<[f64; 2]>,
+    power: Vec<Option<ReportedPower>>,
     pub(super) lost_steps: Vec<u64>,
 }
 
@@ -34,6 +36,7 @@ impl Mixed {
             state: vec![FleetRobot::Lost(Lost::NeverSeen); n],
             last_pose,
             commands: vec![[0.0; 2]; n],
+            power: vec![None; n],
             lost_steps: vec![0; n],
             physical,
         }
@@ -75,6 +78,19 @@ impl Mixed {
         }
     }
 
+    /// The physical robots' batteries, as they report them (an entry stays
+    /// as it was while nothing is reported).
+    pub(super) fn power(&mut self, battery: &mut [BatteryState]) {
+        self.fleet.power(&mut self.power);
+        for (k, &i) in self.physical.iter().enumerate() {
+            if let (Some(p), Some(b)) = (&self.power[k], battery.get_mut(i)) {
+                *b = p.state();
+            } else if let Some(b) = battery.get_mut(i) {
+                b.reported = true;
+            }
+        }
+    }
+
     /// The actuate stage for physical robots: their safe commands go to the
     /// fleet; lost robots are commanded to stop.
     pub(super) fn actuate(&mut self, step: u64, time_s: f64, safe: &[[f64; 2]], lost: &[bool]) {
@@ -82,6 +98,11 @@ impl Mixed {
             self.commands[k] = if lost[i] { [0.0, 0.0] } else { safe[i] };
         }
         self.fleet.command(step, time_s, &self.commands);
+    }
+
+    /// The fleet back, to drive the same robots in another twin.
+    pub(super) fn into_fleet(self) -> Box<dyn Fleet> {
+        self.fleet
     }
 
     /// The run ends: the fleet stops every robot.

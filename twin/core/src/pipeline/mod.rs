@@ -8,8 +8,9 @@ mod safety;
 mod summary;
 mod twin;
 
+pub use crate::battery::ReportedPower;
 pub use fleet::{Fleet, FleetRobot, Lost, TrackedPose};
 pub use record::{Stage, StageTimes, StepRecord};
 pub use safety::{ActiveRow, EffectiveSafety, SafetyStage};
-pub use summary::{RobotSummary, RunSummary, SafetySummary};
+pub use summary::{BatterySummary, RobotSummary, RunSummary, SafetySummary};
 pub use twin::{StepOptions, Twin, TwinError};

@@ -3,6 +3,7 @@
 use serde::Serialize;
 
 use super::safety::ActiveRow;
+use crate::battery::{BatteryState, PowerEvent};
 use crate::checks::StepViolations;
 use crate::control::CommandKind;
 use crate::world::Contact;
@@ -146,6 +147,12 @@ pub struct StepRecord {
     pub min_pair_distance_m: Option<f64>,
     /// The safety filter's status this step.
     pub safety_status: String,
+    /// Each robot's battery at `t_{k+1}` (empty with batteries off);
+    /// physical robots' as they last reported it.
+    pub battery: Vec<BatteryState>,
+    /// What the batteries reported during the step (the robots' status
+    /// texts, cut-offs).
+    pub power_events: Vec<PowerEvent>,
     /// Wall-clock time of each stage in this step (s).
     pub stage_time_s: StageTimes,
 }

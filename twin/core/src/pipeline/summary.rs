@@ -6,6 +6,7 @@ use serde::Serialize;
 
 use super::record::StageTimes;
 use super::safety::EffectiveSafety;
+use crate::battery::ChargerState;
 use crate::checks::{CheckCounts, CheckVerdict};
 use crate::scene::{BarrierMode, BarrierProfile, RobotKind};
 
@@ -30,6 +31,29 @@ pub struct RobotSummary {
     pub max_deviation_mps: f64,
     /// Pose at the end `[x_m, y_m, theta_rad]`.
     pub final_pose: [f64; 3],
+    /// Its battery over the run (absent with batteries off).
+    pub battery: Option<BatterySummary>,
+}
+
+/// One robot's battery over a run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BatterySummary {
+    /// State of charge at the start.
+    pub initial_soc: f64,
+    /// State of charge at the end.
+    pub final_soc: f64,
+    /// Lowest state of charge.
+    pub min_soc: f64,
+    /// Terminal voltage at the end (V).
+    pub final_voltage_v: f64,
+    /// The charger's state at the end.
+    pub charger: ChargerState,
+    /// Simulated seconds spent charging on a pad.
+    pub charging_s: f64,
+    /// When its cell went flat and cut it off (s), if it did.
+    pub cut_off_at_s: Option<f64>,
+    /// The state comes from the robot's reports (a physical robot).
+    pub reported: bool,
 }
 
 /// How the safety filter ran.

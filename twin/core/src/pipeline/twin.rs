@@ -8,7 +8,8 @@ use super::fleet::Fleet;
 use super::mixed::Mixed;
 use super::record::{Stage, StageTimes, StepRecord};
 use super::safety::{SafetyOut, SafetyStage};
-use super::summary::{RobotSummary, RunSummary, SafetySummary};
+use super::summary::{BatterySummary, RobotSummary, RunSummary, SafetySummary};
+use crate::battery::Batteries;
 use crate::checks::StepViolations;
 use crate::checks::{CheckSettings, Checker, WallPush};
 use crate::control::{CommandKind, Commands, Controller, ControllerRegistry, Observation};
@@ -53,6 +54,10 @@ pub struct Twin {
     ids: Vec<u32>,
     /// The physical robots, when a fleet is attached.
     mixed: Option<Mixed>,
+    /// Whether each robot is followed through the fleet (scene order).
+    physical: Vec<bool>,
+    /// The virtual robots' batteries (`None` with `[battery] enabled = false`).
+    batteries: Option<Batteries>,
     /// Neighbour sets and distance sensors (sense stage).
     senses: Senses,
     record: StepRecord,
@@ -119,6 +124,9 @@ struct Totals {
     deviation_max_mps: Vec<f64>,
     min_pair_distance_m: Option<f64>,
     status_counts: std::collections::BTreeMap<String, u64>,
+    battery_min_soc: Vec<f64>,
+    cut_off_at_s: Vec<Option<f64>>,
+    charging_s: Vec<f64>,
 }
 
 impl Twin {
@@ -157,11 +165,15 @@ impl Twin {
             .collect();
         let world = ContactWorld::new(scene, &model, &poses);
         let senses = Senses::new(scene, &model, seed);
+        let batteries = Batteries::new(scene, &model);
         let mut record = StepRecord::default();
         record.true_poses = poses.clone();
         record.velocities = vec![[0.0; 3]; n];
         record.damage_j = vec![0.0; n];
         record.lost = vec![false; n];
+        if let Some(b) = &batteries {
+            record.battery = (0..n).map(|i| b.state(i)).collect();
+        }
         Ok(Self {
             model,
             seed,
@@ -177,6 +189,7 @@ impl Twin {
             dynamics_rng: stream(seed, Stream::Dynamics),
             ids: scene.robots.iter().map(|r| r.id).collect(),
             mixed: None,
+            physical: vec![false; n],
             senses,
             record,
             step: 0,
@@ -187,8 +200,12 @@ impl Twin {
                 braked_steps: vec![0; n],
                 deviation_sum_mps: vec![0.0; n],
                 deviation_max_mps: vec![0.0; n],
+                battery_min_soc: scene.robots.iter().map(|r| r.soc).collect(),
+                cut_off_at_s: vec![None; n],
+                charging_s: vec![0.0; n],
                 ..Totals::default()
             },
+            batteries,
             started: None,
             wall_time_s: 0.0,
             scene: scene.clone(),
@@ -209,8 +226,36 @@ impl Twin {
             .filter(|(_, r)| r.kind == crate::scene::RobotKind::Physical)
             .map(|(i, _)| i)
             .collect();
+        for &i in &physical {
+            self.physical[i] = true;
+        }
         self.mixed = Some(Mixed::new(fleet, physical, &mut self.world));
         self
+    }
+
+    /// The virtual robots' batteries and the pads (`None` with batteries
+    /// off): to read their state, or to advance robots that wait between
+    /// experiments ([`Batteries::idle`]).
+    #[must_use]
+    pub fn batteries(&self) -> Option<&Batteries> {
+        self.batteries.as_ref()
+    }
+
+    /// Gives robot `i` the battery `cell` (carried over from another run):
+    /// its state of charge, charger state and what its firmware already
+    /// reported. No-op with batteries off.
+    pub fn set_battery_cell(&mut self, i: usize, cell: crate::battery::Cell) {
+        if let Some(b) = &mut self.batteries {
+            b.set_cell(i, cell);
+            if let Some(r) = self.record.battery.get_mut(i) {
+                *r = b.state(i);
+            }
+        }
+    }
+
+    /// The batteries, to change (fault a pad, advance waiting robots).
+    pub fn batteries_mut(&mut self) -> Option<&mut Batteries> {
+        self.batteries.as_mut()
     }
 
     /// Scene indices of the robots followed through a fleet (empty without
@@ -226,6 +271,15 @@ impl Twin {
         if let Some(m) = &mut self.mixed {
             m.finish();
         }
+    }
+
+    /// Detaches the fleet (without stopping its robots), to drive the same
+    /// physical robots in the next twin (the next maintenance cycle). From
+    /// then on the physical robots are no longer followed.
+    pub fn take_fleet(&mut self) -> Option<Box<dyn Fleet>> {
+        let m = self.mixed.take()?;
+        self.physical.iter_mut().for_each(|p| *p = false);
+        Some(m.into_fleet())
     }
 
     /// The scene being run.
@@ -362,6 +416,9 @@ impl Twin {
                 &mut r.observed_poses,
                 &mut r.lost,
             );
+            if !r.battery.is_empty() {
+                m.power(&mut r.battery);
+            }
         }
         self.senses.update(&r.true_poses, &r.observed_poses);
         self.sense_time_s = clock.elapsed().as_secs_f64();
@@ -387,9 +444,11 @@ impl Twin {
                 CommandKind::SingleIntegrator => si_to_uni(*u, *pose, d),
             });
         }
-        // A lost physical robot stands still: the filter sees it so.
-        for (u, lost) in r.nominal.iter_mut().zip(&r.lost) {
-            if *lost {
+        // A lost physical robot, and a robot whose battery cut it off,
+        // stand still: the filter sees them so.
+        for (i, u) in r.nominal.iter_mut().enumerate() {
+            let cut_off = r.battery.get(i).is_some_and(|b| b.cut_off);
+            if r.lost[i] || cut_off {
                 *u = [0.0, 0.0];
             }
         }
@@ -432,7 +491,13 @@ impl Twin {
             // v1 clamps speeds first and does not count what it clamped.
             let u = self.model.clamp_speed(*u);
             r.actuator_exceeded.push(self.model.exceeds_wheel_limits(u));
-            let a = self.model.clip_to_wheel_limits(u);
+            // A robot without power does not move, whatever it is told.
+            let powered = !r.battery.get(i).is_some_and(|b| b.cut_off);
+            let a = if powered {
+                self.model.clip_to_wheel_limits(u)
+            } else {
+                [0.0, 0.0]
+            };
             r.applied.push(a);
             let rng = &mut self.dynamics_rng;
             let achieved = [
@@ -447,6 +512,19 @@ impl Twin {
         self.world.drive(&targets);
         if let Some(m) = &mut self.mixed {
             m.actuate(self.step, r.time_s, &r.safe, &r.lost);
+        }
+        // The motors' power: each virtual robot's cell over the step.
+        r.power_events.clear();
+        if let Some(b) = &mut self.batteries {
+            let until_s = (self.step + 1) as f64 * self.scene.dt_s;
+            b.step(
+                until_s,
+                &r.true_poses,
+                &r.applied,
+                &self.physical,
+                &mut r.battery,
+                &mut r.power_events,
+            );
         }
         lap(Stage::Actuate, &mut times);
 
@@ -512,6 +590,18 @@ impl Twin {
             t.min_pair_distance_m = Some(t.min_pair_distance_m.map_or(m, |b: f64| b.min(m)));
         }
         *t.status_counts.entry(r.safety_status.clone()).or_default() += 1;
+        for (i, b) in r.battery.iter().enumerate() {
+            t.battery_min_soc[i] = t.battery_min_soc[i].min(b.soc);
+            if b.charger == crate::battery::ChargerState::Charging {
+                t.charging_s[i] += self.scene.dt_s;
+            }
+        }
+        for e in &r.power_events {
+            if e.kind == crate::battery::PowerEventKind::CutOff && t.cut_off_at_s[e.robot].is_none()
+            {
+                t.cut_off_at_s[e.robot] = Some((self.step + 1) as f64 * self.scene.dt_s);
+            }
+        }
         self.step += 1;
         self.wall_time_s = started.elapsed().as_secs_f64();
         &self.record
@@ -564,6 +654,16 @@ impl Twin {
                 },
                 max_deviation_mps: t.deviation_max_mps[i],
                 final_pose: poses[i],
+                battery: self.record.battery.get(i).map(|b| BatterySummary {
+                    initial_soc: spec.soc,
+                    final_soc: b.soc,
+                    min_soc: t.battery_min_soc[i].min(b.soc),
+                    final_voltage_v: b.voltage_v,
+                    charger: b.charger,
+                    charging_s: t.charging_s[i],
+                    cut_off_at_s: t.cut_off_at_s[i],
+                    reported: b.reported,
+                }),
             })
             .collect();
         let checks = self.checker.counts();

@@ -7,8 +7,8 @@ use toml::Spanned;
 use super::error::SceneError;
 use super::raw::{RawObstacle, RawScene};
 use super::types::{
-    Arena, ControllerSpec, DamageThresholds, NoiseModel, Obstacle, RobotSpec, SafetySettings,
-    Scene, dist,
+    Arena, BatterySettings, Charger, ControllerSpec, DEFAULT_CHARGER_TOLERANCE_M, DamageThresholds,
+    NoiseModel, Obstacle, RobotSpec, SafetySettings, Scene, dist,
 };
 use super::values::{Finite, point};
 use crate::model::RobotModel;
@@ -76,6 +76,24 @@ impl Scene {
             environment: true,
         }
         .resolve(raw)
+    }
+}
+
+/// The heading of a robot on a charger at `p`: facing into the arena, along
+/// the inward normal of the nearest boundary wall (the bottom or top wall
+/// when it is about as near as a side wall, as for the testbed's corner
+/// slots, which face up or down).
+fn facing_inwards(arena: &Arena, p: [f64; 2]) -> f64 {
+    use std::f64::consts::{FRAC_PI_2, PI};
+    let b = arena.boundary;
+    let (bottom, top) = (p[1] - b[2], b[3] - p[1]);
+    let (left, right) = (p[0] - b[0], b[1] - p[0]);
+    if bottom.min(top) <= left.min(right) + 1e-3 {
+        if bottom <= top { FRAC_PI_2 } else { -FRAC_PI_2 }
+    } else if left <= right {
+        0.0
+    } else {
+        PI
     }
 }
 
@@ -168,7 +186,26 @@ impl Resolver<'_> {
             model.gap = g.map(f64::from);
         }
 
-        let robots = self.robots(&raw, &arena, &obstacles, &model)?;
+        let battery = BatterySettings {
+            enabled: raw.battery.enabled.unwrap_or(true),
+            initial_soc: raw.battery.initial_soc.map_or(1.0, f64::from),
+        };
+        let robots = self.robots(&raw, &arena, &obstacles, &model, &battery)?;
+        let chargers = raw
+            .chargers
+            .iter()
+            .map(|c| {
+                let position = point(c.position);
+                Charger {
+                    position,
+                    heading_rad: c
+                        .heading_rad
+                        .map_or_else(|| facing_inwards(&arena, position), f64::from),
+                    tolerance_m: c.tolerance_m.map_or(DEFAULT_CHARGER_TOLERANCE_M, f64::from),
+                    faulty: c.faulty.unwrap_or(false),
+                }
+            })
+            .collect();
 
         let controller = match &raw.controller {
             Some(c) => {
@@ -279,7 +316,8 @@ impl Resolver<'_> {
             seed,
             arena,
             obstacles,
-            chargers: raw.chargers.iter().map(|c| point(c.position)).collect(),
+            chargers,
+            battery,
             model,
             robots,
             controller,
@@ -329,6 +367,7 @@ impl Resolver<'_> {
         arena: &Arena,
         obstacles: &[Obstacle],
         model: &RobotModel,
+        battery: &BatterySettings,
     ) -> Result<Vec<RobotSpec>, SceneError> {
         let Some(robots) = &raw.robots else {
             if self.environment {
@@ -404,6 +443,7 @@ impl Resolver<'_> {
                 kind: r.kind,
                 pose,
                 marker,
+                soc: r.soc.map_or(battery.initial_soc, f64::from),
             });
         }
         Ok(out)

@@ -10,6 +10,6 @@ mod values;
 pub use error::SceneError;
 pub use raw::{BarrierMode, BarrierProfile, ProfileName, RobotKind};
 pub use types::{
-    Arena, ControllerSpec, DamageThresholds, Network, NoiseModel, Obstacle, RobotSpec,
-    SafetySettings, Scene, SensorSettings,
+    Arena, BatterySettings, Charger, ControllerSpec, DEFAULT_CHARGER_TOLERANCE_M, DamageThresholds,
+    Network, NoiseModel, Obstacle, RobotSpec, SafetySettings, Scene, SensorSettings,
 };

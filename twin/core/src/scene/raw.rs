@@ -36,6 +36,8 @@ pub struct RawScene {
     pub damage: RawDamage,
     pub network: Option<Spanned<RawNetwork>>,
     pub sensors: Option<RawSensors>,
+    #[serde(default)]
+    pub battery: RawBattery,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -58,6 +60,16 @@ pub struct RawObstacle {
 #[serde(deny_unknown_fields)]
 pub struct RawCharger {
     pub position: Point,
+    pub heading_rad: Option<Finite>,
+    pub tolerance_m: Option<Positive>,
+    pub faulty: Option<bool>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawBattery {
+    pub enabled: Option<bool>,
+    pub initial_soc: Option<Fraction>,
 }
 
 #[derive(Debug, Clone, Copy, Default, Deserialize, Serialize, PartialEq, Eq)]
@@ -106,6 +118,7 @@ pub struct RawRobot {
     pub pose: Spanned<[Finite; 3]>,
     pub marker: Option<Spanned<u32>>,
     pub d_max_j: Option<Positive>,
+    pub soc: Option<Fraction>,
 }
 
 #[derive(Debug, Clone, Copy, Default, Deserialize, Serialize, PartialEq, Eq)]

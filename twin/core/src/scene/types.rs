@@ -24,8 +24,10 @@ pub struct Scene {
     pub seed: u64,
     pub arena: Arena,
     pub obstacles: Vec<Obstacle>,
-    /// Positions of the wireless chargers in the floor (m).
-    pub chargers: Vec<[f64; 2]>,
+    /// The wireless chargers in the floor (`[[chargers]]`).
+    pub chargers: Vec<Charger>,
+    /// The robots' batteries (`[battery]`).
+    pub battery: BatterySettings,
     pub model: RobotModel,
     pub robots: Vec<RobotSpec>,
     pub controller: ControllerSpec,
@@ -111,6 +113,60 @@ pub(crate) fn segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
     dist(p, [a[0] + t * ab[0], a[1] + t * ab[1]])
 }
 
+/// A wireless (Qi) charging pad in the floor.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Charger {
+    /// Centre of the transmitter coil `[x_m, y_m]`.
+    pub position: [f64; 2],
+    /// Heading of a robot docked on it (rad): by default facing into the
+    /// arena, away from the nearest boundary wall (as the testbed's charger
+    /// slots face).
+    pub heading_rad: f64,
+    /// Alignment tolerance (m): a robot charges while its receiver coil (at
+    /// its centre) is within this distance of the pad's centre.
+    pub tolerance_m: f64,
+    /// The pad's transmitter is faulty: a robot on it reports "charging
+    /// failed" instead of charging.
+    pub faulty: bool,
+}
+
+/// Default alignment tolerance of a charging pad (m).
+pub const DEFAULT_CHARGER_TOLERANCE_M: f64 = 0.02;
+
+impl Charger {
+    /// Whether a robot centred at `p` couples with the pad.
+    #[must_use]
+    pub fn couples(&self, p: [f64; 2]) -> bool {
+        dist(p, self.position) <= self.tolerance_m
+    }
+
+    /// The pad's docking pose `[x_m, y_m, heading_rad]`.
+    #[must_use]
+    pub fn pose(&self) -> [f64; 3] {
+        [self.position[0], self.position[1], self.heading_rad]
+    }
+}
+
+/// The robots' batteries: the firmware's 400 mAh LiPo model
+/// (`firmware::battery`), drained by the motors, charged on the pads.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BatterySettings {
+    /// Batteries are simulated (the default); off, virtual robots never run
+    /// out and nothing charges.
+    pub enabled: bool,
+    /// State of charge of robots that do not give their own (`[[robots]] soc`).
+    pub initial_soc: f64,
+}
+
+impl Default for BatterySettings {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            initial_soc: 1.0,
+        }
+    }
+}
+
 /// One robot of the scene.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RobotSpec {
@@ -121,6 +177,8 @@ pub struct RobotSpec {
     /// ArUco marker id on its top plate (default: the robot id, or the id
     /// plus 4 from id 47 on, since 47-50 mark the arena).
     pub marker: u32,
+    /// Its battery's state of charge at the start, in [0, 1].
+    pub soc: f64,
 }
 
 /// Which controller runs, and where its parameters are in the file.

@@ -5,8 +5,9 @@ use std::borrow::Cow;
 
 use super::wire::{Decoder, Encoder, Value, WireError, double_len, uint_len};
 use crate::schema::{
-    ActiveConstraint, Barrier, Body, Commands, Contact, Contacts, Damage, Pose, PosesInFrame,
-    Quaternion, RobotState, StageTimes, StepChecks, Time, Vector3,
+    ActiveConstraint, Barrier, Battery, Body, ChargerState, Commands, Contact, Contacts, Damage,
+    Pose, PosesInFrame, PowerEventInfo, Quaternion, RobotState, StageTimes, StepChecks, Time,
+    Vector3,
 };
 
 fn bad(what: String) -> WireError {
@@ -492,4 +493,93 @@ pub fn decode_stage_times(buf: &[u8]) -> Result<StageTimes, WireError> {
         Ok(())
     })?;
     Ok(t)
+}
+
+fn charger_code(c: ChargerState) -> u8 {
+    match c {
+        ChargerState::Unplugged => 0,
+        ChargerState::Charging => 1,
+        ChargerState::Charged => 2,
+        ChargerState::Fault => 3,
+    }
+}
+
+fn charger_of(code: u64) -> Result<ChargerState, WireError> {
+    Ok(match code {
+        0 => ChargerState::Unplugged,
+        1 => ChargerState::Charging,
+        2 => ChargerState::Charged,
+        3 => ChargerState::Fault,
+        k => return Err(bad(format!("unknown charger state {k}"))),
+    })
+}
+
+pub fn encode_battery(e: &mut Encoder, m: &Battery<'_>) {
+    e.uint(1, m.step);
+    e.double(2, m.time_s);
+    e.doubles(3, &m.soc);
+    e.doubles(4, &m.voltage_v);
+    e.doubles(5, &m.current_a);
+    e.small_uints(6, m.charger.iter().map(|c| charger_code(*c)));
+    e.bools(7, &m.cut_off);
+    e.bools(8, &m.reported);
+    for ev in m.events.iter() {
+        e.message(9, |p| {
+            p.uint(1, u64::from(ev.robot));
+            p.bytes(2, ev.text.as_bytes());
+            p.double(3, ev.voltage_v);
+        });
+    }
+}
+
+pub fn decode_battery(buf: &[u8]) -> Result<Battery<'static>, WireError> {
+    let (mut step, mut time_s) = (0, 0.0);
+    let mut arrays: [Vec<f64>; 3] = Default::default();
+    let (mut codes, mut cut_off, mut reported, mut events) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    fields(buf, |n, v| {
+        match n {
+            1 => step = v.uint()?,
+            2 => time_s = v.double()?,
+            3..=5 => v.doubles_into(&mut arrays[n as usize - 3])?,
+            6 => v.uints_into(&mut codes)?,
+            7 => v.bools_into(&mut cut_off)?,
+            8 => v.bools_into(&mut reported)?,
+            9 => {
+                let mut ev = PowerEventInfo {
+                    robot: 0,
+                    text: String::new(),
+                    voltage_v: 0.0,
+                };
+                fields(v.bytes()?, |n, v| {
+                    match n {
+                        1 => ev.robot = u32_of(v)?,
+                        2 => ev.text = v.string()?,
+                        3 => ev.voltage_v = v.double()?,
+                        _ => {}
+                    }
+                    Ok(())
+                })?;
+                events.push(ev);
+            }
+            _ => {}
+        }
+        Ok(())
+    })?;
+    let charger = codes
+        .into_iter()
+        .map(charger_of)
+        .collect::<Result<Vec<_>, _>>()?;
+    let [soc, voltage_v, current_a] = arrays;
+    Ok(Battery {
+        step,
+        time_s,
+        soc: Cow::Owned(soc),
+        voltage_v: Cow::Owned(voltage_v),
+        current_a: Cow::Owned(current_a),
+        charger: Cow::Owned(charger),
+        cut_off: Cow::Owned(cut_off),
+        reported: Cow::Owned(reported),
+        events: Cow::Owned(events),
+    })
 }

@@ -83,10 +83,21 @@ pub const TWIN_STEP: File = File {
     name: "twin/step.proto",
     package: "twin",
     dependencies: &[],
-    enums: &[Enum {
-        name: "BodyKind",
-        values: &[("ROBOT", 0), ("WALL", 1), ("OBSTACLE", 2)],
-    }],
+    enums: &[
+        Enum {
+            name: "BodyKind",
+            values: &[("ROBOT", 0), ("WALL", 1), ("OBSTACLE", 2)],
+        },
+        Enum {
+            name: "ChargerState",
+            values: &[
+                ("UNPLUGGED", 0),
+                ("CHARGING", 1),
+                ("CHARGED", 2),
+                ("FAULT", 3),
+            ],
+        },
+    ],
     messages: &[
         Message {
             name: "RobotState",
@@ -181,6 +192,30 @@ pub const TWIN_STEP: File = File {
                 f("too_close", 4, Bool),
                 f("actuator_limit", 5, Bool),
                 f("min_pair_distance_m", 6, Double),
+            ],
+            enums: &[],
+        },
+        Message {
+            name: "PowerEvent",
+            fields: &[
+                f("robot", 1, Uint32),
+                f("text", 2, Ty::String),
+                f("voltage_v", 3, Double),
+            ],
+            enums: &[],
+        },
+        Message {
+            name: "Battery",
+            fields: &[
+                f("step", 1, Uint64),
+                f("time_s", 2, Double),
+                r("soc", 3, Double),
+                r("voltage_v", 4, Double),
+                r("current_a", 5, Double),
+                r("charger", 6, Ty::Enum(".twin.ChargerState")),
+                r("cut_off", 7, Bool),
+                r("reported", 8, Bool),
+                r("events", 9, Ty::Message(".twin.PowerEvent")),
             ],
             enums: &[],
         },

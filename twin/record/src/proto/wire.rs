@@ -93,6 +93,16 @@ impl Encoder {
         }
     }
 
+    /// A packed `repeated` enum or small integer field whose values are all
+    /// below 128 (one byte each).
+    pub fn small_uints(&mut self, field: u32, v: impl ExactSizeIterator<Item = u8>) {
+        if v.len() > 0 {
+            self.key(field, LEN);
+            self.varint(v.len() as u64);
+            self.buf.extend(v.map(|b| b & 0x7f));
+        }
+    }
+
     /// A message field: `body` writes its fields (always written, even empty,
     /// so that repeated messages keep their count).
     pub fn message(&mut self, field: u32, body: impl FnOnce(&mut Encoder)) {
@@ -288,6 +298,24 @@ impl Value<'_> {
                 );
             }
             v => return Err(bad(format!("expected doubles, found {v:?}"))),
+        }
+        Ok(())
+    }
+
+    /// Appends a packed (or single) `repeated` varint (enum, integer) to `out`.
+    ///
+    /// # Errors
+    /// Malformed.
+    pub fn uints_into(&self, out: &mut Vec<u64>) -> Result<(), WireError> {
+        match self {
+            Value::Varint(v) => out.push(*v),
+            Value::Len(b) => {
+                let mut d = Decoder::new(b);
+                while !d.buf.is_empty() {
+                    out.push(d.varint()?);
+                }
+            }
+            v => return Err(bad(format!("expected integers, found {v:?}"))),
         }
         Ok(())
     }

@@ -6,10 +6,11 @@ mod step;
 
 pub use foxglove::{FRAME_ID, Log, LogLevel, Pose, PosesInFrame, Quaternion, Time, Vector3};
 pub use run::{
-    ArenaInfo, CheckCountsInfo, ChecksInfo, DamageInfo, FORMAT, ModelInfo, ObstacleInfo, RobotEnd,
-    RobotInfo, RunEnd, RunInfo, SafetyInfo, SceneRef, VerdictInfo, seconds_to_ns,
+    ArenaInfo, BatteryInfo, ChargerInfo, CheckCountsInfo, ChecksInfo, DamageInfo, FORMAT,
+    ModelInfo, ObstacleInfo, RobotEnd, RobotInfo, RunEnd, RunInfo, SafetyInfo, SceneRef,
+    VerdictInfo, seconds_to_ns,
 };
 pub use step::{
-    ActiveConstraint, Barrier, Body, Commands, Contact, Contacts, Damage, RobotState, StageTimes,
-    StepChecks,
+    ActiveConstraint, Barrier, Battery, Body, ChargerState, Commands, Contact, Contacts, Damage,
+    PowerEventInfo, RobotState, StageTimes, StepChecks,
 };

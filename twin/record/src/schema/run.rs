@@ -58,6 +58,67 @@ impl ObstacleInfo {
     }
 }
 
+/// A wireless charging pad. Logs of twin 0.1 before pads had settings give
+/// only the position `[x_m, y_m]`; those read with the defaults.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(from = "ChargerWire")]
+pub struct ChargerInfo {
+    /// Centre of the pad `[x_m, y_m]`.
+    pub position: [f64; 2],
+    /// Heading of a docked robot (rad).
+    pub heading_rad: f64,
+    /// Alignment tolerance (m).
+    pub tolerance_m: f64,
+    /// Faulty from the start.
+    pub faulty: bool,
+}
+
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum ChargerWire {
+    Position([f64; 2]),
+    Pad {
+        position: [f64; 2],
+        heading_rad: f64,
+        tolerance_m: f64,
+        #[serde(default)]
+        faulty: bool,
+    },
+}
+
+impl From<ChargerWire> for ChargerInfo {
+    fn from(w: ChargerWire) -> Self {
+        match w {
+            ChargerWire::Position(position) => Self {
+                position,
+                heading_rad: 0.0,
+                tolerance_m: twin_core::scene::DEFAULT_CHARGER_TOLERANCE_M,
+                faulty: false,
+            },
+            ChargerWire::Pad {
+                position,
+                heading_rad,
+                tolerance_m,
+                faulty,
+            } => Self {
+                position,
+                heading_rad,
+                tolerance_m,
+                faulty,
+            },
+        }
+    }
+}
+
+/// The robots' batteries (absent when the run simulated none).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BatteryInfo {
+    /// Capacity of each cell (mAh).
+    pub capacity_mah: f64,
+    /// State of charge of each robot at the start, scene order.
+    pub initial_soc: Vec<f64>,
+}
+
 /// One robot of the run (scene order: index `i` in every per-step array).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RobotInfo {
@@ -137,8 +198,12 @@ pub struct RunInfo {
     pub steps: u64,
     pub arena: ArenaInfo,
     pub obstacles: Vec<ObstacleInfo>,
-    /// Wireless chargers in the floor `[x_m, y_m]`.
-    pub chargers: Vec<[f64; 2]>,
+    /// Wireless chargers in the floor.
+    pub chargers: Vec<ChargerInfo>,
+    /// The robots' batteries (absent with batteries off, and in logs of
+    /// runs without them).
+    #[serde(default)]
+    pub battery: Option<BatteryInfo>,
     pub robots: Vec<RobotInfo>,
     pub model: ModelInfo,
     pub safety: SafetyInfo,
@@ -174,7 +239,20 @@ impl RunInfo {
                 .iter()
                 .map(ObstacleInfo::from_scene)
                 .collect(),
-            chargers: scene.chargers.clone(),
+            chargers: scene
+                .chargers
+                .iter()
+                .map(|c| ChargerInfo {
+                    position: c.position,
+                    heading_rad: c.heading_rad,
+                    tolerance_m: c.tolerance_m,
+                    faulty: c.faulty,
+                })
+                .collect(),
+            battery: scene.battery.enabled.then(|| BatteryInfo {
+                capacity_mah: f64::from(firmware_capacity_mah()),
+                initial_soc: scene.robots.iter().map(|r| r.soc).collect(),
+            }),
             robots: scene
                 .robots
                 .iter()
@@ -231,6 +309,11 @@ impl RunInfo {
     pub fn step_time_ns(&self, step: u64) -> u64 {
         seconds_to_ns(step as f64 * self.dt_s)
     }
+}
+
+/// The cell's capacity, from the model the twin runs.
+fn firmware_capacity_mah() -> f32 {
+    twin_core::battery::CAPACITY_MAH
 }
 
 /// Simulated seconds to the log's nanoseconds (rounded).

@@ -8,6 +8,7 @@
 use std::borrow::Cow;
 
 use serde::Serialize;
+pub use twin_core::battery::ChargerState;
 
 /// `twin.RobotState`: the robots' true velocities at `t_k` and whether
 /// each was lost.
@@ -156,6 +157,60 @@ pub struct StageTimes {
     pub physics_s: f64,
     pub score_s: f64,
     pub total_s: f64,
+}
+
+/// A power event of one robot during the step.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PowerEventInfo {
+    /// Robot index (scene order).
+    pub robot: u32,
+    /// The robot's status text: `charging`, `charged`, `charging failed`,
+    /// `battery warning`, or the twin's `cut off` / `revived`.
+    pub text: String,
+    /// Terminal voltage then (V).
+    pub voltage_v: f64,
+}
+
+/// `twin.Battery`: the robots' batteries at `t_{k+1}` (the end of step
+/// `k`). Written in step 0, in every step that ends a whole simulated
+/// second, and in every step in which a battery reported something: the
+/// state changes slowly, and the log stays lean.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Battery<'a> {
+    pub step: u64,
+    pub time_s: f64,
+    /// State of charge in [0, 1].
+    pub soc: Cow<'a, [f64]>,
+    /// Terminal voltage (V).
+    pub voltage_v: Cow<'a, [f64]>,
+    /// Battery current (A): positive discharging, negative charging.
+    pub current_a: Cow<'a, [f64]>,
+    /// The charger's state.
+    pub charger: Cow<'a, [ChargerState]>,
+    /// The cell is flat: the robot is cut off.
+    pub cut_off: Cow<'a, [bool]>,
+    /// Reported by a physical robot rather than simulated.
+    pub reported: Cow<'a, [bool]>,
+    /// What the batteries reported in the step.
+    pub events: Cow<'a, [PowerEventInfo]>,
+}
+
+impl Battery<'_> {
+    /// The same message, owning its arrays.
+    #[must_use]
+    pub fn into_owned(self) -> Battery<'static> {
+        Battery {
+            step: self.step,
+            time_s: self.time_s,
+            soc: own(self.soc),
+            voltage_v: own(self.voltage_v),
+            current_a: own(self.current_a),
+            charger: own(self.charger),
+            cut_off: own(self.cut_off),
+            reported: own(self.reported),
+            events: own(self.events),
+        }
+    }
 }
 
 fn own<T: ToOwned + ?Sized + 'static>(c: Cow<'_, T>) -> Cow<'static, T> {

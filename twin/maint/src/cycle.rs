@@ -1,0 +1,524 @@
+//! One maintenance cycle, as the testbed runs one experiment: the chosen
+//! robots leave their chargers and drive to the experiment's initial
+//! conditions ([`DriveIn`]), the experiment runs, then they return to free
+//! chargers and dock ([`Docking`]), all in one twin (one contact world, the
+//! experiment's barrier certificates throughout), with the robots resting
+//! on other pads as static obstacles.
+//!
+//! After docking, each robot's charger decides: "charging" or "charged"
+//! and the robot is done; "charging failed" and the pad is taken out of
+//! service and the robot docks on another free pad; no power at all (off
+//! the pad by more than its tolerance) and it docks again on the same pad;
+//! at most `1 + dock_retries` rounds. Robots that stop answering (frozen)
+//! or whose battery goes flat drop out and wait for an operator.
+
+use serde::Serialize;
+use twin_core::control::{Commands, Controller, Observation};
+use twin_core::pipeline::{Fleet as PhysicalFleet, StepOptions, StepRecord, Twin, TwinError};
+use twin_core::scene::Scene;
+
+use crate::dock::{DockSettings, DockStage, Docking};
+use crate::drive::{DriveIn, DriveSettings};
+use crate::fleet::{Fleet, OutReason, Service, cycle_scene};
+use crate::phase::{Hold, PhaseController, PhaseStep};
+use crate::watch::{Noticed, Watch};
+
+/// How a cycle runs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CycleSettings {
+    /// The drive-in.
+    pub drive: DriveSettings,
+    /// The docking.
+    pub dock: DockSettings,
+    /// Longest drive-in (s).
+    pub drive_in_limit_s: f64,
+    /// Longest docking round (s).
+    pub dock_limit_s: f64,
+    /// Docking rounds after the first.
+    pub dock_retries: u32,
+    /// A robot not heard for this long is frozen (s).
+    pub heartbeat_timeout_s: f64,
+    /// How long a docked robot stands still before its charger is read (s).
+    pub settle_s: f64,
+    /// The docking-miss fault: the robot's idea of its pad is off sideways
+    /// by this much (m).
+    pub miss_offset_m: f64,
+    /// Battery samples every this much simulated time (s).
+    pub trace_every_s: f64,
+}
+
+impl Default for CycleSettings {
+    fn default() -> Self {
+        Self {
+            drive: DriveSettings::V2,
+            dock: DockSettings::default(),
+            drive_in_limit_s: 60.0,
+            dock_limit_s: 90.0,
+            dock_retries: 2,
+            heartbeat_timeout_s: 3.0,
+            settle_s: 1.0,
+            miss_offset_m: 0.06,
+            trace_every_s: 30.0,
+        }
+    }
+}
+
+/// Faults injected into a cycle; index `j` is the experiment's robot `j`.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct CycleFaults {
+    /// Robot `j`'s software freezes this long after the experiment starts (s).
+    pub freeze_after_s: Vec<Option<f64>>,
+    /// Robot `j` misses its pad on its first docking.
+    pub miss: Vec<bool>,
+    /// The pad robot `j` first docks on fails as it arrives.
+    pub pad_fails: Vec<bool>,
+}
+
+/// How a robot's cycle ended.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case", tag = "outcome")]
+pub enum RobotOutcome {
+    /// Docked on `pad` and charging.
+    Docked { pad: usize },
+    /// Out of rotation.
+    Out { reason: OutReason },
+}
+
+/// One robot's cycle.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CycleRobot {
+    /// Fleet index.
+    pub robot: usize,
+    pub outcome: RobotOutcome,
+    /// Docking rounds it needed (0: it never docked).
+    pub dock_rounds: u32,
+}
+
+/// Something that happened in a cycle.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CycleEvent {
+    /// Twin time (s from the cycle's start).
+    pub at_s: f64,
+    /// Fleet index of the robot.
+    pub robot: usize,
+    /// What.
+    pub what: String,
+}
+
+/// What a cycle did.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CycleOutcome {
+    pub robots: Vec<CycleRobot>,
+    /// Steps of each phase: drive-in, experiment, return.
+    pub drive_in_steps: u64,
+    pub experiment_steps: u64,
+    pub return_steps: u64,
+    /// Whether every robot reached its initial conditions.
+    pub drive_in_done: bool,
+    /// Simulated time the cycle's robots drove (s).
+    pub duration_s: f64,
+    /// Damage over the cycle (J).
+    pub damage_j: f64,
+    /// Closest pair of robot centres over the cycle (m).
+    pub min_pair_distance_m: Option<f64>,
+    /// Steps of the experiment with robots too close (the end-of-run checks).
+    pub too_close_steps: u64,
+    pub events: Vec<CycleEvent>,
+    /// Battery samples: twin time (s) and each robot's state of charge.
+    pub samples: Vec<(f64, Vec<f64>)>,
+}
+
+/// Commands nothing; the cycle drives its twin with `step_with`.
+struct Still;
+
+impl Controller for Still {
+    fn command(&mut self, obs: &Observation<'_>) -> Commands {
+        Commands::unicycle(vec![[0.0, 0.0]; obs.poses.len()])
+    }
+}
+
+/// One cycle's twin and what watches it.
+struct Run<'s> {
+    twin: Twin,
+    watch: Watch,
+    chosen: Vec<usize>,
+    sink: &'s mut dyn FnMut(&StepRecord),
+    noticed: Vec<Noticed>,
+    events: Vec<CycleEvent>,
+    samples: Vec<(f64, Vec<f64>)>,
+    next_sample_s: f64,
+    trace_every_s: f64,
+    commands: Vec<[f64; 2]>,
+}
+
+impl Run<'_> {
+    fn dt_s(&self) -> f64 {
+        self.twin.scene().dt_s
+    }
+
+    fn now_s(&self) -> f64 {
+        self.twin.steps_done() as f64 * self.dt_s()
+    }
+
+    fn event(&mut self, j: usize, what: impl Into<String>) {
+        let at_s = self.now_s();
+        self.events.push(CycleEvent {
+            at_s,
+            robot: self.chosen[j],
+            what: what.into(),
+        });
+    }
+
+    /// One step with `commands` (stalled robots held); reports drop-outs
+    /// to `controller`.
+    fn step(
+        &mut self,
+        mut commands: Commands,
+        checked: bool,
+        controller: Option<&mut dyn PhaseController>,
+    ) {
+        let t = self.now_s();
+        self.watch.hold_stalled(t, &mut commands.values);
+        let dt = self.dt_s();
+        let record = self.twin.step_with(
+            commands,
+            StepOptions {
+                checked,
+                counted: true,
+                control_time_s: 0.0,
+            },
+        );
+        (self.sink)(record);
+        for e in &record.power_events {
+            if e.robot < self.chosen.len() {
+                self.events.push(CycleEvent {
+                    at_s: record.time_s + dt,
+                    robot: self.chosen[e.robot],
+                    what: format!("status \"{}\"", e.kind.text()),
+                });
+            }
+        }
+        let end = record.time_s + dt;
+        if end + 1e-9 >= self.next_sample_s {
+            let soc = record.battery.iter().map(|b| b.soc).collect();
+            self.samples.push((end, soc));
+            self.next_sample_s += self.trace_every_s;
+        }
+        let mut noticed = std::mem::take(&mut self.noticed);
+        self.watch.observe(record, dt, &mut noticed);
+        let mut controller = controller;
+        for n in &noticed {
+            let (j, what) = match *n {
+                Noticed::Frozen(j) => (j, "stopped answering: no heartbeat, frozen"),
+                Noticed::CutOff(j) => (j, "battery flat: cut off"),
+            };
+            self.event(j, what);
+            if let Some(c) = controller.as_deref_mut() {
+                c.release(j);
+            }
+        }
+        self.noticed = noticed;
+    }
+
+    /// Runs a phase controller for at most `limit_s`; returns (steps, done).
+    fn phase(&mut self, controller: &mut dyn PhaseController, limit_s: f64) -> (u64, bool) {
+        let max = (limit_s / self.dt_s()).ceil() as u64;
+        let mut commands = std::mem::take(&mut self.commands);
+        let mut done = false;
+        let mut steps = 0;
+        while steps < max {
+            let obs = self.twin.observe();
+            if controller.command(&obs, &mut commands) == PhaseStep::Done {
+                done = true;
+                break;
+            }
+            self.step(
+                Commands::unicycle(commands.clone()),
+                false,
+                Some(&mut *controller),
+            );
+            steps += 1;
+        }
+        self.commands = commands;
+        (steps, done)
+    }
+}
+
+/// Runs one cycle of `experiment` with the fleet's robots `chosen` (robot
+/// `chosen[j]` takes the experiment's robot slot `j`) and its `controller`
+/// (built for the experiment's robots), for `experiment_steps` steps of
+/// experiment; `physical` drives the fleet's physical robots (the robots
+/// of kind `physical`, in slot order). Updates the fleet (poses, cells,
+/// service, pads) and hands every step to `sink`. Returns the outcome and
+/// the physical fleet back.
+///
+/// # Errors
+/// The cycle's scene does not make a twin (bad `[safety]` settings).
+#[allow(clippy::too_many_arguments)]
+pub fn run_cycle(
+    fleet: &mut Fleet,
+    experiment: &Scene,
+    mut controller: Box<dyn Controller>,
+    chosen: &[usize],
+    experiment_steps: u64,
+    faults: &CycleFaults,
+    settings: &CycleSettings,
+    seed: u64,
+    physical: Option<Box<dyn PhysicalFleet>>,
+    sink: &mut dyn FnMut(&StepRecord),
+) -> Result<(CycleOutcome, Option<Box<dyn PhysicalFleet>>), TwinError> {
+    let k = chosen.len();
+    let resting: Vec<usize> = (0..fleet.robots.len())
+        .filter(|i| !chosen.contains(i) && fleet.in_service(*i))
+        .collect();
+    let scene = cycle_scene(experiment, fleet, chosen, &resting);
+    let mut twin = Twin::with_controller(&scene, Box::new(Still), seed)?;
+    if let Some(p) = physical {
+        twin = twin.with_fleet(p);
+    }
+    for (j, &i) in chosen.iter().enumerate() {
+        twin.set_battery_cell(j, fleet.batteries.cell(i).clone());
+    }
+    let drive_in_s = steps_s(settings.drive_in_limit_s, scene.dt_s);
+    let freeze_at_s = (0..k)
+        .map(|j| {
+            faults
+                .freeze_after_s
+                .get(j)
+                .copied()
+                .flatten()
+                .map(|t| drive_in_s + t)
+        })
+        .collect();
+    let mut run = Run {
+        twin,
+        watch: Watch::new(freeze_at_s, settings.heartbeat_timeout_s),
+        chosen: chosen.to_vec(),
+        sink,
+        noticed: Vec::new(),
+        events: Vec::new(),
+        samples: Vec::new(),
+        next_sample_s: 0.0,
+        trace_every_s: settings.trace_every_s,
+        commands: Vec::new(),
+    };
+
+    // 1. Drive-in from the chargers to the initial conditions.
+    let goals = experiment.robots.iter().map(|r| Some(r.pose)).collect();
+    let mut drive = DriveIn::new(goals, settings.drive, seed ^ 0xD21E);
+    let (drive_in_steps, drive_in_done) = run.phase(&mut drive, settings.drive_in_limit_s);
+    // The experiment starts at the drive-in's time limit whatever happened
+    // (so injected freezes land in the experiment): robots that arrived early
+    // wait still.
+    let mut hold = Hold {
+        steps: ((drive_in_s / scene.dt_s).round() as u64).saturating_sub(drive_in_steps),
+    };
+    let _ = run.phase(&mut hold, f64::INFINITY);
+
+    // 2. The experiment, its own controller, its clock from zero.
+    let (k0, t0) = (run.twin.steps_done(), run.now_s());
+    for _ in 0..experiment_steps {
+        let obs = run.twin.observe();
+        let shifted = Observation {
+            step: obs.step - k0,
+            time_s: obs.time_s - t0,
+            ..obs
+        };
+        let mut commands = controller.command(&shifted);
+        for (j, u) in commands.values.iter_mut().enumerate() {
+            if run.watch.is_out(j) {
+                *u = [0.0, 0.0];
+            }
+        }
+        run.step(commands, true, None);
+    }
+    let experiment_end = run.twin.steps_done();
+
+    // 3. Back to free chargers.
+    let outcomes = return_to_pads(&mut run, fleet, faults, settings, seed);
+    let return_steps = run.twin.steps_done() - experiment_end;
+
+    // The fleet takes its robots back.
+    let summary = run.twin.summary();
+    let poses = run.twin.poses();
+    let mut robots = Vec::with_capacity(k);
+    for (j, &i) in chosen.iter().enumerate() {
+        if let Some(b) = run.twin.batteries() {
+            fleet.batteries.set_cell(i, b.cell(j).clone());
+        }
+        fleet.robots[i].pose = poses[j];
+        let (outcome, rounds) = outcomes[j];
+        fleet.robots[i].service = match outcome {
+            RobotOutcome::Docked { pad } => Service::OnPad { pad },
+            RobotOutcome::Out { reason } => Service::Out {
+                reason,
+                since_s: run.now_s(),
+            },
+        };
+        robots.push(CycleRobot {
+            robot: i,
+            outcome,
+            dock_rounds: rounds,
+        });
+    }
+    let duration_s = run.now_s();
+    let physical = run.twin.take_fleet();
+    Ok((
+        CycleOutcome {
+            robots,
+            drive_in_steps,
+            experiment_steps,
+            return_steps,
+            drive_in_done,
+            duration_s,
+            damage_j: summary.damage_j,
+            min_pair_distance_m: summary.min_pair_distance_m,
+            too_close_steps: summary.checks.too_close_steps,
+            events: run.events,
+            samples: run.samples,
+        },
+        physical,
+    ))
+}
+
+/// `limit_s` rounded up to whole steps of `dt_s` (s).
+fn steps_s(limit_s: f64, dt_s: f64) -> f64 {
+    (limit_s / dt_s).ceil() * dt_s
+}
+
+/// The return: docking rounds until every robot charges or the retries
+/// run out. Returns each robot's outcome and the rounds it took.
+fn return_to_pads(
+    run: &mut Run<'_>,
+    fleet: &mut Fleet,
+    faults: &CycleFaults,
+    settings: &CycleSettings,
+    seed: u64,
+) -> Vec<(RobotOutcome, u32)> {
+    let k = run.chosen.len();
+    let mut outcome: Vec<Option<(RobotOutcome, u32)>> = vec![None; k];
+    let mut pad_of: Vec<Option<usize>> = vec![None; k];
+    let mut taken = vec![false; fleet.pads().len()];
+    for r in &fleet.robots {
+        if let Service::OnPad { pad } = r.service {
+            if !run.chosen.iter().any(|&i| fleet.robots[i].id == r.id) {
+                taken[pad] = true;
+            }
+        }
+    }
+    for round in 0..=settings.dock_retries {
+        for j in 0..k {
+            if outcome[j].is_none() && run.watch.is_out(j) {
+                outcome[j] = Some((out_reason(&run.watch, j), round));
+            }
+        }
+        let todo: Vec<usize> = (0..k).filter(|&j| outcome[j].is_none()).collect();
+        if todo.is_empty() {
+            break;
+        }
+        // Pads for those without one: nearest free pad first, greedily.
+        let poses = run.twin.poses();
+        loop {
+            let mut best: Option<(f64, usize, usize)> = None;
+            for &j in todo.iter().filter(|&&j| pad_of[j].is_none()) {
+                for (p, pad) in fleet.pads().iter().enumerate() {
+                    if taken[p] || fleet.pad_out_of_service[p] {
+                        continue;
+                    }
+                    let d = (poses[j][0] - pad.position[0]).hypot(poses[j][1] - pad.position[1]);
+                    if best.is_none_or(|b| d < b.0) {
+                        best = Some((d, j, p));
+                    }
+                }
+            }
+            let Some((_, j, p)) = best else { break };
+            pad_of[j] = Some(p);
+            taken[p] = true;
+        }
+        let mut targets = vec![None; k];
+        for &j in &todo {
+            let Some(p) = pad_of[j] else { continue };
+            let pad = fleet.pads()[p];
+            let mut pose = pad.pose();
+            if round == 0 && faults.miss.get(j).copied().unwrap_or(false) {
+                let (s, c) = pose[2].sin_cos();
+                pose[0] -= settings.miss_offset_m * s;
+                pose[1] += settings.miss_offset_m * c;
+            }
+            if round == 0 && faults.pad_fails.get(j).copied().unwrap_or(false) {
+                fleet.batteries.set_pad_faulty(p, true);
+                if let Some(b) = run.twin.batteries_mut() {
+                    b.set_pad_faulty(p, true);
+                }
+            }
+            targets[j] = Some(pose);
+        }
+        if targets.iter().all(Option::is_none) {
+            break;
+        }
+        let mut docking = Docking::new(targets, settings.dock, seed ^ (0xD0C0 + u64::from(round)));
+        let _ = run.phase(&mut docking, settings.dock_limit_s);
+        let mut hold = Hold {
+            steps: (settings.settle_s / run.dt_s()).ceil() as u64,
+        };
+        let _ = run.phase(&mut hold, f64::INFINITY);
+        for &j in &todo {
+            if run.watch.is_out(j) {
+                outcome[j] = Some((out_reason(&run.watch, j), round + 1));
+                continue;
+            }
+            let Some(p) = pad_of[j] else { continue };
+            let charger = run.twin.record().battery.get(j).map(|b| b.charger);
+            let reached = docking.stage(j) == DockStage::Docked;
+            match charger {
+                Some(c)
+                    if reached && c.on_pad() && c != twin_core::battery::ChargerState::Fault =>
+                {
+                    outcome[j] = Some((RobotOutcome::Docked { pad: p }, round + 1));
+                }
+                Some(twin_core::battery::ChargerState::Fault) => {
+                    fleet.pad_out_of_service[p] = true;
+                    pad_of[j] = None;
+                    run.event(
+                        j,
+                        format!(
+                            "charging failed on pad {p}: pad out of service, docking elsewhere"
+                        ),
+                    );
+                }
+                _ if reached => {
+                    run.event(j, format!("docked off pad {p} (no power): docking again"));
+                }
+                _ => {
+                    run.event(j, format!("did not reach pad {p} in time: docking again"));
+                }
+            }
+        }
+    }
+    (0..k)
+        .map(|j| {
+            outcome[j].unwrap_or_else(|| {
+                if run.watch.is_out(j) {
+                    (out_reason(&run.watch, j), settings.dock_retries + 1)
+                } else {
+                    (
+                        RobotOutcome::Out {
+                            reason: OutReason::DockingFailed,
+                        },
+                        settings.dock_retries + 1,
+                    )
+                }
+            })
+        })
+        .collect()
+}
+
+fn out_reason(watch: &Watch, j: usize) -> RobotOutcome {
+    RobotOutcome::Out {
+        reason: if watch.is_frozen(j) {
+            OutReason::Froze
+        } else {
+            OutReason::CutOff
+        },
+    }
+}
