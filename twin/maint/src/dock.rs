@@ -48,6 +48,9 @@ pub struct DockSettings {
     pub stop_short_m: f64,
     /// Backing is over when within this of the stop point (m).
     pub finish_m: f64,
+    /// A docked (or backing) robot this far off its pad's axis goes round
+    /// again from the pre-dock pose (m).
+    pub redock_lateral_m: f64,
 }
 
 impl Default for DockSettings {
@@ -64,6 +67,7 @@ impl Default for DockSettings {
             heading_gain: 2.0,
             stop_short_m: 0.005,
             finish_m: 0.002,
+            redock_lateral_m: 0.015,
         }
     }
 }
@@ -135,6 +139,12 @@ impl Docking {
         self.stages[i]
     }
 
+    /// Robot at `x`'s offset from `pad`'s axis (m, positive to the pad's left).
+    fn lateral_m(&self, x: [f64; 3], pad: [f64; 3]) -> f64 {
+        let (sn, cs) = pad[2].sin_cos();
+        -(x[0] - pad[0]) * sn + (x[1] - pad[1]) * cs
+    }
+
     /// `[v, omega]` backing robot at `x` onto `pad`, and whether it is there.
     fn reverse(&self, x: [f64; 3], pad: [f64; 3]) -> ([f64; 2], bool) {
         let s = self.settings;
@@ -179,6 +189,16 @@ impl PhaseController for Docking {
                     all = false;
                     out[i]
                 }
+                DockStage::Reverse
+                    if self.lateral_m(obs.poses[i], pad).abs()
+                        > 2.0 * self.settings.redock_lateral_m =>
+                {
+                    self.stages[i] = DockStage::Approach;
+                    self.approach
+                        .resume(i, predock_pose(pad, self.settings.predock_m));
+                    all = false;
+                    [0.0, 0.0]
+                }
                 DockStage::Reverse => {
                     let (u, there) = self.reverse(obs.poses[i], pad);
                     if there {
@@ -188,7 +208,27 @@ impl PhaseController for Docking {
                     }
                     u
                 }
-                DockStage::Docked | DockStage::Idle => [0.0, 0.0],
+                DockStage::Docked => {
+                    // Another robot's certificate may have pushed it off:
+                    // back onto the axis, or round again from the pre-dock
+                    // pose when it is too far off to steer back.
+                    let (u, there) = self.reverse(obs.poses[i], pad);
+                    let lateral_m = self.lateral_m(obs.poses[i], pad);
+                    if lateral_m.abs() > self.settings.redock_lateral_m {
+                        self.stages[i] = DockStage::Approach;
+                        self.approach
+                            .resume(i, predock_pose(pad, self.settings.predock_m));
+                        all = false;
+                        [0.0, 0.0]
+                    } else if there {
+                        [0.0, 0.0]
+                    } else {
+                        self.stages[i] = DockStage::Reverse;
+                        all = false;
+                        u
+                    }
+                }
+                DockStage::Idle => [0.0, 0.0],
             };
         }
         if all {

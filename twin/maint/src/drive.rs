@@ -127,6 +127,18 @@ impl DriveIn {
         self.goals[i].is_none() || self.arrived[i]
     }
 
+    /// Drives robot `i` to `goal` again (after a [`release`](PhaseController::release)),
+    /// its controller and stuck timer afresh.
+    pub fn resume(&mut self, i: usize, goal: [f64; 3]) {
+        if i < self.goals.len() {
+            self.goals[i] = Some(goal);
+            self.phases[i] = HybridPhase::Approach;
+            self.detour[i] = false;
+            self.arrived[i] = false;
+            self.timers[i] = self.step;
+        }
+    }
+
     /// Whether robot `i` is detouring around a blockage.
     #[must_use]
     pub fn is_detouring(&self, i: usize) -> bool {
