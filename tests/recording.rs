@@ -113,12 +113,14 @@ fn run_writes_an_mcap_log_the_mcap_reader_opens() {
         assert_eq!(ch[topic]["message_encoding"], "json", "{topic}");
         assert_eq!(ch[topic]["count"], 1, "{topic}");
     }
+    assert_eq!(ch["/twin/battery"]["schema"], "twin.Battery");
+    assert_eq!(ch["/twin/battery"]["message_encoding"], "protobuf");
     assert_eq!(ch["/twin/checks/events"]["schema"], "foxglove.Log");
     assert!(ch["/twin/checks/events"]["count"].as_u64().unwrap() >= 1);
     assert_eq!(
         ch.as_object().unwrap().len(),
-        13,
-        "no undocumented channels"
+        14,
+        "no undocumented channels (batteries are on by default: /twin/battery)"
     );
     assert_eq!(v["robots"], 8, "poses per message");
     assert_eq!(v["safe_entries"], 16, "[v, omega] per robot");
