@@ -79,6 +79,7 @@ pub struct BarrierConfigBuilder {
     obstacles: Vec<Obstacle>,
     pruning: bool,
     planar_singletons: bool,
+    active_set: bool,
     neighbour_radius_m: Option<f64>,
     drive_limits: Option<DriveLimits>,
     gap: Option<[f64; 3]>,
@@ -102,6 +103,7 @@ impl BarrierConfigBuilder {
             obstacles: Vec::new(),
             pruning: true,
             planar_singletons: true,
+            active_set: true,
             neighbour_radius_m: None,
             drive_limits: None,
             gap: None,
@@ -182,6 +184,16 @@ impl BarrierConfigBuilder {
     /// clarabel as the fallback.
     pub fn planar_singletons(mut self, on: bool) -> Self {
         self.planar_singletons = on;
+        self
+    }
+    /// Centralized with pruning: `true` (default) solves each violated
+    /// cluster with the exact dual active-set method, warm-started from the
+    /// previous call's active rows, and falls back to clarabel only where it
+    /// gives up (counted in [`FilterStats`](crate::FilterStats)); `false`
+    /// solves every cluster of more than one robot with clarabel over a lazy
+    /// working set (the previous solver path, kept as the baseline).
+    pub fn active_set(mut self, on: bool) -> Self {
+        self.active_set = on;
         self
     }
     /// Decentralized neighbourhood radius; default `r*` (every row that can
@@ -381,6 +393,7 @@ impl BarrierConfigBuilder {
             obstacles: self.obstacles,
             pruning: self.pruning,
             planar_singletons: self.planar_singletons,
+            active_set: self.active_set,
             neighbour_radius_m,
             drive_limits: self.drive_limits,
             gap,

@@ -137,6 +137,7 @@ pub struct BarrierConfig {
     pub(crate) obstacles: Vec<Obstacle>,
     pub(crate) pruning: bool,
     pub(crate) planar_singletons: bool,
+    pub(crate) active_set: bool,
     pub(crate) neighbour_radius_m: f64,
     pub(crate) drive_limits: Option<DriveLimits>,
     /// Unicycles: the robot's gap `[a1, a2, a3]` (`[1, 1, 1]`: ideal).
@@ -214,6 +215,12 @@ impl BarrierConfig {
     #[must_use]
     pub fn pruning(&self) -> bool {
         self.pruning
+    }
+    /// Whether clusters are solved with the dual active-set method (clarabel
+    /// as its fallback) rather than with clarabel alone.
+    #[must_use]
+    pub fn active_set(&self) -> bool {
+        self.active_set
     }
     /// Decentralized neighbourhood radius (between the certified points).
     #[must_use]

@@ -29,6 +29,8 @@ pub(crate) fn run(cfg: &BarrierConfig, ws: &mut Workspace) {
         ws.local_u_hat.push(ws.u_hat[i]);
         ws.local_limits.clear();
         ws.local_limits.push(LimitRows::new(cfg, ws.poses[i][2]));
+        ws.local_limit_bits.clear();
+        ws.local_limit_bits.push(u16::MAX);
         let nominal_ok = cfg.pruning
             && ws
                 .local_rows

@@ -5,6 +5,7 @@ use std::time::Instant;
 
 use twin_control::mapping::projection_point;
 
+use crate::active_set::ActiveSetQp;
 use crate::cluster::Clusters;
 use crate::config::{BarrierConfig, Dynamics, Mode};
 use crate::grid::Grid;
@@ -93,8 +94,26 @@ pub(crate) struct Workspace {
     pub local_u_hat: Vec<[f64; 2]>,
     pub local_rows: Vec<Row>,
     pub local_limits: Vec<LimitRows>,
+    /// Which of the robot's limit rows `local_limits[k]` holds (bit per
+    /// row of [`LimitRows::new`]): the mask it was made with.
+    pub local_limit_bits: Vec<u16>,
     pub local_u: Vec<[f64; 2]>,
     pub planar_rows: Vec<([f64; 2], f64)>,
+    pub active_qp: ActiveSetQp,
+    /// This call's active limit rows per robot (bits as `local_limit_bits`).
+    pub active_limit_mask: Vec<u16>,
+    /// Last call's, to warm-start the active-set method.
+    pub prev_limit_mask: Vec<u16>,
+    /// Starting multipliers of the active-set solve, one per flattened row.
+    pub warm: Vec<f64>,
+    /// Positive multipliers of this call's active-set solves:
+    /// `(row kind, limit row index, lambda)`; sorted at the end of the call.
+    pub active_lambda: Vec<(ConstraintKind, u8, f64)>,
+    /// Last call's, sorted: the next call's warm start.
+    pub prev_lambda: Vec<(ConstraintKind, u8, f64)>,
+    /// A cluster's certified points and their elimination ranks.
+    pub planar_points: Vec<[f64; 2]>,
+    pub rank: Vec<usize>,
 }
 
 impl Workspace {
@@ -195,9 +214,13 @@ impl Workspace {
         }
         for (k, (lim, &u)) in self.local_limits.iter().zip(&self.local_u).enumerate() {
             let robot = self.local_members[k];
+            let mut bits = self.local_limit_bits[k];
             for &(a, b, drive) in lim.rows() {
+                let bit = 1u16 << bits.trailing_zeros();
+                bits &= bits.wrapping_sub(1);
                 let slack_mps = b - dot(a, u);
                 if slack_mps <= ACTIVE_TOL_MPS {
+                    self.active_limit_mask[robot] |= bit;
                     let kind = if drive {
                         ConstraintKind::Drive { robot }
                     } else {
@@ -350,6 +373,9 @@ impl SafetyFilter {
         ws.solved.resize(n, false);
         ws.brake.clear();
         ws.brake.resize(n, None);
+        ws.active_limit_mask.clear();
+        ws.active_limit_mask.resize(n, 0);
+        ws.active_lambda.clear();
         let d = self.config.projection_distance_m();
         let motion = self.config.motion();
         for (i, &cmd) in commands.iter().enumerate() {
@@ -411,6 +437,10 @@ impl SafetyFilter {
         ws.prev_active.extend(ws.active.iter().map(|a| a.kind));
         ws.prev_u.clear();
         ws.prev_u.extend_from_slice(&ws.u);
+        std::mem::swap(&mut ws.prev_limit_mask, &mut ws.active_limit_mask);
+        ws.active_lambda
+            .sort_unstable_by(|a, b| (a.0, a.1).cmp(&(b.0, b.1)));
+        std::mem::swap(&mut ws.prev_lambda, &mut ws.active_lambda);
         out.active.clear();
         out.active.extend_from_slice(&ws.active);
         out.status = ws.status;
@@ -429,6 +459,8 @@ impl SafetyFilter {
             }
         }
         c.clarabel_solves += out.stats.clarabel_solves as u64;
+        c.active_set_solves += out.stats.active_set_solves as u64;
+        c.active_set_fallbacks += out.stats.active_set_fallbacks as u64;
         if self.tallies.len() < ws.n {
             self.tallies.resize(ws.n, RobotTally::default());
         }

@@ -120,6 +120,8 @@
 //! - `qp`: clarabel assembly and solve; `polish`: exact polishing.
 //! - `planar`: the exact 2-variable projection.
 
+mod active_set;
+pub mod bench;
 mod builder;
 mod centralized;
 mod cluster;
@@ -128,6 +130,7 @@ mod decentralized;
 pub mod filter;
 mod grid;
 pub mod json;
+mod ldl;
 mod motion;
 pub mod output;
 mod planar;

@@ -172,6 +172,15 @@ pub struct FilterStats {
     pub clarabel_solves: usize,
     /// Exact planar (2-variable) solves.
     pub planar_solves: usize,
+    /// Clusters solved exactly by the dual active-set method.
+    pub active_set_solves: usize,
+    /// Pivots (linear solves) those took, all together.
+    pub active_set_pivots: usize,
+    /// Sparse factorisations those took, all together.
+    pub active_set_factorizations: usize,
+    /// Clusters the active-set method gave up on (degenerate, inconsistent
+    /// or infeasible), solved by clarabel instead.
+    pub active_set_fallbacks: usize,
     /// Robots commanded to zero.
     pub braked_robots: usize,
     /// Infeasible QPs (clusters, or robots in decentralized mode), after
@@ -211,6 +220,10 @@ pub struct Counters {
     pub solver_failures: u64,
     /// Calls into clarabel.
     pub clarabel_solves: u64,
+    /// Clusters solved exactly by the dual active-set method.
+    pub active_set_solves: u64,
+    /// Clusters the active-set method handed to clarabel.
+    pub active_set_fallbacks: u64,
 }
 
 /// One robot's totals over every call of a [`SafetyFilter`](crate::SafetyFilter)

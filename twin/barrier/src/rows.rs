@@ -185,6 +185,14 @@ impl Row {
         }
         self.b > sup * (1.0 + 1e-9) + 1e-15
     }
+    /// `|a|^2` over both blocks.
+    pub(crate) fn norm2(&self) -> f64 {
+        let mut n = dot(self.a_i, self.a_i);
+        if self.j.is_some() {
+            n += dot(self.a_j, self.a_j);
+        }
+        n
+    }
     /// A zero row `0 <= b`.
     pub(crate) fn is_zero(&self) -> bool {
         self.a_i == [0.0; 2] && (self.j.is_none() || self.a_j == [0.0; 2])

@@ -1,7 +1,10 @@
 //! Centralized stage "solve": the clusters whose nominal command violates a
-//! row, solved lazily over a working set of rows with clarabel.
+//! row, each solved exactly by the dual active-set method (`active_set`)
+//! over all its rows; clusters it gives up on (and every cluster with
+//! [`active_set(false)`](crate::BarrierConfigBuilder::active_set)) are solved
+//! lazily over a working set of rows with clarabel.
 //!
-//! The QP over all violated clusters is solved over a working set `W`:
+//! The QP over the clusters clarabel gets is solved over a working set `W`:
 //! first the rows `u_hat` violates or nearly meets, plus those active in the
 //! previous call or nearly met by its answer (robots move little in 1/30 s,
 //! so this usually is the final set), over only the robots they touch (the
@@ -15,8 +18,10 @@
 
 use std::ops::Range;
 
+use crate::active_set::Outcome;
 use crate::config::BarrierConfig;
 use crate::filter::Workspace;
+use crate::output::{ConstraintKind, FilterStatus};
 use crate::qp::QpOutcome;
 use crate::rows::{LimitRows, Row, dot};
 
@@ -36,6 +41,11 @@ pub(crate) fn solve(cfg: &BarrierConfig, ws: &mut Workspace, count: usize) {
             let single = ws.clusters.start[c + 1] - ws.clusters.start[c] == 1;
             if single && cfg.pruning && cfg.planar_singletons {
                 solve_clusters(cfg, ws, &[c], true);
+            } else if cfg.pruning && cfg.active_set {
+                if !solve_active(cfg, ws, c) {
+                    ws.stats.active_set_fallbacks += 1;
+                    batch.push(c);
+                }
             } else {
                 batch.push(c);
             }
@@ -47,6 +57,150 @@ pub(crate) fn solve(cfg: &BarrierConfig, ws: &mut Workspace, count: usize) {
         }
     }
     ws.batch = batch;
+}
+
+/// Solve cluster `c` with the active-set method over all its rows, warm
+/// started from the multipliers of the last call; apply the answer (or the
+/// braking of a proven infeasible cluster, or its relaxation) and return
+/// `true`, or leave everything as it was and return `false` when it gives
+/// up (a zero row `0 <= b < 0` is left to the clarabel path too).
+fn solve_active(cfg: &BarrierConfig, ws: &mut Workspace, c: usize) -> bool {
+    const NONE: usize = usize::MAX;
+    ws.local_of.resize(ws.n, NONE);
+    ws.local_members.clear();
+    ws.local_u_hat.clear();
+    ws.local_limits.clear();
+    ws.local_limit_bits.clear();
+    for idx in members_of(ws, c) {
+        let i = ws.clusters.members[idx];
+        ws.local_of[i] = ws.local_members.len();
+        ws.local_members.push(i);
+        ws.local_u_hat.push(ws.u_hat[i]);
+        ws.local_limits.push(LimitRows::new(cfg, ws.poses[i][2]));
+        ws.local_limit_bits.push(u16::MAX);
+    }
+    ws.local_rows.clear();
+    ws.warm.clear();
+    let mut zero_infeasible = false;
+    for idx in rows_of(ws, c) {
+        let r = ws.rows[ws.row_order[idx]];
+        zero_infeasible |= r.is_zero() && r.b < 0.0;
+        let (i, j) = (ws.local_of[r.i], r.j.map(|j| ws.local_of[j]));
+        ws.local_rows.push(Row { i, j, ..r });
+        ws.warm.push(prev_lambda(ws, r.kind, 0));
+    }
+    for &i in &ws.local_members {
+        ws.local_of[i] = NONE;
+    }
+    if zero_infeasible {
+        return false;
+    }
+    for (k, &i) in ws.local_members.iter().enumerate() {
+        for (l, &(_, _, drive)) in ws.local_limits[k].rows().iter().enumerate() {
+            let kind = limit_kind(i, drive);
+            ws.warm.push(prev_lambda(ws, kind, l as u8));
+        }
+    }
+    let bound = cfg.speed_set.max_norm_mps();
+    ws.planar_points.clear();
+    ws.planar_points
+        .extend(ws.local_members.iter().map(|&i| ws.points[i]));
+    crate::ldl::nested_dissection(&ws.planar_points, cfg.prune_radius_m, &mut ws.rank);
+    let mut outcome = ws.active_qp.solve(
+        &ws.local_u_hat,
+        &ws.local_rows,
+        &ws.local_limits,
+        &ws.warm,
+        &ws.rank,
+        bound,
+        &mut ws.local_u,
+    );
+    let mut relaxed = false;
+    if outcome == Outcome::Infeasible {
+        // As `Workspace::solve_local`: relax the violated rows if allowed.
+        let relaxable = cfg.relax_infeasible && ws.local_rows.iter().any(|r| r.b < 0.0);
+        if !relaxable {
+            ws.stats.infeasible_problems += 1;
+            ws.apply_local(QpOutcome::Infeasible);
+            return true;
+        }
+        for r in &mut ws.local_rows {
+            r.b = r.b.max(0.0);
+        }
+        relaxed = true;
+        outcome = ws.active_qp.solve(
+            &ws.local_u_hat,
+            &ws.local_rows,
+            &ws.local_limits,
+            &ws.warm,
+            &ws.rank,
+            bound,
+            &mut ws.local_u,
+        );
+    }
+    match outcome {
+        Outcome::Solved {
+            solves,
+            factorizations,
+        } => {
+            ws.stats.active_set_solves += 1;
+            ws.stats.active_set_pivots += solves;
+            ws.stats.active_set_factorizations += factorizations;
+            if relaxed {
+                ws.stats.relaxed_problems += 1;
+                ws.status = ws.status.worst(FilterStatus::Relaxed);
+            }
+            record_lambda(ws);
+            ws.apply_local(QpOutcome::Solved);
+            true
+        }
+        _ => {
+            if std::env::var("TWIN_DEBUG_AS").is_ok() {
+                eprintln!(
+                    "give up {outcome:?}: {} robots {} rows",
+                    ws.local_members.len(),
+                    ws.local_rows.len()
+                );
+            }
+            false
+        }
+    }
+}
+
+fn limit_kind(robot: usize, drive: bool) -> ConstraintKind {
+    if drive {
+        ConstraintKind::Drive { robot }
+    } else {
+        ConstraintKind::Speed { robot }
+    }
+}
+
+/// The last call's multiplier of a row (`bit`: which limit row of the robot).
+fn prev_lambda(ws: &Workspace, kind: ConstraintKind, bit: u8) -> f64 {
+    ws.prev_lambda
+        .binary_search_by(|e| (e.0, e.1).cmp(&(kind, bit)))
+        .map_or(0.0, |k| ws.prev_lambda[k].2)
+}
+
+/// Keep the positive multipliers of the solve just made for the next call.
+fn record_lambda(ws: &mut Workspace) {
+    let lambda = ws.active_qp.lambda();
+    let m = ws.local_rows.len();
+    for (r, &l) in lambda[..m].iter().enumerate() {
+        if l > 0.0 {
+            ws.active_lambda.push((ws.local_rows[r].kind, 0, l));
+        }
+    }
+    let mut k = m;
+    for (lim, &i) in ws.local_limits.iter().zip(&ws.local_members) {
+        for (l, &(_, _, drive)) in lim.rows().iter().enumerate() {
+            if lambda[k] > 0.0 {
+                ws.active_lambda
+                    .push((limit_kind(i, drive), l as u8, lambda[k]));
+            }
+            k += 1;
+        }
+    }
 }
 
 fn rows_of(ws: &Workspace, c: usize) -> Range<usize> {
@@ -188,6 +342,7 @@ fn localize(cfg: &BarrierConfig, ws: &mut Workspace, clusters: &[usize]) {
     ws.local_members.clear();
     ws.local_u_hat.clear();
     ws.local_limits.clear();
+    ws.local_limit_bits.clear();
     for &c in clusters {
         for idx in members_of(ws, c) {
             let i = ws.clusters.members[idx];
@@ -197,6 +352,7 @@ fn localize(cfg: &BarrierConfig, ws: &mut Workspace, clusters: &[usize]) {
                 ws.local_u_hat.push(ws.u_hat[i]);
                 let lim = LimitRows::new(cfg, ws.poses[i][2]);
                 ws.local_limits.push(lim.masked(ws.limit_mask[i]));
+                ws.local_limit_bits.push(ws.limit_mask[i]);
             }
         }
     }

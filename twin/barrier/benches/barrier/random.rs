@@ -1,6 +1,8 @@
-//! `cargo bench -p twin-barrier`: CPU ms per filter call for N = 10 .. 1000:
-//! centralized dense (the baseline: every row in one clarabel QP, always
-//! solved), centralized pruned (this crate), and decentralized (all robots
+//! Random placements: CPU ms per filter call for N = 10 .. 1000:
+//! centralized dense (the first baseline: every row in one clarabel QP,
+//! always solved), centralized pruned with clarabel over a working set (the
+//! second baseline, the previous solver path), centralized pruned with the
+//! active-set method (this crate's default), and decentralized (all robots
 //! together), on the same recorded states, in one run.
 //!
 //! Scene: single integrators in walls at the Robotarium's density, 50
@@ -13,11 +15,11 @@
 //!
 //! Times are this thread's CPU time (the machine is shared), the fastest of
 //! 3 batches; dense N >= 400 is one call. Environment:
-//! `TWIN_BARRIER_DENSE_MAX_N` (default 400; dense N = 1000 takes minutes),
-//! `TWIN_BARRIER_N`, `TWIN_BARRIER_PROFILE` (`rps` | `paper`) to run a part.
+//! `TWIN_BARRIER_DENSE_MAX_N` (default 400; dense N = 1000 takes minutes).
 
 use std::time::Instant;
 
+use crate::{Only, thread_cpu_s};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use twin_barrier::{BarrierConfig, Boundary, Mode, Profile, SafetyFilter};
@@ -103,24 +105,13 @@ fn record(profile: Profile, n: usize, per_arena: f64, seed: u64) -> Recording {
     rec
 }
 
-/// CPU time of this thread (s): on a shared machine it leaves out the time
-/// other processes held the core.
-fn thread_cpu_s() -> Option<f64> {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: `ts` is a valid, writable timespec.
-    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-    (rc == 0).then_some(ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9)
-}
-
 /// Mean per call over the first `calls` recorded steps, fastest of `repeats`.
 fn time(
     profile: Profile,
     rec: &Recording,
     mode: Mode,
     pruning: bool,
+    active_set: bool,
     calls: usize,
     repeats: usize,
 ) -> Timing {
@@ -128,6 +119,7 @@ fn time(
         .boundary(rec.boundary)
         .mode(mode)
         .pruning(pruning)
+        .active_set(active_set)
         .build()
         .unwrap();
     let mut best = Timing {
@@ -165,18 +157,13 @@ fn time(
     best
 }
 
-fn main() {
-    let env = |k: &str| std::env::var(k).ok();
-    let dense_max: usize = env("TWIN_BARRIER_DENSE_MAX_N")
+pub fn run(only: &Only) {
+    let dense_max: usize = std::env::var("TWIN_BARRIER_DENSE_MAX_N")
+        .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(400);
-    let only_n: Option<usize> = env("TWIN_BARRIER_N").and_then(|v| v.parse().ok());
-    let only_profile = env("TWIN_BARRIER_PROFILE");
     for profile in [Profile::Rps, Profile::Paper] {
-        if only_profile
-            .as_deref()
-            .is_some_and(|p| !format!("{profile:?}").eq_ignore_ascii_case(p))
-        {
+        if !only.profile(profile) {
             continue;
         }
         for (density, per_arena) in [("crowded", 50.0), ("typical", 20.0)] {
@@ -184,23 +171,24 @@ fn main() {
                 "\n{profile:?} profile defaults, {density}: {per_arena} robots per 6.4 m^2; CPU ms per call, one thread"
             );
             println!(
-                "| N    | dense ms  | pruned ms | dense/pruned | decentr. ms | dense rows | kept rows | clusters solved | clarabel calls |"
+                "| N    | dense ms  | clarabel ms | pruned ms | dense/pruned | clarabel/pruned | decentr. ms | dense rows | kept rows | clusters solved | clarabel calls |"
             );
             println!(
-                "|------|-----------|-----------|--------------|-------------|------------|-----------|-----------------|----------------|"
+                "|------|-----------|-------------|-----------|--------------|-----------------|-------------|------------|-----------|-----------------|----------------|"
             );
             for n in [10usize, 40, 100, 400, 1000] {
-                if only_n.is_some_and(|m| m != n) {
+                if !only.n(n) {
                     continue;
                 }
                 let rec = record(profile, n, per_arena, 42);
                 let calls = rec.states.len();
                 let dense = (n <= dense_max).then(|| match n {
-                    0..=100 => time(profile, &rec, Mode::Centralized, false, calls, 3),
-                    _ => time(profile, &rec, Mode::Centralized, false, 1, 1),
+                    0..=100 => time(profile, &rec, Mode::Centralized, false, false, calls, 3),
+                    _ => time(profile, &rec, Mode::Centralized, false, false, 1, 1),
                 });
-                let pruned = time(profile, &rec, Mode::Centralized, true, calls, 3);
-                let dec = time(profile, &rec, Mode::Decentralized, true, calls, 3);
+                let clarabel = time(profile, &rec, Mode::Centralized, true, false, calls, 3);
+                let pruned = time(profile, &rec, Mode::Centralized, true, true, calls, 3);
+                let dec = time(profile, &rec, Mode::Decentralized, true, true, calls, 3);
                 let dense_rows = n * (n - 1) / 2 + 4 * n;
                 let (dense_ms, ratio) = match dense {
                     Some(t) => (
@@ -210,8 +198,10 @@ fn main() {
                     None => (format!("{:>9}", "-"), format!("{:>12}", "-")),
                 };
                 println!(
-                    "| {n:4} | {dense_ms} | {:9.4} | {ratio} | {:11.4} | {dense_rows:10} | {:9.1} | {:15.1} | {:14.2} |",
+                    "| {n:4} | {dense_ms} | {:11.4} | {:9.4} | {ratio} | {:14.1}x | {:11.4} | {dense_rows:10} | {:9.1} | {:15.1} | {:14.2} |",
+                    clarabel.ms,
                     pruned.ms,
+                    clarabel.ms / pruned.ms,
                     dec.ms,
                     pruned.rows_kept,
                     pruned.clusters_solved,
