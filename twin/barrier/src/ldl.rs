@@ -153,11 +153,6 @@ impl SparseLdl {
         }
     }
 
-    /// Nonzeros of `L` below the diagonal.
-    pub(crate) fn nnz(&self) -> usize {
-        self.lp.last().copied().unwrap_or(0)
-    }
-
     /// Whether row `k` was dropped as dependent.
     pub(crate) fn is_dropped(&self, k: usize) -> bool {
         self.dropped[k]

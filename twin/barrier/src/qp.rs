@@ -101,11 +101,6 @@ impl ClarabelQp {
             Run::Solved { exact: true } => Run::Solved { exact: true },
             _ => self.run(false, n, m, u_hat, out),
         };
-        if std::env::var("TWIN_DEBUG_AS").is_ok() {
-            if let Run::Solved { exact: false } = outcome {
-                eprintln!("clarabel unpolished: {} vars {} rows", n, m);
-            }
-        }
         match outcome {
             Run::Infeasible => return QpOutcome::Infeasible,
             Run::Failed(f) => return QpOutcome::Failed(f),

@@ -63,7 +63,7 @@ pub(crate) fn solve(cfg: &BarrierConfig, ws: &mut Workspace, count: usize) {
 /// started from the multipliers of the last call; apply the answer (or the
 /// braking of a proven infeasible cluster, or its relaxation) and return
 /// `true`, or leave everything as it was and return `false` when it gives
-/// up (a zero row `0 <= b < 0` is left to the clarabel path too).
+/// up (then clarabel solves the cluster).
 fn solve_active(cfg: &BarrierConfig, ws: &mut Workspace, c: usize) -> bool {
     const NONE: usize = usize::MAX;
     ws.local_of.resize(ws.n, NONE);
@@ -84,6 +84,7 @@ fn solve_active(cfg: &BarrierConfig, ws: &mut Workspace, c: usize) -> bool {
     let mut zero_infeasible = false;
     for idx in rows_of(ws, c) {
         let r = ws.rows[ws.row_order[idx]];
+        // `0 <= b < 0`: no relaxation helps a row that does not move.
         zero_infeasible |= r.is_zero() && r.b < 0.0;
         let (i, j) = (ws.local_of[r.i], r.j.map(|j| ws.local_of[j]));
         ws.local_rows.push(Row { i, j, ..r });
@@ -91,9 +92,6 @@ fn solve_active(cfg: &BarrierConfig, ws: &mut Workspace, c: usize) -> bool {
     }
     for &i in &ws.local_members {
         ws.local_of[i] = NONE;
-    }
-    if zero_infeasible {
-        return false;
     }
     for (k, &i) in ws.local_members.iter().enumerate() {
         for (l, &(_, _, drive)) in ws.local_limits[k].rows().iter().enumerate() {
@@ -118,7 +116,8 @@ fn solve_active(cfg: &BarrierConfig, ws: &mut Workspace, c: usize) -> bool {
     let mut relaxed = false;
     if outcome == Outcome::Infeasible {
         // As `Workspace::solve_local`: relax the violated rows if allowed.
-        let relaxable = cfg.relax_infeasible && ws.local_rows.iter().any(|r| r.b < 0.0);
+        let relaxable =
+            cfg.relax_infeasible && !zero_infeasible && ws.local_rows.iter().any(|r| r.b < 0.0);
         if !relaxable {
             ws.stats.infeasible_problems += 1;
             ws.apply_local(QpOutcome::Infeasible);
@@ -154,16 +153,8 @@ fn solve_active(cfg: &BarrierConfig, ws: &mut Workspace, c: usize) -> bool {
             ws.apply_local(QpOutcome::Solved);
             true
         }
-        _ => {
-            if std::env::var("TWIN_DEBUG_AS").is_ok() {
-                eprintln!(
-                    "give up {outcome:?}: {} robots {} rows",
-                    ws.local_members.len(),
-                    ws.local_rows.len()
-                );
-            }
-            false
-        }
+        // Gave up, or the relaxed problem is still infeasible: clarabel.
+        Outcome::GaveUp(_) | Outcome::Infeasible => false,
     }
 }
 

@@ -79,10 +79,6 @@ impl Border {
 }
 
 impl ActiveSetQp {
-    pub(super) fn border_len(&self) -> usize {
-        self.border.changes.len()
-    }
-
     /// `G_{r s}`: the coupling of two rows through the robots they share.
     fn coupling(&self, r: usize, s: usize) -> f64 {
         let (a, b) = (&self.rows[r], &self.rows[s]);
@@ -150,9 +146,6 @@ impl ActiveSetQp {
         let dropped = self
             .ldl
             .factor(k0, &b.colptr, &b.rowval, &b.nzval, PIVOT_EPS);
-        if std::env::var("TWIN_DEBUG_LDL").is_ok() {
-            eprintln!("ldl k0 {k0} nnzG {} nnzL {}", b.nzval.len(), self.ldl.nnz());
-        }
         if dropped > 0 {
             for t in 0..k0 {
                 if self.ldl.is_dropped(t) {

@@ -156,6 +156,10 @@ impl ActiveSetQp {
         speed_bound_mps: f64,
         out: &mut Vec<[f64; 2]>,
     ) -> Outcome {
+        // A zero row `0 <= b < 0` holds for no `u` (the pivots skip zero rows).
+        if rows.iter().any(|r| r.is_zero() && r.b < 0.0) {
+            return Outcome::Infeasible;
+        }
         self.load(u_hat, rows, limits, warm, rank);
         self.factorizations = 0;
         match self.run(u_hat, speed_bound_mps) {
@@ -179,9 +183,6 @@ impl ActiveSetQp {
     fn run(&mut self, u_hat: &[[f64; 2]], speed_bound_mps: f64) -> Result<Outcome, GiveUp> {
         let cap = self.rows.len() + EXTRA_SOLVES;
         let mut solves = 0;
-        let dbg = std::env::var("TWIN_DEBUG_CHURN").is_ok();
-        let mut events: Vec<(usize, bool, f64)> = Vec::new();
-        let warm0: Vec<bool> = (0..self.rows.len()).map(|r| self.lambda[r] > 0.0).collect();
         self.refactor()?;
         loop {
             // Inner steps: lambda becomes the optimum over P, staying >= 0.
@@ -224,9 +225,6 @@ impl ActiveSetQp {
                 for k in 0..self.leaving.len() {
                     let r = self.leaving[k];
                     if self.in_p(r) {
-                        if dbg {
-                            events.push((r, false, alpha));
-                        }
                         self.remove(r)?;
                     }
                 }
@@ -252,51 +250,6 @@ impl ActiveSetQp {
                 worst = self.compute_slack();
             }
             if worst == NONE {
-                if dbg {
-                    let mut readded = 0;
-                    let mut reremoved = 0;
-                    let mut seen_rm = vec![false; self.rows.len()];
-                    let mut seen_add = vec![false; self.rows.len()];
-                    let mut small_alpha = 0;
-                    for &(r, add, a) in &events {
-                        if add {
-                            if seen_rm[r] {
-                                readded += 1;
-                            }
-                            seen_add[r] = true;
-                        } else {
-                            if seen_add[r] {
-                                reremoved += 1;
-                            }
-                            seen_rm[r] = true;
-                            if a < 1e-6 {
-                                small_alpha += 1;
-                            }
-                        }
-                    }
-                    let fin: usize = (0..self.rows.len())
-                        .filter(|&r| warm0[r] != self.in_p(r))
-                        .count();
-                    let weak = (0..self.limit_start[0])
-                        .filter(|&r| !self.in_p(r) && self.slack[r].abs() < 1e-9)
-                        .count();
-                    let near = (0..self.limit_start[0])
-                        .filter(|&r| !self.in_p(r) && self.slack[r].abs() < 1e-4)
-                        .count();
-                    let tiny = self
-                        .p_list
-                        .iter()
-                        .filter(|&&r| self.lambda[r] < 1e-6)
-                        .count();
-                    eprintln!(
-                        "weak {weak} near {near} tiny-lambda {tiny} |P| {}",
-                        self.p_list.len()
-                    );
-                    eprintln!(
-                        "churn events {} readded {readded} reremoved {reremoved} small_alpha {small_alpha} netdiff {fin}",
-                        events.len()
-                    );
-                }
                 return if self.tight() {
                     Ok(Outcome::Solved {
                         solves,
@@ -308,9 +261,6 @@ impl ActiveSetQp {
             }
             let r = worst;
             // Outer step: r is independent of P, or a combination of it.
-            if dbg {
-                events.push((r, true, self.slack[r]));
-            }
             if self.candidate(r, false)? > PIVOT_EPS * self.rows[r].norm2() {
                 self.add(r)?;
                 continue;
