@@ -16,7 +16,7 @@ use crate::config::{BarrierConfig, BarrierConfigBuilder, Boundary, DriveLimits, 
 /// goal `-p` (its mirror through the centre), all heading along `+x` (as
 /// robots lined up on the testbed). Facing the goal instead would put the
 /// projection points of the middle robots closer than the twin's
-/// `D_s + 2 d = 0.25 m` at a 0.3 m spacing: a scene violated from the start.
+/// paper profile's `D_s + 2 d = 0.25 m` at a 0.3 m spacing: a scene violated from the start.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CrossingCrowd {
     /// Start poses `[x_m, y_m, theta_rad]`, row by row from the bottom left.
@@ -70,8 +70,11 @@ pub struct TwinRobot {
     pub max_speed_mps: f64,
     /// The sim-to-hardware gap `[a1, a2, a3]`.
     pub gap: [f64; 3],
-    /// The scene's default projection distance (m).
-    pub projection_distance_m: f64,
+    /// The scene's default projection distance (m), paper profile.
+    pub paper_projection_distance_m: f64,
+    /// The scene's default projection distance (m), rps profile (the
+    /// simulator's).
+    pub rps_projection_distance_m: f64,
     /// The scene's default step (s).
     pub dt_s: f64,
 }
@@ -85,15 +88,27 @@ impl TwinRobot {
         max_wheel_speed_radps: 0.2 / 0.016,
         max_speed_mps: 0.2,
         gap: [0.8645, 0.8119, 0.4640],
-        projection_distance_m: 0.05,
+        paper_projection_distance_m: 0.05,
+        rps_projection_distance_m: 0.03,
         dt_s: 1.0 / 30.0,
     };
 
+    /// The scene's default projection distance for `profile` (m).
+    #[must_use]
+    pub fn projection_distance_m(&self, profile: Profile) -> f64 {
+        match profile {
+            Profile::Paper => self.paper_projection_distance_m,
+            Profile::Rps => self.rps_projection_distance_m,
+        }
+    }
+
     /// The filter `twin run` uses for this robot with `[safety]` defaults:
-    /// unicycles through the projection point, `D_s` the profile's but at
-    /// least the diameter + 0.04 m, the paper's speed limit the robot's top
-    /// speed, wheel limits as rows, the gap compensated, the step map,
-    /// relaxation of infeasible QPs and a state resolution of 1e-5 m.
+    /// unicycles through the projection point (the profile's default
+    /// distance), `D_s` the profile's (paper: raised to at least the
+    /// diameter + 0.04 m; rps: the simulator's 0.12 m), the paper's speed
+    /// limit the robot's top speed, wheel limits as rows, the gap
+    /// compensated, the step map, relaxation of infeasible QPs and a state
+    /// resolution of 1e-5 m.
     ///
     /// # Panics
     /// Never for [`Self::GRITSBOT_X`] (the settings are valid).
@@ -105,15 +120,18 @@ impl TwinRobot {
     ) -> BarrierConfigBuilder {
         let b = BarrierConfig::builder(profile)
             .unicycle()
-            .projection_distance_m(self.projection_distance_m)
+            .projection_distance_m(self.projection_distance_m(profile))
             .mode(mode)
             .boundary(boundary);
         let defaults = b.clone().build().expect("valid bench settings");
-        let speed_limit_mps = match profile {
-            Profile::Paper => self.max_speed_mps,
-            Profile::Rps => defaults.speed_limit_mps(),
+        let (safety_distance_m, speed_limit_mps) = match profile {
+            Profile::Paper => (
+                defaults.safety_distance_m().max(self.diameter_m + 0.04),
+                self.max_speed_mps,
+            ),
+            Profile::Rps => (defaults.safety_distance_m(), defaults.speed_limit_mps()),
         };
-        b.safety_distance_m(defaults.safety_distance_m().max(self.diameter_m + 0.04))
+        b.safety_distance_m(safety_distance_m)
             .speed_limit_mps(speed_limit_mps)
             .drive_limits(DriveLimits {
                 base_length_m: self.base_length_m,

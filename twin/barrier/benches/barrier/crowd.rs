@@ -10,7 +10,8 @@
 //! robot's gap on the rates, an Euler step of the axle and an exact
 //! rotation) and its default noise (camera 2 mm / 0.01 rad, velocity 3 %,
 //! gap 2 % per run). It is recorded once, until every robot is within 1 cm
-//! of its goal or `TWIN_BARRIER_CROWD_S` (default 20 s + N / 10 s) has
+//! of its goal or `TWIN_BARRIER_CROWD_S` (default 20 s + N / 10 s, 20 s
+//! from N = 400 on: 600 steps) has
 //! passed; then every variant is timed on the recorded inputs, one filter
 //! call per step as the twin makes them:
 //!
@@ -187,8 +188,8 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
     sorted[k]
 }
 
-fn max_difference(a: &[Vec<[f64; 2]>], b: &[Vec<[f64; 2]>]) -> f64 {
-    let d = ROBOT.projection_distance_m;
+fn max_difference(profile: Profile, a: &[Vec<[f64; 2]>], b: &[Vec<[f64; 2]>]) -> f64 {
+    let d = ROBOT.projection_distance_m(profile);
     a.iter()
         .zip(b)
         .flat_map(|(x, y)| x.iter().zip(y))
@@ -221,7 +222,7 @@ pub fn run(only: &Only) {
             let rec = record(
                 profile,
                 &crowd,
-                duration.unwrap_or(20.0 + n as f64 / 10.0),
+                duration.unwrap_or_else(|| default_duration_s(n)),
                 17,
             );
             let repeats = if n >= 400 { 1 } else { 3 };
@@ -257,7 +258,10 @@ pub fn run(only: &Only) {
                 let diff = if *name == "decentralized" {
                     "-".to_string()
                 } else {
-                    format!("{:.1e}", max_difference(&t.commands, &timings[0].commands))
+                    format!(
+                        "{:.1e}",
+                        max_difference(profile, &t.commands, &timings[0].commands)
+                    )
                 };
                 println!(
                     "| {n:3} | {:5} | {:3}/{n:<3} | {name:13} | {m:7.3} | {:6.3} | {:6.3} | {:6.3} | {:8.3} | {:19.1}x | {:9.1} | {:11.1} | {:19.2} | {:9} | {:19.2} | {:7} | {:6} | {diff:>19} |",
@@ -282,6 +286,16 @@ pub fn run(only: &Only) {
     println!(
         "\ntargets: centralized N = 100 <= 1 ms per step (both profiles, exact), N = 400 <= 5 ms; decentralized N = 400 <= 1 ms"
     );
+}
+
+/// 20 s + N / 10 s, but 20 s for N >= 400: the clarabel baseline takes
+/// tens of ms per step there, and the crowd is jammed long before.
+fn default_duration_s(n: usize) -> f64 {
+    if n >= 400 {
+        20.0
+    } else {
+        20.0 + n as f64 / 10.0
+    }
 }
 
 fn mean(v: &[f64]) -> f64 {
