@@ -52,10 +52,15 @@
 //! The objective is a sum over robots and each kept row couples at most
 //! two, so the QP splits into independent clusters (union-find over kept
 //! pair rows). A cluster whose nominal command satisfies all its rows keeps
-//! it bit for bit and no solver runs. The violated clusters are solved with
-//! clarabel over a lazy working set of rows (see `working_set`), stacked into
-//! one block-diagonal problem, and the interior-point answer is polished to
-//! the exact optimum (`polish`). One-robot clusters are 2-variable
+//! it bit for bit and no solver runs. Each violated cluster is solved
+//! exactly by a dual active-set method (`active_set`: Lawson-Hanson on the
+//! dual NNLS, the Hessian being the identity), warm-started from the last
+//! call's multipliers; infeasibility is proved by a Farkas certificate.
+//! Where it gives up (a doubtful pivot, a step cap), and everywhere with
+//! [`BarrierConfigBuilder::active_set`]`(false)`, clarabel solves the
+//! clusters over a lazy working set of rows (see `working_set`), stacked
+//! into one block-diagonal problem, and the interior-point answer is
+//! polished to the exact optimum (`polish`). One-robot clusters are 2-variable
 //! projections, solved exactly by `planar` (checked against clarabel in the
 //! tests; [`BarrierConfigBuilder::planar_singletons`] turns this off).
 //!
@@ -117,7 +122,9 @@
 //! - `cluster`: union-find clusters.
 //! - `centralized`, `working_set`: centralized rows, clusters and solves.
 //! - `decentralized`: the per-robot QPs.
+//! - `active_set`: the dual active-set solver; `ldl`: its sparse LDL^T.
 //! - `qp`: clarabel assembly and solve; `polish`: exact polishing.
+//! - [`bench`]: the bench scenes (the crossing crowd) and the twin's robot.
 //! - `planar`: the exact 2-variable projection.
 
 mod active_set;

@@ -10,6 +10,6 @@ mod twin;
 
 pub use fleet::{Fleet, FleetRobot, Lost, TrackedPose};
 pub use record::{Stage, StageTimes, StepRecord};
-pub use safety::{ActiveRow, EffectiveSafety, SafetyStage};
+pub use safety::{ActiveRow, EffectiveSafety, SafetyOut, SafetyStage};
 pub use summary::{RobotSummary, RunSummary, SafetySummary};
 pub use twin::{StepOptions, Twin, TwinError};

@@ -16,7 +16,7 @@ use twin_barrier::{
 };
 
 use crate::model::RobotModel;
-use crate::scene::{BarrierMode, BarrierProfile, Obstacle, Scene};
+use crate::scene::{BarrierMode, BarrierProfile, BarrierSolver, Obstacle, Scene};
 
 /// A barrier row that holds with equality at the safe command.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -128,7 +128,8 @@ impl SafetyStage {
                 BarrierMode::Centralized => Mode::Centralized,
                 BarrierMode::Decentralized => Mode::Decentralized,
             })
-            .boundary(Boundary::from_array(s.boundary));
+            .boundary(Boundary::from_array(s.boundary))
+            .active_set(s.solver == BarrierSolver::ActiveSet);
         for o in &scene.obstacles {
             match o {
                 Obstacle::Point { p, radius_m } => {

@@ -202,6 +202,7 @@ impl Resolver<'_> {
             enabled: s.enabled.unwrap_or(true),
             profile,
             mode: s.mode.unwrap_or_default(),
+            solver: s.solver.unwrap_or_default(),
             safety_distance_m: s.safety_distance_m.map(f64::from),
             gain: s.gain.map(f64::from),
             speed_limit_mps: s.speed_limit_mps.map(f64::from),

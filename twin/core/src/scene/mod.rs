@@ -8,7 +8,7 @@ mod types;
 mod values;
 
 pub use error::SceneError;
-pub use raw::{BarrierMode, BarrierProfile, ProfileName, RobotKind};
+pub use raw::{BarrierMode, BarrierProfile, BarrierSolver, ProfileName, RobotKind};
 pub use types::{
     Arena, ControllerSpec, DamageThresholds, Network, NoiseModel, Obstacle, RobotSpec,
     SafetySettings, Scene, SensorSettings,

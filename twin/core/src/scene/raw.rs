@@ -124,12 +124,24 @@ pub enum BarrierMode {
     Decentralized,
 }
 
+/// How the centralized barrier QP is solved.
+#[derive(Debug, Clone, Copy, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum BarrierSolver {
+    /// The exact dual active-set method, clarabel where it gives up.
+    #[default]
+    ActiveSet,
+    /// Clarabel alone (the cross-check and the benches' baseline).
+    Clarabel,
+}
+
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawSafety {
     pub enabled: Option<bool>,
     pub profile: Option<BarrierProfile>,
     pub mode: Option<BarrierMode>,
+    pub solver: Option<BarrierSolver>,
     pub safety_distance_m: Option<Positive>,
     pub gain: Option<Positive>,
     pub speed_limit_mps: Option<Positive>,

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use serde::Serialize;
 use sha2::{Digest, Sha256};
 
-use super::raw::{BarrierMode, BarrierProfile, RobotKind};
+use super::raw::{BarrierMode, BarrierProfile, BarrierSolver, RobotKind};
 use crate::model::RobotModel;
 
 /// Everything a run needs to know, validated.
@@ -139,6 +139,9 @@ pub struct SafetySettings {
     pub enabled: bool,
     pub profile: BarrierProfile,
     pub mode: BarrierMode,
+    /// The centralized QP's solver (default the active set, clarabel its
+    /// fallback; `clarabel`: clarabel alone).
+    pub solver: BarrierSolver,
     pub safety_distance_m: Option<f64>,
     pub gain: Option<f64>,
     pub speed_limit_mps: Option<f64>,
