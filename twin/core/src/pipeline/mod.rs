@@ -11,6 +11,6 @@ mod twin;
 pub use crate::battery::ReportedPower;
 pub use fleet::{Fleet, FleetRobot, Lost, TrackedPose};
 pub use record::{Stage, StageTimes, StepRecord};
-pub use safety::{ActiveRow, EffectiveSafety, SafetyStage};
+pub use safety::{ActiveRow, EffectiveSafety, SafetyOut, SafetyStage};
 pub use summary::{BatterySummary, RobotSummary, RunSummary, SafetySummary};
 pub use twin::{StepOptions, Twin, TwinError};
