@@ -13,7 +13,6 @@ mod report;
 mod run;
 mod scenes;
 mod script;
-mod shard;
 mod sweep;
 mod track;
 mod verify;

@@ -13,7 +13,7 @@ use twin_core::scene::Scene;
 use twin_core::verify::{VerifyOptions, shard_runs, verify};
 
 use crate::Failure;
-use crate::shard::ShardSpec;
+use twin_core::verify::shard::ShardSpec;
 
 #[derive(Args)]
 pub struct SweepArgs {

@@ -8,6 +8,7 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use twin_core::control::ControllerRegistry;
 use twin_core::scene::Scene;
+use twin_core::verify::shard::{ShardFile, ShardSpec};
 use twin_core::verify::{Stats, Verification, VerifyOptions, verify as run_verification};
 
 use crate::Failure;
@@ -28,7 +29,7 @@ pub struct VerifyArgs {
     /// the whole verification, into `<out>/shard-K-of-N.json`; `twin verify
     /// merge` puts the shards together.
     #[arg(long, value_name = "K/N")]
-    pub shard: Option<crate::shard::ShardSpec>,
+    pub shard: Option<ShardSpec>,
     /// Number of Monte Carlo runs.
     #[arg(long, default_value_t = 50)]
     pub runs: usize,
@@ -78,7 +79,7 @@ pub fn verify(args: &VerifyArgs) -> Result<(), Failure> {
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
         .max(1);
     if args.scene.as_os_str() == "merge" {
-        let v = crate::shard::merge(&args.more)?;
+        let v = twin_core::verify::shard::merge(&args.more).map_err(Failure::input)?;
         let name = v.scene.clone();
         return finish(&v, &args.more[0], &name, args);
     }
@@ -128,7 +129,7 @@ pub fn write_shard(
     basis: twin_core::verify::Basis,
     rows: Vec<twin_core::verify::RunRow>,
     options: &VerifyOptions,
-    spec: crate::shard::ShardSpec,
+    spec: ShardSpec,
     name: &str,
     args: &VerifyArgs,
 ) -> Result<(), Failure> {
@@ -136,16 +137,13 @@ pub fn write_shard(
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("recordings").join(name));
-    let file = crate::shard::ShardFile {
-        format: crate::shard::FORMAT.to_string(),
-        twin_version: env!("CARGO_PKG_VERSION").to_string(),
-        runs: options.runs,
-        shard: [spec.k, spec.n],
-        barriers: options.barriers,
-        basis,
-        rows,
-    };
-    let path = file.write(&out)?;
+    let file = ShardFile::new(basis, rows, options.runs, spec, options.barriers);
+    let path = file.write(&out).map_err(|e| {
+        Failure::run(format!(
+            "cannot write the shard into {}: {e}",
+            out.display()
+        ))
+    })?;
     if args.json {
         println!(
             "{}",
@@ -203,13 +201,25 @@ pub fn finish(
     Ok(())
 }
 
+/// Writes `text` to `path` (folders created as needed), whole or not at
+/// all: into a file next to it, then renamed (a reader polling the folder,
+/// such as the Slurm driver, never sees half a file).
 pub fn write(path: &Path, text: &str) -> Result<(), Failure> {
-    if let Some(dir) = path.parent() {
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
+    if let Some(dir) = dir {
         std::fs::create_dir_all(dir)
             .map_err(|e| Failure::run(format!("cannot create {}: {e}", dir.display())))?;
     }
-    std::fs::write(path, text)
-        .map_err(|e| Failure::run(format!("cannot write {}: {e}", path.display())))
+    let name = path
+        .file_name()
+        .map_or_else(Default::default, |n| n.to_string_lossy());
+    let partial = path.with_file_name(format!(".{name}.partial-{}", std::process::id()));
+    std::fs::write(&partial, text)
+        .and_then(|()| std::fs::rename(&partial, path))
+        .map_err(|e| {
+            let _ = std::fs::remove_file(&partial);
+            Failure::run(format!("cannot write {}: {e}", path.display()))
+        })
 }
 
 fn row(name: &str, s: &Stats, digits: usize) -> String {

@@ -27,7 +27,8 @@
 //!   emulated distance sensors (sense stage).
 //! - [`noise`]: seeded random streams.
 //! - [`digest`]: bit-exact digests of runs, for determinism tests.
-//! - [`verify`]: Monte Carlo verification: expected damage and safety.
+//! - [`verify`]: Monte Carlo verification: expected damage and safety;
+//!   [`verify::shard`]: verifications in shards and their merge.
 //! - [`gap`]: calibration of the gap coefficients, trajectory error.
 
 pub mod checks;

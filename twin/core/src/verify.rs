@@ -9,6 +9,8 @@
 //! without online barriers iff its expected safety score `E[S] > 0` and
 //! every robot's `E[s_i] > 0`.
 
+pub mod shard;
+
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 

@@ -45,7 +45,7 @@ pub fn verify_runs(
     let results: Mutex<Vec<Slot>> = Mutex::new((0..runs).map(|_| None).collect());
     let cpus = crate::child::allowed_cpus();
     std::thread::scope(|s| {
-        for worker in 0..options.jobs.clamp(1, runs) {
+        for worker in 0..options.jobs.clamp(1, runs.max(1)) {
             let cpu = (!cpus.is_empty()).then(|| cpus[worker % cpus.len()]);
             let (next, done, results) = (&next, &done, &results);
             s.spawn(move || {
