@@ -13,6 +13,7 @@ mod report;
 mod run;
 mod scenes;
 mod script;
+mod slurm;
 mod sweep;
 mod track;
 mod verify;

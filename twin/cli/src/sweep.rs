@@ -45,6 +45,49 @@ pub struct SweepArgs {
     /// Output folder (default: recordings/<scene name>-sweep).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub slurm: crate::slurm::SlurmOptions,
+}
+
+/// What a sweep's shard must be to belong to the sweep asked for.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepIdentity {
+    pub scene_hash: String,
+    pub axes: Vec<Axis>,
+    pub points: usize,
+    pub runs: usize,
+    pub run_only: bool,
+    pub barriers: bool,
+}
+
+impl SweepIdentity {
+    /// Why `s` is not shard `k` of `n` of this sweep (`None`: it is).
+    #[must_use]
+    pub fn differs(&self, s: &SweepShard, k: usize, n: usize) -> Option<String> {
+        let what = if s.format != FORMAT {
+            "format"
+        } else if s.scene_hash != self.scene_hash {
+            "scene (content hash)"
+        } else if s.axes != self.axes || s.points != self.points {
+            "grid"
+        } else if s.runs != self.runs || s.run_only != self.run_only || s.barriers != self.barriers
+        {
+            "runs or barriers"
+        } else if s.shard != [k, n] {
+            "shard number"
+        } else if s.twin_version != env!("CARGO_PKG_VERSION") {
+            "twin version"
+        } else {
+            return None;
+        };
+        Some(format!("its {what} is not this sweep's"))
+    }
+}
+
+/// Merges the sweep shards in `paths` and writes the results into `out`.
+pub fn merge_and_write(paths: &[PathBuf], out: &Path) -> Result<(), Failure> {
+    let (head, rows) = merge(paths)?;
+    write_results(out, &head, &rows)
 }
 
 /// One grid parameter and its values.
@@ -272,6 +315,22 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
     let scene = Scene::load(&args.scene).map_err(Failure::input)?;
     let axes = axes(&args.sets)?;
     let points = grid(&axes);
+    if args.slurm.slurm {
+        if args.shard.is_some() {
+            return Err(Failure::input(
+                "--slurm makes every shard itself (--shards N); --shard K/N is one task's",
+            ));
+        }
+        let want = SweepIdentity {
+            scene_hash: scene.content_hash(),
+            axes,
+            points: points.len(),
+            runs: args.runs.max(1),
+            run_only: args.run,
+            barriers: args.barriers,
+        };
+        return crate::slurm::sweep(args, &args.slurm, want, &scene.name);
+    }
     let jobs = args
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))

@@ -49,6 +49,8 @@ pub struct VerifyArgs {
     pub json: bool,
     #[command(flatten)]
     pub script: crate::script::ScriptOptions,
+    #[command(flatten)]
+    pub slurm: crate::slurm::SlurmOptions,
 }
 
 /// Where certificates are kept, by scene hash: `$TWIN_CACHE_DIR`, else
@@ -88,6 +90,14 @@ pub fn verify(args: &VerifyArgs) -> Result<(), Failure> {
             "unexpected argument {} (one scene or script at a time)",
             args.more[0].display()
         )));
+    }
+    if args.slurm.slurm {
+        if args.shard.is_some() {
+            return Err(Failure::input(
+                "--slurm makes every shard itself (--shards N); --shard K/N is one task's",
+            ));
+        }
+        return crate::slurm::verify(args, &args.slurm);
     }
     if crate::script::is_script(&args.scene) {
         return crate::script::verify(args, jobs);
@@ -184,16 +194,26 @@ pub fn finish(
     name: &str,
     args: &VerifyArgs,
 ) -> Result<(), Failure> {
-    let json = serde_json::to_string_pretty(result).expect("verifications serialize");
     let out = args
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("recordings").join(name));
+    finish_to(result, path, &out, args.json)
+}
+
+/// [`finish`] into the folder `out`; `json`: print the result as JSON.
+pub fn finish_to(
+    result: &Verification,
+    path: &Path,
+    out: &Path,
+    json_out: bool,
+) -> Result<(), Failure> {
+    let json = serde_json::to_string_pretty(result).expect("verifications serialize");
     write(&out.join("verification.json"), &json)?;
     if !result.barriers {
         write(&certificate_path(&result.scene_hash), &json)?;
     }
-    if args.json {
+    if json_out {
         println!("{json}");
     } else {
         print!("{}", text(result, path));
