@@ -34,6 +34,18 @@ goals = [[0.6, 0.0], [-0.6, 0.1], [0.0, 0.5]]
 max_speed_mps = 0.15
 "#;
 
+/// CPU time of this process (user + system), seconds: the machine may be
+/// shared, so the overhead is reported in CPU time as well as wall time.
+fn cpu_s() -> f64 {
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes the timespec it is given.
+    unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut t) };
+    t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9
+}
+
 fn env(name: &str, default: usize) -> usize {
     std::env::var(name)
         .ok()
@@ -51,19 +63,19 @@ fn main() {
         jobs,
         barriers: false,
     };
-    let t = Instant::now();
+    let (t, c) = (Instant::now(), cpu_s());
     let whole = verify(&scene, &registry, &options, &|_| {}).expect("verify");
-    let single_s = t.elapsed().as_secs_f64();
+    let (single_s, single_cpu_s) = (t.elapsed().as_secs_f64(), cpu_s() - c);
     let whole_json = serde_json::to_string(&whole).unwrap();
 
     println!("{runs} runs of a 3-robot, 4 s scene, {jobs} thread(s)");
     println!(
-        "{:<22} {:>10} {:>10} {:>10} {:>10} {:>9}",
-        "", "runs (s)", "files (s)", "merge (s)", "total (s)", "overhead"
+        "{:<18} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
+        "", "runs (s)", "files (s)", "merge (s)", "wall (s)", "overhead", "CPU (s)", "overhead"
     );
     println!(
-        "{:<22} {:>10.3} {:>10} {:>10} {:>10.3} {:>9}",
-        "one machine", single_s, "-", "-", single_s, "-"
+        "{:<18} {:>9.3} {:>9} {:>9} {:>9.3} {:>9} {:>9.3} {:>9}",
+        "one machine", single_s, "-", "-", single_s, "-", single_cpu_s, "-"
     );
     for n in [8usize, 40, 100] {
         let dir: PathBuf =
@@ -72,6 +84,7 @@ fn main() {
         let mut basis_scene = scene.clone();
         basis_scene.safety.enabled = false;
         let (mut runs_s, mut files_s) = (0.0, 0.0);
+        let c = cpu_s();
         for k in 0..n {
             let t = Instant::now();
             let rows = verify_runs(&scene, &registry, &options, shard_runs(runs, k, n), &|_| {})
@@ -92,6 +105,7 @@ fn main() {
         let t = Instant::now();
         let merged = merge(std::slice::from_ref(&dir)).expect("merge");
         let merge_s = t.elapsed().as_secs_f64();
+        let sharded_cpu_s = cpu_s() - c;
         assert_eq!(
             serde_json::to_string(&merged).unwrap(),
             whole_json,
@@ -99,18 +113,21 @@ fn main() {
         );
         let total = runs_s + files_s + merge_s;
         println!(
-            "{:<22} {:>10.3} {:>10.3} {:>10.3} {:>10.3} {:>8.1} %",
+            "{:<18} {:>9.3} {:>9.3} {:>9.3} {:>9.3} {:>7.1} % {:>9.3} {:>7.1} %",
             format!("{n} shards + merge"),
             runs_s,
             files_s,
             merge_s,
             total,
-            100.0 * (total / single_s - 1.0)
+            100.0 * (total / single_s - 1.0),
+            sharded_cpu_s,
+            100.0 * (sharded_cpu_s / single_cpu_s - 1.0)
         );
         let _ = std::fs::remove_dir_all(&dir);
     }
     println!(
-        "cost per run: {:.2} ms of one thread",
+        "cost per run: {:.2} ms of CPU ({:.2} ms wall on {jobs} thread(s))",
+        1e3 * single_cpu_s / runs as f64,
         1e3 * single_s * jobs as f64 / runs as f64
     );
 }
