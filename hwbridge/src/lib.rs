@@ -21,6 +21,7 @@
 //! - [`latency`]: the round-trip histogram (p50, p99, max).
 //! - [`events`]: what happened and why (registrations, losses, stops, stalls).
 //! - `net`: UDP sockets with large receive buffers.
+//! - `outbox`: datagrams decided under the state's lock, sent after it is released.
 //! - `state`, `io`: the shared state and the I/O thread that runs the failsafes.
 //! - [`emulated`]: dry runs against `gritsbot-emu` robots in-process.
 //! - `fleet` (feature `twin`): the [`Fleet`](twin_core::pipeline::Fleet) impl.
@@ -30,7 +31,10 @@
 //! An I/O thread receives the robots' datagrams and the pose feed and, every 5 ms,
 //! re-evaluates every robot and runs the failsafes, so a stalled caller cannot
 //! stop them. The caller's thread sends the commands (no hand-off on the latency
-//! path). `observe` paces the caller in real time (config `pace`).
+//! path): it decides the step's batch under the state's lock and sends it, robot by
+//! robot (on Linux in one `sendmmsg` call), after releasing it, so the I/O thread
+//! takes the first replies in while the last commands go out. `observe` paces the caller in real time (config
+//! `pace`).
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
@@ -44,6 +48,7 @@ mod io;
 pub mod latency;
 pub mod link;
 mod net;
+mod outbox;
 pub mod pose;
 pub mod registry;
 pub mod replay;
