@@ -69,7 +69,6 @@ fn main() {
     // shared, and the lowest is the least disturbed.
     let mut single = Timing::worst();
     let mut sharded = vec![Timing::worst(); counts.len()];
-    let mut whole_json = String::new();
     for _ in 0..reps {
         let (t, c) = (Instant::now(), cpu_s());
         let whole = verify(&scene, &registry, &options, &|_| {}).expect("verify");
@@ -79,7 +78,7 @@ fn main() {
             merge_s: 0.0,
             cpu_s: cpu_s() - c,
         });
-        whole_json = serde_json::to_string(&whole).unwrap();
+        let whole_json = serde_json::to_string(&whole).unwrap();
         for (i, &n) in counts.iter().enumerate() {
             let (timing, merged) = shards_and_merge(&scene, &registry, &options, n);
             assert_eq!(
