@@ -13,7 +13,7 @@ mod report;
 mod run;
 mod scenes;
 mod script;
-mod shard;
+mod slurm;
 mod sweep;
 mod track;
 mod verify;
