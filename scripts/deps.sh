@@ -8,6 +8,7 @@ APT_PACKAGES=(
     libopencv-dev libopencv-contrib-dev    # ArUco tracking (OpenCV 4.6, contrib aruco)
     mesa-vulkan-drivers                    # lavapipe: software Vulkan for the offscreen renderer
     ffmpeg                                 # video encoding and ffprobe
+    chromium chromium-driver               # twin serve's browser test (headless, WebDriver)
 )
 # Independent readers used by the tests: the MCAP Python reader and rerun's own CLI,
 # at the same version as the rerun crate.

@@ -12,6 +12,7 @@ mod report;
 mod run;
 mod scenes;
 mod script;
+mod serve;
 mod track;
 mod verify;
 
@@ -53,6 +54,9 @@ enum Command {
     Verify(verify::VerifyArgs),
     /// Track robots' ArUco markers in a video or camera (OpenCV).
     Track(track::TrackArgs),
+    /// The remotely accessible testbed: an HTTP server and web page where
+    /// users submit experiments that are verified, queued and run.
+    Serve(serve::ServeArgs),
     /// Serve one Python script over an inherited socket (the `rps` package
     /// starts this when a script runs outside `twin run`).
     #[command(hide = true)]
@@ -96,6 +100,7 @@ fn main() -> ExitCode {
         Command::Gap(args) => gap::gap(&args),
         Command::Verify(args) => verify::verify(&args),
         Command::Track(args) => track::track(&args),
+        Command::Serve(args) => serve::serve(&args),
         Command::Link(args) => script::link(&args),
     };
     match result {
