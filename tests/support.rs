@@ -24,6 +24,12 @@ pub fn root() -> PathBuf {
 pub fn twin_bin() -> PathBuf {
     static BIN: OnceLock<PathBuf> = OnceLock::new();
     BIN.get_or_init(|| {
+        // A binary built already (by `cargo build -p twin -p twin-tests`,
+        // whose features differ from `-p twin` alone): no rebuild.
+        if let Some(bin) = std::env::var_os("TWIN_TEST_BIN").map(PathBuf::from) {
+            assert!(bin.exists(), "TWIN_TEST_BIN: no binary at {}", bin.display());
+            return bin;
+        }
         // current_exe is <target>/<profile>/deps/<test>-<hash>
         let exe = std::env::current_exe().expect("test executable path");
         let profile_dir = exe
