@@ -8,7 +8,7 @@ r = robotarium.Robotarium(number_of_robots=2, show_figure=False, initial_conditi
                           skip_initialization=True, sim_in_real_time=False)
 for k in range(90):
     r.get_poses()
-    v = 0.2 if (k // 15) % 2 == 0 else -0.2
+    v = 0.2 if (k // 30) % 2 == 0 else -0.2
     r.set_velocities(np.arange(2), np.array([[v, v], [0.0, 0.0]]))
     r.step()
 r.debug()

@@ -18,7 +18,7 @@ use twin_tests::twin_bin;
 fn forty_submissions_from_eight_clients_all_finish_once() {
     let s = TestServer::start(
         "serve-load",
-        "workers = 2\nverifiers = 2\nverification_runs = 1\nvideo = false\nrrd = false\n[limits]\nsubmission_burst = 100\nsubmissions_per_minute = 6000\n",
+        "workers = 2\nverifiers = 2\nvideo = false\nrrd = false\n[limits]\nsubmission_burst = 100\nsubmissions_per_minute = 6000\n",
     );
     let tokens: Vec<String> = (0..8)
         .map(|i| add_user(&twin_bin(), &s.config, &format!("client{i}"), false).unwrap())
