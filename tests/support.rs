@@ -27,7 +27,11 @@ pub fn twin_bin() -> PathBuf {
         // A binary built already (by `cargo build -p twin -p twin-tests`,
         // whose features differ from `-p twin` alone): no rebuild.
         if let Some(bin) = std::env::var_os("TWIN_TEST_BIN").map(PathBuf::from) {
-            assert!(bin.exists(), "TWIN_TEST_BIN: no binary at {}", bin.display());
+            assert!(
+                bin.exists(),
+                "TWIN_TEST_BIN: no binary at {}",
+                bin.display()
+            );
             return bin;
         }
         // current_exe is <target>/<profile>/deps/<test>-<hash>

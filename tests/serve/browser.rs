@@ -54,7 +54,10 @@ fn chromedriver(log: &Path) -> (Driver, String) {
     let driver = Driver(child);
     let t = Instant::now();
     while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() {
-        assert!(t.elapsed() < Duration::from_secs(30), "chromedriver did not listen");
+        assert!(
+            t.elapsed() < Duration::from_secs(30),
+            "chromedriver did not listen"
+        );
         std::thread::sleep(Duration::from_millis(100));
     }
     (driver, format!("http://127.0.0.1:{port}"))
@@ -83,7 +86,8 @@ async fn log_in_upload_watch_play_and_read_the_summary() {
 
     let (_driver, driver_url) = chromedriver(&s.dir.join("chromedriver.log"));
     let profile = s.dir.join("chromium-profile");
-    let binary = which(&["chromium", "chromium-browser"]).expect("no chromium on PATH (scripts/deps.sh)");
+    let binary =
+        which(&["chromium", "chromium-browser"]).expect("no chromium on PATH (scripts/deps.sh)");
     let caps = json!({
         "browserName": "chrome",
         "goog:chromeOptions": {
@@ -110,7 +114,10 @@ async fn log_in_upload_watch_play_and_read_the_summary() {
     let result = async {
         c.goto(&s.process.url).await?;
         // Log in.
-        c.find(Locator::Id("token")).await?.send_keys(&s.alice).await?;
+        c.find(Locator::Id("token"))
+            .await?
+            .send_keys(&s.alice)
+            .await?;
         c.find(Locator::Id("login-button")).await?.click().await?;
         c.wait()
             .at_most(Duration::from_secs(30))
@@ -119,8 +126,14 @@ async fn log_in_upload_watch_play_and_read_the_summary() {
         let who = c.find(Locator::Id("user-name")).await?.text().await?;
         assert_eq!(who, "alice");
         // Upload the script, its extra file and its declarations.
-        c.find(Locator::Id("main-file")).await?.send_keys(main.to_str().unwrap()).await?;
-        c.find(Locator::Id("extra-files")).await?.send_keys(goals.to_str().unwrap()).await?;
+        c.find(Locator::Id("main-file"))
+            .await?
+            .send_keys(main.to_str().unwrap())
+            .await?;
+        c.find(Locator::Id("extra-files"))
+            .await?
+            .send_keys(goals.to_str().unwrap())
+            .await?;
         let robots = c.find(Locator::Id("robots")).await?;
         robots.clear().await?;
         robots.send_keys("3").await?;
@@ -133,7 +146,10 @@ async fn log_in_upload_watch_play_and_read_the_summary() {
         let mut seen = Vec::new();
         loop {
             let state = c
-                .execute("return document.getElementById('detail-state').textContent", vec![])
+                .execute(
+                    "return document.getElementById('detail-state').textContent",
+                    vec![],
+                )
                 .await?;
             let state = state.as_str().unwrap_or("").to_string();
             if seen.last() != Some(&state) {
@@ -142,10 +158,19 @@ async fn log_in_upload_watch_play_and_read_the_summary() {
             if ["done", "failed", "rejected", "cancelled"].contains(&state.as_str()) {
                 break;
             }
-            assert!(t.elapsed() < Duration::from_secs(900), "still {state}: {}", s.log());
+            assert!(
+                t.elapsed() < Duration::from_secs(900),
+                "still {state}: {}",
+                s.log()
+            );
             tokio::time::sleep(Duration::from_millis(200)).await;
         }
-        assert_eq!(seen.last().map(String::as_str), Some("done"), "{seen:?}\n{}", s.log());
+        assert_eq!(
+            seen.last().map(String::as_str),
+            Some("done"),
+            "{seen:?}\n{}",
+            s.log()
+        );
         assert!(seen.len() >= 2, "the page saw the state change: {seen:?}");
         // Let the page load the video, then play it.
         c.wait()
@@ -163,24 +188,46 @@ async fn log_in_upload_watch_play_and_read_the_summary() {
                 vec![],
             )
             .await?;
-        assert!(played["error"].is_null(), "the video does not play: {played}");
+        assert!(
+            played["error"].is_null(),
+            "the video does not play: {played}"
+        );
         assert!(played["t"].as_f64().unwrap() > 0.2, "{played}");
         assert_eq!(played["paused"], false, "{played}");
-        assert_eq!((played["w"].as_u64(), played["h"].as_u64()), (Some(1280), Some(720)), "{played}");
+        assert_eq!(
+            (played["w"].as_u64(), played["h"].as_u64()),
+            (Some(1280), Some(720)),
+            "{played}"
+        );
         // The summary: damage, S, each s_i, the checks.
         let summary = c.find(Locator::Id("summary")).await?.text().await?;
-        for words in ["damage D (J)", "safety S", "outside boundaries (steps)", "too close (steps)", "s_i"] {
+        for words in [
+            "damage D (J)",
+            "safety S",
+            "outside boundaries (steps)",
+            "too close (steps)",
+            "s_i",
+        ] {
             assert!(summary.contains(words), "{words:?} not in {summary}");
         }
         let rows = c.find_all(Locator::Css("#summary table.robots tr")).await?;
         assert_eq!(rows.len(), 4, "a header and one row per robot");
         let files = c.find(Locator::Id("files")).await?.text().await?;
-        for f in ["result/run.mp4", "result/run.mcap", "result/summary.json", "result/log.txt", "upload/goals.csv"] {
+        for f in [
+            "result/run.mp4",
+            "result/run.mcap",
+            "result/summary.json",
+            "result/log.txt",
+            "upload/goals.csv",
+        ] {
             assert!(files.contains(f), "{f} not listed: {files}");
         }
         // Pause at a frame with robots on it for the picture.
-        c.execute("const v = document.getElementById('video'); v.pause(); v.currentTime = 2.0;", vec![])
-            .await?;
+        c.execute(
+            "const v = document.getElementById('video'); v.pause(); v.currentTime = 2.0;",
+            vec![],
+        )
+        .await?;
         tokio::time::sleep(Duration::from_millis(800)).await;
         let png = c.screenshot().await?;
         Ok::<Vec<u8>, fantoccini::error::CmdError>(png)
@@ -189,7 +236,10 @@ async fn log_in_upload_watch_play_and_read_the_summary() {
     let png = match result {
         Ok(png) => png,
         Err(e) => {
-            let _ = std::fs::write(artifacts().join("results-page-failed.png"), c.screenshot().await.unwrap_or_default());
+            let _ = std::fs::write(
+                artifacts().join("results-page-failed.png"),
+                c.screenshot().await.unwrap_or_default(),
+            );
             panic!("{e}\nserver log:\n{}", s.log());
         }
     };

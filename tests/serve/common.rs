@@ -49,7 +49,9 @@ impl TestServer {
         let dir = scratch(name);
         let config = dir.join("serve.toml");
         std::fs::write(&config, config_text(extra)).unwrap();
-        let add = |n: &str, admin: bool| twin_serve::client::add_user(&twin_bin(), &config, n, admin).unwrap();
+        let add = |n: &str, admin: bool| {
+            twin_serve::client::add_user(&twin_bin(), &config, n, admin).unwrap()
+        };
         let (alice, bob, root) = (add("alice", false), add("bob", false), add("root", true));
         let process = Self::spawn(&config);
         Self {
@@ -113,7 +115,13 @@ pub fn tiny_scene(robots: usize, duration_s: f64, barriers: bool) -> String {
 }
 
 /// The form of a script submission.
-pub fn script_form(file_name: &str, source: &[u8], robots: usize, duration_s: f64, extra: &[Part]) -> Vec<Part> {
+pub fn script_form(
+    file_name: &str,
+    source: &[u8],
+    robots: usize,
+    duration_s: f64,
+    extra: &[Part],
+) -> Vec<Part> {
     let mut parts = vec![
         Part::file("script", file_name, source.to_vec()),
         Part::text("robots", robots),

@@ -53,18 +53,28 @@ fn long_run() -> Vec<Part> {
 
 #[test]
 fn a_kill_mid_run_loses_nothing() {
-    let mut s = TestServer::start("serve-crash", "workers = 1\nverifiers = 1\nmax_attempts = 3\n");
+    let mut s = TestServer::start(
+        "serve-crash",
+        "workers = 1\nverifiers = 1\nmax_attempts = 3\n",
+    );
     let alice = s.client(&s.alice);
     let finished = submit(&alice, &scene_form(&tiny_scene(2, 2.0, true)));
     assert_eq!(wait_final(&s, &alice, &finished, 600)["state"], "done");
     let finished_files = stored(&s, &finished);
-    assert!(finished_files.contains_key("result/run.mp4"), "{:?}", finished_files.keys());
+    assert!(
+        finished_files.contains_key("result/run.mp4"),
+        "{:?}",
+        finished_files.keys()
+    );
 
     let victim = submit(&alice, &long_run());
     let waiting = submit(&alice, &scene_form(&tiny_scene(1, 1.0, true)));
     wait_state(&alice, &victim, "running", 600);
     std::thread::sleep(Duration::from_secs(2));
-    assert!(!twin_processes_of(&victim).is_empty(), "the run is under way");
+    assert!(
+        !twin_processes_of(&victim).is_empty(),
+        "the run is under way"
+    );
     s.process.kill9();
 
     // The run's processes died with the server.
@@ -81,23 +91,50 @@ fn a_kill_mid_run_loses_nothing() {
     ]);
     assert_eq!(state.trim(), "running", "it was running when killed");
     // The half-written attempt is there, not in place.
-    assert!(s.data().join("experiments").join(&victim).join("work").exists());
-    assert!(!s.data().join("experiments").join(&victim).join("result").exists());
+    assert!(
+        s.data()
+            .join("experiments")
+            .join(&victim)
+            .join("work")
+            .exists()
+    );
+    assert!(
+        !s.data()
+            .join("experiments")
+            .join(&victim)
+            .join("result")
+            .exists()
+    );
 
     s.restart();
     let alice = s.client(&s.alice);
-    let v = alice.get(&format!("/api/experiments/{victim}")).unwrap().json();
+    let v = alice
+        .get(&format!("/api/experiments/{victim}"))
+        .unwrap()
+        .json();
     assert_ne!(v["state"], "failed", "{v}");
     let t = v["transitions"].as_array().unwrap();
     let back = t
         .iter()
         .find(|t| t["from"] == "running" && t["to"] == "queued")
         .unwrap_or_else(|| panic!("no running -> queued: {t:?}"));
-    assert!(back["reason"].as_str().unwrap().contains("the server stopped"), "{back}");
+    assert!(
+        back["reason"]
+            .as_str()
+            .unwrap()
+            .contains("the server stopped"),
+        "{back}"
+    );
     // It kept its place: it runs before the one that waited behind it.
     let again = wait_state(&alice, &victim, "running", 120);
     assert_eq!(again["attempts"], 2, "{again}");
-    assert_ne!(alice.get(&format!("/api/experiments/{waiting}")).unwrap().json()["state"], "running");
+    assert_ne!(
+        alice
+            .get(&format!("/api/experiments/{waiting}"))
+            .unwrap()
+            .json()["state"],
+        "running"
+    );
     // Finished results were not touched by the crash or the restart.
     assert_eq!(stored(&s, &finished), finished_files);
     assert_eq!(integrity_check(&db), "ok");
@@ -108,7 +145,10 @@ fn a_kill_mid_run_loses_nothing() {
     assert_eq!(twin_processes_of(&victim), Vec::<String>::new());
     s.restart();
     let alice = s.client(&s.alice);
-    let v = alice.get(&format!("/api/experiments/{victim}")).unwrap().json();
+    let v = alice
+        .get(&format!("/api/experiments/{victim}"))
+        .unwrap()
+        .json();
     let last_back = v["transitions"]
         .as_array()
         .unwrap()
@@ -118,13 +158,18 @@ fn a_kill_mid_run_loses_nothing() {
         .cloned()
         .unwrap_or(Value::Null);
     assert!(
-        last_back["reason"].as_str().is_some_and(|r| r.contains("server stopped")),
+        last_back["reason"]
+            .as_str()
+            .is_some_and(|r| r.contains("server stopped")),
         "{}",
         v["transitions"]
     );
     // Everything reaches a final state; the one that waited ran.
     let v = wait_final(&s, &alice, &victim, 900);
-    assert!(["done", "failed"].contains(&v["state"].as_str().unwrap()), "{v}");
+    assert!(
+        ["done", "failed"].contains(&v["state"].as_str().unwrap()),
+        "{v}"
+    );
     assert_eq!(v["attempts"], 3, "{v}");
     assert_eq!(wait_final(&s, &alice, &waiting, 600)["state"], "done");
     assert_eq!(stored(&s, &finished), finished_files);

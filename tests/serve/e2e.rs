@@ -40,17 +40,35 @@ fn rerun_verify(rrd: &Path) {
         .arg(rrd)
         .output()
         .unwrap();
-    let text = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
-    assert!(o.status.success() && text.contains("1 file verified"), "rerun rrd verify: {text}");
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        o.status.success() && text.contains("1 file verified"),
+        "rerun rrd verify: {text}"
+    );
 }
 
 fn ffprobe(mp4: &Path) -> Value {
     let o = Command::new("ffprobe")
-        .args(["-v", "error", "-print_format", "json", "-show_streams", "-show_format"])
+        .args([
+            "-v",
+            "error",
+            "-print_format",
+            "json",
+            "-show_streams",
+            "-show_format",
+        ])
         .arg(mp4)
         .output()
         .unwrap();
-    assert!(o.status.success(), "ffprobe: {}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        o.status.success(),
+        "ffprobe: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     serde_json::from_slice(&o.stdout).unwrap()
 }
 
@@ -77,11 +95,16 @@ fn check_results(c: &Client, v: &Value, local: &Path) {
         "result/run.mp4",
         "result/run.log",
     ] {
-        assert!(files.contains_key(needed), "{needed} missing: {:?}", files.keys());
+        assert!(
+            files.contains_key(needed),
+            "{needed} missing: {:?}",
+            files.keys()
+        );
     }
     let settings: Value = serde_json::from_slice(&files["settings.json"]).unwrap();
     assert_eq!(settings, v["settings"]);
-    let verification: Value = serde_json::from_slice(&files["verification/verification.json"]).unwrap();
+    let verification: Value =
+        serde_json::from_slice(&files["verification/verification.json"]).unwrap();
     assert_eq!(verification["runs"], 2);
     let verdict: Value = serde_json::from_slice(&files["verification/verdict.json"]).unwrap();
     assert_eq!(verdict, v["verdict"]);
@@ -92,14 +115,20 @@ fn check_results(c: &Client, v: &Value, local: &Path) {
     for k in ["damage_j", "safety_score", "steps", "checks"] {
         assert_eq!(o[k], summary[k], "{k}");
     }
-    assert_eq!(o["robots"].as_array().unwrap().len(), summary["robots"].as_array().unwrap().len());
+    assert_eq!(
+        o["robots"].as_array().unwrap().len(),
+        summary["robots"].as_array().unwrap().len()
+    );
     // The MCAP log, by the Python mcap reader: whole, decodable, one
     // command message per step.
     let m = mcap_check(&local.join("result/run.mcap"));
     assert_eq!(m["profile"], "twin");
     assert_eq!(m["stopped"], Value::Null, "{m}");
     assert_eq!(m["problems"], serde_json::json!([]), "{m}");
-    assert_eq!(m["channels"]["/twin/commands"]["count"], summary["steps"], "{m}");
+    assert_eq!(
+        m["channels"]["/twin/commands"]["count"], summary["steps"],
+        "{m}"
+    );
     rerun_verify(&local.join("result/run.rrd"));
     let p = ffprobe(&local.join("result/run.mp4"));
     assert_eq!(p["streams"][0]["codec_name"], "h264", "{p}");
@@ -129,11 +158,19 @@ fn check_results(c: &Client, v: &Value, local: &Path) {
             "import hashlib, sys; print(hashlib.sha256(open(sys.argv[1], 'rb').read()).hexdigest())".as_ref(),
             local.join(path).as_os_str(),
         ]);
-        assert_eq!(listed[format!("{id}/{path}")].as_str(), Some(want.trim()), "{path} ({} bytes)", bytes.len());
+        assert_eq!(
+            listed[format!("{id}/{path}")].as_str(),
+            Some(want.trim()),
+            "{path} ({} bytes)",
+            bytes.len()
+        );
     }
     // The video plays from any point: ranges are served.
     let r = c
-        .get_with(&format!("/api/experiments/{id}/files/result/run.mp4"), &[("Range", "bytes=100-199")])
+        .get_with(
+            &format!("/api/experiments/{id}/files/result/run.mp4"),
+            &[("Range", "bytes=100-199")],
+        )
         .unwrap();
     assert_eq!(r.status, 206);
     assert_eq!(r.body, files["result/run.mp4"][100..200]);
@@ -143,7 +180,12 @@ fn check_results(c: &Client, v: &Value, local: &Path) {
         "{}",
         v["transitions"]
     );
-    let at: Vec<&str> = v["transitions"].as_array().unwrap().iter().map(|t| t["at"].as_str().unwrap()).collect();
+    let at: Vec<&str> = v["transitions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t["at"].as_str().unwrap())
+        .collect();
     assert!(at.windows(2).all(|w| w[0] <= w[1]), "{at:?}");
 }
 
@@ -159,7 +201,10 @@ fn a_script_and_a_scene_run_to_done_and_every_result_reads_back() {
             &script("serve_experiment.py"),
             3,
             10.0,
-            &[Part::file("files", "goals.csv", goals.clone()), Part::text("name", "goals from a file")],
+            &[
+                Part::file("files", "goals.csv", goals.clone()),
+                Part::text("name", "goals from a file"),
+            ],
         ),
     );
     let scene_id = submit(&alice, &scene_form(&tiny_scene(2, 3.0, true)));
@@ -175,9 +220,14 @@ fn a_script_and_a_scene_run_to_done_and_every_result_reads_back() {
     assert_eq!(v["settings"]["files"], serde_json::json!(["goals.csv"]));
     let local = s.dir.join("downloads-script");
     check_results(&alice, &v, &local);
-    assert_eq!(std::fs::read(local.join("upload/goals.csv")).unwrap(), goals);
+    assert_eq!(
+        std::fs::read(local.join("upload/goals.csv")).unwrap(),
+        goals
+    );
     assert!(
-        std::fs::read_to_string(local.join("result/log.txt")).unwrap().contains("saved 150 poses"),
+        std::fs::read_to_string(local.join("result/log.txt"))
+            .unwrap()
+            .contains("saved 150 poses"),
         "the script's output is its log"
     );
     let shape = py(&[
@@ -193,16 +243,33 @@ fn a_script_and_a_scene_run_to_done_and_every_result_reads_back() {
     check_results(&alice, &v, &s.dir.join("downloads-scene"));
     let stream = events.join().unwrap();
     assert_eq!(stream.status, 200);
-    assert!(stream.header("content-type").unwrap().starts_with("text/event-stream"));
+    assert!(
+        stream
+            .header("content-type")
+            .unwrap()
+            .starts_with("text/event-stream")
+    );
     let states: Vec<String> = stream
         .text()
         .lines()
         .filter_map(|l| l.strip_prefix("data: "))
-        .map(|d| serde_json::from_str::<Value>(d).unwrap()["state"].as_str().unwrap().to_string())
+        .map(|d| {
+            serde_json::from_str::<Value>(d).unwrap()["state"]
+                .as_str()
+                .unwrap()
+                .to_string()
+        })
         .collect();
-    assert_eq!(states.last().map(String::as_str), Some("done"), "{states:?}");
+    assert_eq!(
+        states.last().map(String::as_str),
+        Some("done"),
+        "{states:?}"
+    );
     let order = ["submitted", "verifying", "queued", "running", "done"];
-    let ranks: Vec<usize> = states.iter().map(|s| order.iter().position(|o| o == s).unwrap()).collect();
+    let ranks: Vec<usize> = states
+        .iter()
+        .map(|s| order.iter().position(|o| o == s).unwrap())
+        .collect();
     assert!(ranks.windows(2).all(|w| w[0] < w[1]), "{states:?}");
 }
 
@@ -214,69 +281,154 @@ fn rejected_failed_and_cancelled_experiments_say_why() {
     // runs, the testbed's minimum for a bypass) says no.
     let collide = submit(
         &bob,
-        &script_form("collide.py", &script("collide.py"), 2, 5.0, &[Part::text("barriers", "off")]),
+        &script_form(
+            "collide.py",
+            &script("collide.py"),
+            2,
+            5.0,
+            &[Part::text("barriers", "off")],
+        ),
     );
     // Fails in verification as it would in the testbed's simulator.
-    let crash = submit(&bob, &script_form("crash.py", &script("crash.py"), 3, 5.0, &[]));
+    let crash = submit(
+        &bob,
+        &script_form("crash.py", &script("crash.py"), 3, 5.0, &[]),
+    );
     // Passes verification, fails in the run.
     let fails = submit(
         &bob,
-        &script_form("seeded_failure.py", &script("seeded_failure.py"), 2, 5.0, &[Part::text("seed", 4242)]),
+        &script_form(
+            "seeded_failure.py",
+            &script("seeded_failure.py"),
+            2,
+            5.0,
+            &[Part::text("seed", 4242)],
+        ),
     );
     // Passes verification, runs on until cancelled.
     let endless = submit(
         &bob,
-        &script_form("seeded_failure.py", &script("seeded_failure.py"), 2, 900.0, &[Part::text("seed", 4243)]),
+        &script_form(
+            "seeded_failure.py",
+            &script("seeded_failure.py"),
+            2,
+            900.0,
+            &[Part::text("seed", 4243)],
+        ),
     );
 
     let v = wait_final(&s, &bob, &collide, 900);
     assert_eq!(v["state"], "rejected", "{v}");
     let reason = v["reason"].as_str().unwrap();
     assert!(reason.contains("without online barriers"), "{reason}");
-    assert!(reason.contains("E[S]") || reason.contains("s_i"), "{reason}");
+    assert!(
+        reason.contains("E[S]") || reason.contains("s_i"),
+        "{reason}"
+    );
     assert_eq!(v["verdict"]["runs"], 50);
     assert_eq!(v["verdict"]["may_run_without_barriers"], false);
     assert_eq!(v["verdict"]["accepted"], false);
     assert_eq!(path(&v), ["submitted", "verifying", "rejected"]);
-    let paths: Vec<&str> = v["files"].as_array().unwrap().iter().map(|f| f["path"].as_str().unwrap()).collect();
-    assert!(paths.contains(&"verification/verification.json"), "{paths:?}");
-    assert!(!paths.iter().any(|p| p.starts_with("result/")), "a rejected experiment never ran: {paths:?}");
+    let paths: Vec<&str> = v["files"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f["path"].as_str().unwrap())
+        .collect();
+    assert!(
+        paths.contains(&"verification/verification.json"),
+        "{paths:?}"
+    );
+    assert!(
+        !paths.iter().any(|p| p.starts_with("result/")),
+        "a rejected experiment never ran: {paths:?}"
+    );
     // The world it asked for: the testbed's, without online barriers.
-    let world = std::fs::read_to_string(s.data().join("experiments").join(&collide).join("world.toml")).unwrap();
+    let world = std::fs::read_to_string(
+        s.data()
+            .join("experiments")
+            .join(&collide)
+            .join("world.toml"),
+    )
+    .unwrap();
     assert!(world.contains("enabled = false"), "{world}");
 
     let v = wait_final(&s, &bob, &crash, 600);
     assert_eq!(v["state"], "rejected", "{v}");
     let reason = v["reason"].as_str().unwrap();
-    assert!(reason.contains("failed in verification") && reason.contains("ZeroDivisionError"), "{reason}");
-    let log = bob.get(&format!("/api/experiments/{crash}/files/verification/verify.log")).unwrap();
+    assert!(
+        reason.contains("failed in verification") && reason.contains("ZeroDivisionError"),
+        "{reason}"
+    );
+    let log = bob
+        .get(&format!(
+            "/api/experiments/{crash}/files/verification/verify.log"
+        ))
+        .unwrap();
     assert_eq!(log.status, 200);
     assert!(log.text().contains("ZeroDivisionError"), "{}", log.text());
 
     let v = wait_final(&s, &bob, &fails, 600);
     assert_eq!(v["state"], "failed", "{v}");
     let reason = v["reason"].as_str().unwrap();
-    assert!(reason.contains("the script failed") && reason.contains("RuntimeError"), "{reason}");
-    assert_eq!(path(&v), ["submitted", "verifying", "queued", "running", "failed"]);
+    assert!(
+        reason.contains("the script failed") && reason.contains("RuntimeError"),
+        "{reason}"
+    );
+    assert_eq!(
+        path(&v),
+        ["submitted", "verifying", "queued", "running", "failed"]
+    );
     // Its log and summary came back all the same.
-    let log = bob.get(&format!("/api/experiments/{fails}/files/result/log.txt")).unwrap();
-    assert!(log.text().contains("the robots are not where the script expected"), "{}", log.text());
-    let summary = bob.get(&format!("/api/experiments/{fails}/files/result/summary.json")).unwrap();
+    let log = bob
+        .get(&format!("/api/experiments/{fails}/files/result/log.txt"))
+        .unwrap();
+    assert!(
+        log.text()
+            .contains("the robots are not where the script expected"),
+        "{}",
+        log.text()
+    );
+    let summary = bob
+        .get(&format!(
+            "/api/experiments/{fails}/files/result/summary.json"
+        ))
+        .unwrap();
     assert_eq!(summary.status, 200);
-    assert!(summary.json()["script"]["message"].is_string(), "{}", summary.text());
+    assert!(
+        summary.json()["script"]["message"].is_string(),
+        "{}",
+        summary.text()
+    );
 
     wait_state(&bob, &endless, "running", 600);
     std::thread::sleep(std::time::Duration::from_secs(2));
-    let r = bob.post_json(&format!("/api/experiments/{endless}/cancel"), &Value::Null, &[]).unwrap();
+    let r = bob
+        .post_json(
+            &format!("/api/experiments/{endless}/cancel"),
+            &Value::Null,
+            &[],
+        )
+        .unwrap();
     assert_eq!(r.status, 202, "{}", r.text());
     let v = wait_final(&s, &bob, &endless, 60);
     assert_eq!(v["state"], "cancelled", "{v}");
     assert_eq!(v["reason"], "cancelled by bob");
     // Its processes are gone.
     std::thread::sleep(std::time::Duration::from_millis(500));
-    assert!(processes_mentioning(&endless).is_empty(), "{:?}", processes_mentioning(&endless));
+    assert!(
+        processes_mentioning(&endless).is_empty(),
+        "{:?}",
+        processes_mentioning(&endless)
+    );
     // A final experiment cannot be cancelled again.
-    let r = bob.post_json(&format!("/api/experiments/{endless}/cancel"), &Value::Null, &[]).unwrap();
+    let r = bob
+        .post_json(
+            &format!("/api/experiments/{endless}/cancel"),
+            &Value::Null,
+            &[],
+        )
+        .unwrap();
     assert_eq!(r.status, 409);
 }
 

@@ -35,8 +35,17 @@ fn forty_submissions_from_eight_clients_all_finish_once() {
     assert_eq!(report.ids.len(), 40);
     let unique: BTreeSet<&String> = report.ids.iter().collect();
     assert_eq!(unique.len(), 40, "an id given twice");
-    assert!(report.states.values().all(|st| st == "done"), "{:?}", report.states);
-    assert!(report.requests.iter().all(|(_, status, _)| *status == 200 || *status == 201));
+    assert!(
+        report.states.values().all(|st| st == "done"),
+        "{:?}",
+        report.states
+    );
+    assert!(
+        report
+            .requests
+            .iter()
+            .all(|(_, status, _)| *status == 200 || *status == 201)
+    );
     assert_eq!(report.count(Some(Op::Submit)), 40);
 
     // The service has exactly these, each through every state once.
@@ -52,7 +61,11 @@ fn forty_submissions_from_eight_clients_all_finish_once() {
     let mut queued_then_running = Vec::new();
     for id in &report.ids {
         let v = root.get(&format!("/api/experiments/{id}")).unwrap().json();
-        assert_eq!(path(&v), ["submitted", "verifying", "queued", "running", "done"], "{id}");
+        assert_eq!(
+            path(&v),
+            ["submitted", "verifying", "queued", "running", "done"],
+            "{id}"
+        );
         assert_eq!(v["attempts"], 1);
         let at = |state: &str| {
             v["transitions"]
@@ -70,6 +83,9 @@ fn forty_submissions_from_eight_clients_all_finish_once() {
     // First come, first served: runs start in the order they were queued.
     queued_then_running.sort();
     let starts: Vec<&String> = queued_then_running.iter().map(|(_, r)| r).collect();
-    assert!(starts.windows(2).all(|w| w[0] <= w[1]), "{queued_then_running:?}");
+    assert!(
+        starts.windows(2).all(|w| w[0] <= w[1]),
+        "{queued_then_running:?}"
+    );
     assert_eq!(integrity_check(&s.data().join("twin-serve.sqlite")), "ok");
 }

@@ -26,7 +26,11 @@ fn outside_files(s: &TestServer) -> Vec<String> {
 fn assert_refused(r: &Reply, status: u16, field: Option<&str>) {
     assert_eq!(r.status, status, "{}", r.text());
     let v = r.json();
-    assert!(v["message"].as_str().is_some_and(|m| !m.is_empty()), "{}", r.text());
+    assert!(
+        v["message"].as_str().is_some_and(|m| !m.is_empty()),
+        "{}",
+        r.text()
+    );
     if let Some(f) = field {
         assert_eq!(v["field"], f, "{}", r.text());
     }
@@ -45,17 +49,33 @@ fn every_door_is_locked() {
     let anon = s.anonymous();
     let r = anon.get("/api/experiments").unwrap();
     assert_refused(&r, 401, None);
-    assert!(r.header("www-authenticate").is_some_and(|h| h.starts_with("Bearer")));
+    assert!(
+        r.header("www-authenticate")
+            .is_some_and(|h| h.starts_with("Bearer"))
+    );
     assert_refused(&anon.submit(&scene_form(&scene)).unwrap(), 401, None);
-    assert_refused(&anon.get(&format!("/api/experiments/{id}/files/settings.json")).unwrap(), 401, None);
+    assert_refused(
+        &anon
+            .get(&format!("/api/experiments/{id}/files/settings.json"))
+            .unwrap(),
+        401,
+        None,
+    );
     let forged = format!("{}{}", &s.alice[..s.alice.len() - 4], "0000");
-    for bad in [forged.as_str(), "twin_0123456789abcdef_00", "Bearer", "nonsense"] {
+    for bad in [
+        forged.as_str(),
+        "twin_0123456789abcdef_00",
+        "Bearer",
+        "nonsense",
+    ] {
         let c = s.client(bad);
         assert_refused(&c.get("/api/experiments").unwrap(), 401, None);
         assert_refused(&c.submit(&scene_form(&scene)).unwrap(), 401, None);
     }
     assert_refused(
-        &anon.post_json("/api/login", &serde_json::json!({"token": forged}), &[]).unwrap(),
+        &anon
+            .post_json("/api/login", &serde_json::json!({"token": forged}), &[])
+            .unwrap(),
         401,
         None,
     );
@@ -71,14 +91,18 @@ fn every_door_is_locked() {
         assert_refused(&bob.get(&path).unwrap(), 404, None);
     }
     assert_refused(
-        &bob.post_json(&format!("/api/experiments/{id}/cancel"), &Value::Null, &[]).unwrap(),
+        &bob.post_json(&format!("/api/experiments/{id}/cancel"), &Value::Null, &[])
+            .unwrap(),
         404,
         None,
     );
     let mine = bob.get("/api/experiments").unwrap().json();
     assert_eq!(mine["experiments"], serde_json::json!([]));
     // The admin sees it, and the queue; users do not see the queue.
-    assert_eq!(root.get(&format!("/api/experiments/{id}")).unwrap().status, 200);
+    assert_eq!(
+        root.get(&format!("/api/experiments/{id}")).unwrap().status,
+        200
+    );
     assert_eq!(root.get("/api/queue").unwrap().status, 200);
     assert_refused(&alice.get("/api/queue").unwrap(), 403, None);
 
@@ -90,14 +114,33 @@ fn every_door_is_locked() {
         (script_form("..", &evil, 1, 5.0, &[]), "script"),
         (script_form("/etc/evil.py", &evil, 1, 5.0, &[]), "script"),
         (
-            script_form("ok.py", b"print(1)\n", 1, 5.0, &[Part::file("files", "../../evil.txt", b"x".to_vec())]),
+            script_form(
+                "ok.py",
+                b"print(1)\n",
+                1,
+                5.0,
+                &[Part::file("files", "../../evil.txt", b"x".to_vec())],
+            ),
             "files",
         ),
         (
-            script_form("ok.py", b"print(1)\n", 1, 5.0, &[Part::file("files", "sub\\evil.txt", b"x".to_vec())]),
+            script_form(
+                "ok.py",
+                b"print(1)\n",
+                1,
+                5.0,
+                &[Part::file("files", "sub\\evil.txt", b"x".to_vec())],
+            ),
             "files",
         ),
-        (vec![Part::file("scene", "../evil.toml", scene.as_bytes().to_vec())], "scene"),
+        (
+            vec![Part::file(
+                "scene",
+                "../evil.toml",
+                scene.as_bytes().to_vec(),
+            )],
+            "scene",
+        ),
     ] {
         assert_refused(&alice.submit(&parts).unwrap(), 400, Some(field));
     }
@@ -105,24 +148,52 @@ fn every_door_is_locked() {
     let bundle = zip_of(&[("../evil.txt", b"x".as_slice())]);
     assert_refused(
         &alice
-            .submit(&script_form("ok.py", b"print(1)\n", 1, 5.0, &[Part::file("bundle", "b.zip", bundle)]))
+            .submit(&script_form(
+                "ok.py",
+                b"print(1)\n",
+                1,
+                5.0,
+                &[Part::file("bundle", "b.zip", bundle)],
+            ))
             .unwrap(),
         400,
         Some("bundle"),
     );
     // A download path that climbs out.
-    for p in ["files/../../twin-serve.sqlite", "files/%2e%2e/%2e%2e/twin-serve.sqlite", "files/upload/..%2f..%2fsettings.json", "files/work"] {
+    for p in [
+        "files/../../twin-serve.sqlite",
+        "files/%2e%2e/%2e%2e/twin-serve.sqlite",
+        "files/upload/..%2f..%2fsettings.json",
+        "files/work",
+    ] {
         let r = alice.get(&format!("/api/experiments/{id}/{p}")).unwrap();
-        assert!(r.status == 404 || r.status == 400, "{p}: {} {}", r.status, r.text());
+        assert!(
+            r.status == 404 || r.status == 400,
+            "{p}: {} {}",
+            r.status,
+            r.text()
+        );
         assert!(!r.body.starts_with(b"SQLite"), "{p} gave the database");
     }
 
     // One file over the 1 MiB a file: 413, the rest of the request read.
     let big = vec![b'#'; (1 << 20) + 1];
-    assert_refused(&alice.submit(&script_form("big.py", &big, 1, 5.0, &[])).unwrap(), 413, Some("script"));
     assert_refused(
         &alice
-            .submit(&script_form("ok.py", b"print(1)\n", 1, 5.0, &[Part::file("files", "huge.bin", big.clone())]))
+            .submit(&script_form("big.py", &big, 1, 5.0, &[]))
+            .unwrap(),
+        413,
+        Some("script"),
+    );
+    assert_refused(
+        &alice
+            .submit(&script_form(
+                "ok.py",
+                b"print(1)\n",
+                1,
+                5.0,
+                &[Part::file("files", "huge.bin", big.clone())],
+            ))
             .unwrap(),
         413,
         Some("files"),
@@ -132,7 +203,13 @@ fn every_door_is_locked() {
     assert!(bomb.len() < 1 << 20, "{}", bomb.len());
     assert_refused(
         &alice
-            .submit(&script_form("ok.py", b"print(1)\n", 1, 5.0, &[Part::file("bundle", "bomb.zip", bomb)]))
+            .submit(&script_form(
+                "ok.py",
+                b"print(1)\n",
+                1,
+                5.0,
+                &[Part::file("bundle", "bomb.zip", bomb)],
+            ))
             .unwrap(),
         413,
         Some("bundle"),
@@ -148,7 +225,8 @@ fn every_door_is_locked() {
         100u64 << 20
     )
     .unwrap();
-    tcp.set_read_timeout(Some(std::time::Duration::from_secs(30))).unwrap();
+    tcp.set_read_timeout(Some(std::time::Duration::from_secs(30)))
+        .unwrap();
     let mut head = vec![0u8; 4096];
     let n = tcp.read(&mut head).unwrap();
     let head = String::from_utf8_lossy(&head[..n]);
@@ -156,10 +234,19 @@ fn every_door_is_locked() {
     // A cookie alone does not change anything (no cross-site forgery).
     let cookie = format!("twin_token={}", s.alice);
     let r = anon
-        .post_json(&format!("/api/experiments/{id}/cancel"), &Value::Null, &[("Cookie", &cookie)])
+        .post_json(
+            &format!("/api/experiments/{id}/cancel"),
+            &Value::Null,
+            &[("Cookie", &cookie)],
+        )
         .unwrap();
     assert_refused(&r, 403, None);
-    assert_eq!(anon.get_with("/api/me", &[("Cookie", &cookie)]).unwrap().status, 200);
+    assert_eq!(
+        anon.get_with("/api/me", &[("Cookie", &cookie)])
+            .unwrap()
+            .status,
+        200
+    );
 
     // Nothing was written: no new file anywhere under the scratch folder,
     // none in the staging area, no new experiment, no /tmp/pwned.

@@ -68,8 +68,12 @@ fn user(config: &Config, cmd: &UserCommand) -> Result<(), Failure> {
     match cmd {
         UserCommand::Add { name, admin } => {
             let role = if *admin { Role::Admin } else { Role::User };
-            let (u, NewToken(token)) = users::add(&db, &SystemClock, name, role).map_err(Failure::input)?;
-            println!("created {} ({:?}); its token, shown only now:\n  {token}", u.name, u.role);
+            let (u, NewToken(token)) =
+                users::add(&db, &SystemClock, name, role).map_err(Failure::input)?;
+            println!(
+                "created {} ({:?}); its token, shown only now:\n  {token}",
+                u.name, u.role
+            );
         }
         UserCommand::List => {
             for u in users::list(&db).map_err(Failure::run)? {

@@ -30,7 +30,10 @@ fn twin_bin() -> PathBuf {
 }
 
 fn main() {
-    let args: Vec<usize> = std::env::args().skip(1).filter_map(|a| a.parse().ok()).collect();
+    let args: Vec<usize> = std::env::args()
+        .skip(1)
+        .filter_map(|a| a.parse().ok())
+        .collect();
     let submissions = args.first().copied().unwrap_or(200);
     let clients = args.get(1).copied().unwrap_or(20);
     let workers = args.get(2).copied().unwrap_or(2);

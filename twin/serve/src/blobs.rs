@@ -105,9 +105,7 @@ impl BlobStore {
 
     /// A fresh staging folder for an upload.
     pub fn stage(&self) -> Result<Staged, ServeError> {
-        let dir = self
-            .staging_root()
-            .join(crate::users::random_id(12));
+        let dir = self.staging_root().join(crate::users::random_id(12));
         fs::create_dir(&dir).map_err(|e| ServeError::io(&dir, e))?;
         Ok(Staged { dir: Some(dir) })
     }
@@ -321,7 +319,15 @@ mod tests {
     #[test]
     fn names_that_could_leave_the_folder_are_refused() {
         for bad in [
-            "../x.py", "..", "a/b.py", "a\\b.py", "/etc/passwd", ".hidden", "", "x\0.py", "é.py",
+            "../x.py",
+            "..",
+            "a/b.py",
+            "a\\b.py",
+            "/etc/passwd",
+            ".hidden",
+            "",
+            "x\0.py",
+            "é.py",
             "a b.py",
         ] {
             assert!(safe_name(bad).is_err(), "{bad:?}");
@@ -354,7 +360,10 @@ mod tests {
         fs::write(b.join("summary.json"), "{}").unwrap();
         store.publish("ab12", &b, "result").unwrap();
         let paths: Vec<String> = store.files("ab12").into_iter().map(|f| f.path).collect();
-        assert_eq!(paths, ["result/summary.json", "settings.json", "upload/main.py"]);
+        assert_eq!(
+            paths,
+            ["result/summary.json", "settings.json", "upload/main.py"]
+        );
         assert!(store.file("ab12", "upload/main.py").is_some());
         assert!(store.file("ab12", "upload/../settings.json").is_none());
         assert!(store.file("ab12", "work/run-2").is_none());
@@ -363,7 +372,14 @@ mod tests {
         let z = zip::ZipArchive::new(fs::File::open(&zip_path).unwrap()).unwrap();
         let mut names: Vec<String> = z.file_names().map(|n| n.unwrap().into_owned()).collect();
         names.sort_unstable();
-        assert_eq!(names, ["ab12/result/summary.json", "ab12/settings.json", "ab12/upload/main.py"]);
+        assert_eq!(
+            names,
+            [
+                "ab12/result/summary.json",
+                "ab12/settings.json",
+                "ab12/upload/main.py"
+            ]
+        );
         // A crash's leftovers go; known experiments stay.
         fs::create_dir_all(store.dir("ffff")).unwrap();
         store.attempt("ab12", "run-3").unwrap();
@@ -371,6 +387,11 @@ mod tests {
         assert!(!store.dir("ffff").exists());
         assert!(!store.dir("ab12").join("work").exists());
         assert!(store.dir("ab12").join("result/summary.json").exists());
-        assert!(fs::read_dir(store.archives_root()).unwrap().next().is_none());
+        assert!(
+            fs::read_dir(store.archives_root())
+                .unwrap()
+                .next()
+                .is_none()
+        );
     }
 }

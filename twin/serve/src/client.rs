@@ -53,8 +53,15 @@ impl Reply {
 /// One part of a multipart form.
 #[derive(Debug, Clone)]
 pub enum Part {
-    Text { name: String, value: String },
-    File { name: String, file_name: String, bytes: Vec<u8> },
+    Text {
+        name: String,
+        value: String,
+    },
+    File {
+        name: String,
+        file_name: String,
+        bytes: Vec<u8>,
+    },
 }
 
 impl Part {
@@ -85,10 +92,15 @@ pub fn multipart(parts: &[Part]) -> (String, Vec<u8>) {
         match p {
             Part::Text { name, value } => {
                 body.extend_from_slice(
-                    format!("Content-Disposition: form-data; name=\"{name}\"\r\n\r\n{value}\r\n").as_bytes(),
+                    format!("Content-Disposition: form-data; name=\"{name}\"\r\n\r\n{value}\r\n")
+                        .as_bytes(),
                 );
             }
-            Part::File { name, file_name, bytes } => {
+            Part::File {
+                name,
+                file_name,
+                bytes,
+            } => {
                 body.extend_from_slice(
                     format!(
                         "Content-Disposition: form-data; name=\"{name}\"; filename=\"{file_name}\"\r\nContent-Type: application/octet-stream\r\n\r\n"
@@ -128,7 +140,10 @@ impl Client {
         }
     }
 
-    fn finish(started: Instant, r: Result<ureq::http::Response<ureq::Body>, ureq::Error>) -> Result<Reply, ClientError> {
+    fn finish(
+        started: Instant,
+        r: Result<ureq::http::Response<ureq::Body>, ureq::Error>,
+    ) -> Result<Reply, ClientError> {
         let mut r = r?;
         let headers = r
             .headers()
@@ -145,7 +160,11 @@ impl Client {
         })
     }
 
-    fn auth<B>(&self, mut req: ureq::RequestBuilder<B>, extra: &[(&str, &str)]) -> ureq::RequestBuilder<B> {
+    fn auth<B>(
+        &self,
+        mut req: ureq::RequestBuilder<B>,
+        extra: &[(&str, &str)],
+    ) -> ureq::RequestBuilder<B> {
         if let Some(t) = &self.token {
             req = req.header("Authorization", format!("Bearer {t}"));
         }
@@ -167,19 +186,30 @@ impl Client {
     }
 
     /// `POST path` with a JSON body (`Null`: none) and extra headers.
-    pub fn post_json(&self, path: &str, body: &Value, headers: &[(&str, &str)]) -> Result<Reply, ClientError> {
+    pub fn post_json(
+        &self,
+        path: &str,
+        body: &Value,
+        headers: &[(&str, &str)],
+    ) -> Result<Reply, ClientError> {
         let t = Instant::now();
         let req = self.auth(self.agent.post(format!("{}{path}", self.base)), headers);
         let r = if body.is_null() {
             req.send_empty()
         } else {
-            req.header("Content-Type", "application/json").send(body.to_string().as_bytes())
+            req.header("Content-Type", "application/json")
+                .send(body.to_string().as_bytes())
         };
         Self::finish(t, r)
     }
 
     /// `POST path` with a multipart form.
-    pub fn post_form(&self, path: &str, parts: &[Part], headers: &[(&str, &str)]) -> Result<Reply, ClientError> {
+    pub fn post_form(
+        &self,
+        path: &str,
+        parts: &[Part],
+        headers: &[(&str, &str)],
+    ) -> Result<Reply, ClientError> {
         let (ct, body) = multipart(parts);
         let t = Instant::now();
         let req = self.auth(self.agent.post(format!("{}{path}", self.base)), headers);
@@ -226,7 +256,11 @@ impl ServerProcess {
     /// Starts `twin serve --config <config>` (which should listen on
     /// `127.0.0.1:0`) and waits for its address. Its stderr goes to
     /// `<config's folder>/server.log` (appended).
-    pub fn start(twin_bin: &Path, config: &Path, env: &[(&str, &std::ffi::OsStr)]) -> Result<Self, ClientError> {
+    pub fn start(
+        twin_bin: &Path,
+        config: &Path,
+        env: &[(&str, &std::ffi::OsStr)],
+    ) -> Result<Self, ClientError> {
         let log_path = config.with_file_name("server.log");
         let log = std::fs::OpenOptions::new()
             .create(true)
@@ -243,7 +277,9 @@ impl ServerProcess {
             .stdout(Stdio::piped())
             .stderr(log)
             .spawn()
-            .map_err(|e| ClientError::Harness(format!("cannot start {}: {e}", twin_bin.display())))?;
+            .map_err(|e| {
+                ClientError::Harness(format!("cannot start {}: {e}", twin_bin.display()))
+            })?;
         let stdout = child.stdout.take().expect("piped");
         let (tx, rx) = std::sync::mpsc::channel();
         std::thread::spawn(move || {
@@ -319,9 +355,16 @@ impl Drop for ServerProcess {
 
 /// Runs `twin serve user add NAME [--admin] --config CONFIG` and returns
 /// the token it printed.
-pub fn add_user(twin_bin: &Path, config: &Path, name: &str, admin: bool) -> Result<String, ClientError> {
+pub fn add_user(
+    twin_bin: &Path,
+    config: &Path,
+    name: &str,
+    admin: bool,
+) -> Result<String, ClientError> {
     let mut cmd = Command::new(twin_bin);
-    cmd.args(["serve", "--config"]).arg(config).args(["user", "add", name]);
+    cmd.args(["serve", "--config"])
+        .arg(config)
+        .args(["user", "add", name]);
     if admin {
         cmd.arg("--admin");
     }
@@ -405,7 +448,10 @@ impl LoadReport {
 
     #[must_use]
     pub fn count(&self, op: Option<Op>) -> usize {
-        self.requests.iter().filter(|(o, _, _)| op.is_none_or(|x| x == *o)).count()
+        self.requests
+            .iter()
+            .filter(|(o, _, _)| op.is_none_or(|x| x == *o))
+            .count()
     }
 }
 
@@ -423,7 +469,10 @@ pub fn load(url: &str, tokens: &[String], o: &LoadOptions) -> LoadReport {
                 s.spawn(move || one_client(&Client::new(url, Some(&token)), n, o))
             })
             .collect();
-        handles.into_iter().map(|h| h.join().expect("client thread")).collect()
+        handles
+            .into_iter()
+            .map(|h| h.join().expect("client thread"))
+            .collect()
     });
     let mut all = LoadReport::default();
     for r in results {
@@ -444,7 +493,9 @@ fn one_client(c: &Client, n: usize, o: &LoadOptions) -> LoadReport {
                 r.requests.push((Op::Submit, reply.status, reply.elapsed));
                 match reply.json()["id"].as_str() {
                     Some(id) if reply.status == 201 => r.ids.push(id.to_string()),
-                    _ => r.errors.push(format!("submit: {} {}", reply.status, reply.text())),
+                    _ => r
+                        .errors
+                        .push(format!("submit: {} {}", reply.status, reply.text())),
                 }
             }
             Err(e) => r.errors.push(format!("submit: {e}")),
@@ -464,7 +515,8 @@ fn one_client(c: &Client, n: usize, o: &LoadOptions) -> LoadReport {
                 Ok(reply) => {
                     r.requests.push((Op::Get, reply.status, reply.elapsed));
                     let state = reply.json()["state"].as_str().unwrap_or("?").to_string();
-                    let fin = matches!(state.as_str(), "done" | "failed" | "rejected" | "cancelled");
+                    let fin =
+                        matches!(state.as_str(), "done" | "failed" | "rejected" | "cancelled");
                     r.states.insert(id.clone(), state);
                     if !fin {
                         still.push(id);
@@ -479,7 +531,8 @@ fn one_client(c: &Client, n: usize, o: &LoadOptions) -> LoadReport {
         open = still;
     }
     for id in open {
-        r.errors.push(format!("{id} not final after {:?}", o.timeout));
+        r.errors
+            .push(format!("{id} not final after {:?}", o.timeout));
     }
     r
 }

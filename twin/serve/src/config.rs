@@ -214,7 +214,9 @@ impl Config {
         }
         let l = &self.limits;
         if l.submissions_per_minute <= 0.0 || l.submission_burst == 0 {
-            return bad("limits.submissions_per_minute and limits.submission_burst must be positive");
+            return bad(
+                "limits.submissions_per_minute and limits.submission_burst must be positive",
+            );
         }
         if l.max_file_bytes == 0 || l.max_request_bytes < l.max_file_bytes {
             return bad("limits.max_request_bytes must be at least limits.max_file_bytes (> 0)");

@@ -11,7 +11,9 @@ pub enum ServeError {
     Db(#[from] rusqlite::Error),
     #[error("the database at {path} is damaged: {detail}")]
     Integrity { path: PathBuf, detail: String },
-    #[error("the database at {path} has schema version {found}; this twin knows up to {known} (a newer twin wrote it)")]
+    #[error(
+        "the database at {path} has schema version {found}; this twin knows up to {known} (a newer twin wrote it)"
+    )]
     SchemaTooNew {
         path: PathBuf,
         found: i64,

@@ -179,7 +179,8 @@ pub fn list(db: &Db, user: Option<i64>, limit: usize) -> Result<Vec<Experiment>,
         let limit = limit as i64;
         match user {
             Some(u) => {
-                let mut st = c.prepare(&select("WHERE e.user_id = ?1 ORDER BY e.seq DESC LIMIT ?2"))?;
+                let mut st =
+                    c.prepare(&select("WHERE e.user_id = ?1 ORDER BY e.seq DESC LIMIT ?2"))?;
                 st.query_map(params![u, limit], from_row)?.collect()
             }
             None => {

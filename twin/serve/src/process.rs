@@ -124,7 +124,9 @@ mod tests {
         cmd.args(["-c", "sleep 30 & echo started; wait"]);
         let mut child = spawn(cmd, &log).unwrap();
         let t = Instant::now();
-        let ended = wait(&mut child, Duration::from_secs(60), &|| t.elapsed() > Duration::from_millis(300));
+        let ended = wait(&mut child, Duration::from_secs(60), &|| {
+            t.elapsed() > Duration::from_millis(300)
+        });
         assert!(matches!(ended, Ended::Interrupted), "{ended:?}");
         assert!(t.elapsed() < Duration::from_secs(10));
         let mut cmd = Command::new("sh");
@@ -137,7 +139,10 @@ mod tests {
         let mut cmd = Command::new("sleep");
         cmd.arg("30");
         let mut child = spawn(cmd, &log).unwrap();
-        assert!(matches!(wait(&mut child, Duration::from_millis(200), &|| false), Ended::TimedOut));
+        assert!(matches!(
+            wait(&mut child, Duration::from_millis(200), &|| false),
+            Ended::TimedOut
+        ));
     }
 
     #[test]
@@ -145,8 +150,15 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("twin-serve-err-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let log = dir.join("run.log");
-        std::fs::write(&log, "steps 10\nwarning: x\nerror: the script raised ZeroDivisionError\n    1 / 0\n").unwrap();
-        assert_eq!(error_text(&log), "the script raised ZeroDivisionError\n    1 / 0");
+        std::fs::write(
+            &log,
+            "steps 10\nwarning: x\nerror: the script raised ZeroDivisionError\n    1 / 0\n",
+        )
+        .unwrap();
+        assert_eq!(
+            error_text(&log),
+            "the script raised ZeroDivisionError\n    1 / 0"
+        );
         std::fs::write(&log, "a\nb\n").unwrap();
         assert_eq!(error_text(&log), "a\nb");
     }

@@ -138,7 +138,12 @@ fn interrupted(svc: &Service, e: &Experiment, from: State, back: State) -> Resul
     Ok(())
 }
 
-fn fail_or_reject(svc: &Service, e: &Experiment, to: State, reason: String) -> Result<(), ServeError> {
+fn fail_or_reject(
+    svc: &Service,
+    e: &Experiment,
+    to: State,
+    reason: String,
+) -> Result<(), ServeError> {
     let changes = Changes {
         reason: Some(reason),
         ..Changes::default()
@@ -164,9 +169,12 @@ fn verify(svc: &Service, e: &Experiment) -> Result<(), ServeError> {
         cmd.args(["--max-wall-s", &svc.config.process_wall_s.to_string()]);
     }
     let log = attempt.join("verify.log");
-    let mut child = process::spawn(cmd, &log).map_err(|err| ServeError::io(&svc.config.twin_bin, err))?;
+    let mut child =
+        process::spawn(cmd, &log).map_err(|err| ServeError::io(&svc.config.twin_bin, err))?;
     let limit = Duration::from_secs(svc.config.process_wall_s);
-    let ended = process::wait(&mut child, limit, &|| svc.is_stopping() || cancel_requested(svc, e));
+    let ended = process::wait(&mut child, limit, &|| {
+        svc.is_stopping() || cancel_requested(svc, e)
+    });
     let status = match ended {
         Ended::Interrupted => return interrupted(svc, e, State::Verifying, State::Submitted),
         Ended::TimedOut => {
@@ -187,12 +195,19 @@ fn verify(svc: &Service, e: &Experiment) -> Result<(), ServeError> {
     if code != Some(0) {
         svc.blobs.publish(&e.id, &attempt, "verification")?;
         return match code {
-            Some(exit::BAD_INPUT) => fail_or_reject(svc, e, State::Rejected, format!("the twin cannot run it: {text}")),
+            Some(exit::BAD_INPUT) => fail_or_reject(
+                svc,
+                e,
+                State::Rejected,
+                format!("the twin cannot run it: {text}"),
+            ),
             Some(exit::SCRIPT_FAILED | exit::LIMIT | exit::PROTOCOL) => fail_or_reject(
                 svc,
                 e,
                 State::Rejected,
-                format!("it failed in verification (as the testbed's verifier would refuse it): {text}"),
+                format!(
+                    "it failed in verification (as the testbed's verifier would refuse it): {text}"
+                ),
             ),
             _ => fail_or_reject(
                 svc,
@@ -206,13 +221,16 @@ fn verify(svc: &Service, e: &Experiment) -> Result<(), ServeError> {
     let file: VerificationFile = std::fs::read_to_string(&path)
         .map_err(|err| ServeError::io(&path, err))
         .and_then(|t| {
-            serde_json::from_str(&t).map_err(|err| ServeError::io(&path, std::io::Error::other(err)))
+            serde_json::from_str(&t)
+                .map_err(|err| ServeError::io(&path, std::io::Error::other(err)))
         })?;
     let decision = verdict::decide(&file, s.barriers, s.api, &svc.config.testbed);
     let digest = serde_json::to_value(&decision).expect("decisions serialize");
     crate::blobs::write_atomic(
         &attempt.join("verdict.json"),
-        serde_json::to_string_pretty(&digest).expect("json").as_bytes(),
+        serde_json::to_string_pretty(&digest)
+            .expect("json")
+            .as_bytes(),
     )?;
     svc.blobs.publish(&e.id, &attempt, "verification")?;
     let (to, reason) = if decision.accepted {
@@ -236,7 +254,10 @@ fn run(svc: &Service, e: &Experiment) -> Result<(), ServeError> {
     let attempt = svc.blobs.attempt(&e.id, &format!("run-{}", e.attempts))?;
     let s = &e.settings;
     let mut cmd = twin(svc, &dir);
-    cmd.arg("run").args(experiment_args(svc, e, &dir)).arg("--out").arg(&attempt);
+    cmd.arg("run")
+        .args(experiment_args(svc, e, &dir))
+        .arg("--out")
+        .arg(&attempt);
     if svc.config.rrd {
         cmd.arg("--rrd").arg(attempt.join("run.rrd"));
     }
@@ -255,13 +276,19 @@ fn run(svc: &Service, e: &Experiment) -> Result<(), ServeError> {
         cmd.arg("--bridge").arg(bridge);
     }
     let log = attempt.join("run.log");
-    let mut child = process::spawn(cmd, &log).map_err(|err| ServeError::io(&svc.config.twin_bin, err))?;
+    let mut child =
+        process::spawn(cmd, &log).map_err(|err| ServeError::io(&svc.config.twin_bin, err))?;
     // The run's own limit, with time to render the video after it.
     let limit = Duration::from_secs(svc.config.process_wall_s + 600);
-    let ended = process::wait(&mut child, limit, &|| svc.is_stopping() || cancel_requested(svc, e));
+    let ended = process::wait(&mut child, limit, &|| {
+        svc.is_stopping() || cancel_requested(svc, e)
+    });
     let (to, reason) = match ended {
         Ended::Interrupted => return interrupted(svc, e, State::Running, State::Queued),
-        Ended::TimedOut => (State::Failed, Some(format!("the run took longer than {} s", limit.as_secs()))),
+        Ended::TimedOut => (
+            State::Failed,
+            Some(format!("the run took longer than {} s", limit.as_secs())),
+        ),
         Ended::Exited(status) if status.success() => (State::Done, None),
         Ended::Exited(status) => {
             let text = process::error_text(&log);

@@ -117,9 +117,8 @@ impl Service {
             }
         }
         let db = svc.db.clone();
-        svc.blobs.sweep(&|id| {
-            experiments::get(&db, id).is_ok_and(|e| e.is_some())
-        })?;
+        svc.blobs
+            .sweep(&|id| experiments::get(&db, id).is_ok_and(|e| e.is_some()))?;
         Ok(svc)
     }
 

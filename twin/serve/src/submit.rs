@@ -45,10 +45,17 @@ pub struct Validated {
 }
 
 fn text<'a>(r: &'a Received, field: &str) -> Option<&'a str> {
-    r.text.get(field).map(|s| s.trim()).filter(|s| !s.is_empty())
+    r.text
+        .get(field)
+        .map(|s| s.trim())
+        .filter(|s| !s.is_empty())
 }
 
-fn number<T: std::str::FromStr>(r: &Received, field: &str, what: &str) -> Result<Option<T>, ApiError> {
+fn number<T: std::str::FromStr>(
+    r: &Received,
+    field: &str,
+    what: &str,
+) -> Result<Option<T>, ApiError> {
     text(r, field)
         .map(|v| {
             v.parse::<T>()
@@ -83,7 +90,10 @@ pub fn validate(
     if let Some(k) = r.text.keys().find(|k| !KNOWN.contains(&k.as_str())) {
         return Err(ApiError::field(
             k,
-            format!("unknown field {k:?} (known: script or scene, files, bundle, {})", KNOWN.join(", ")),
+            format!(
+                "unknown field {k:?} (known: script or scene, files, bundle, {})",
+                KNOWN.join(", ")
+            ),
         ));
     }
     let Some((kind, main)) = r.main.clone() else {
@@ -93,15 +103,27 @@ pub fn validate(
         ));
     };
     if r.bundle {
-        unpack(&staged.join(BUNDLE_FILE), staged, &main, &mut r.files, &config.limits)?;
+        unpack(
+            &staged.join(BUNDLE_FILE),
+            staged,
+            &main,
+            &mut r.files,
+            &config.limits,
+        )?;
         let _ = std::fs::remove_file(staged.join(BUNDLE_FILE));
     }
     let name = match text(&r, "name") {
         Some(n) if n.chars().count() > 100 || n.chars().any(char::is_control) => {
-            return Err(ApiError::field("name", "name must be at most 100 printable characters"));
+            return Err(ApiError::field(
+                "name",
+                "name must be at most 100 printable characters",
+            ));
         }
         Some(n) => n.to_string(),
-        None => main.rsplit_once('.').map_or(main.as_str(), |(s, _)| s).to_string(),
+        None => main
+            .rsplit_once('.')
+            .map_or(main.as_str(), |(s, _)| s)
+            .to_string(),
     };
     let seed = number::<u64>(&r, "seed", "a whole number from 0 to 2^64 - 1")?;
     let limits = &config.testbed;
@@ -120,13 +142,17 @@ pub fn validate(
     {
         return Err(ApiError::field(
             "duration_s",
-            format!("duration_s must be more than 0 and at most {} s (the testbed's limit), not {d}", limits.max_duration_s),
+            format!(
+                "duration_s must be more than 0 and at most {} s (the testbed's limit), not {d}",
+                limits.max_duration_s
+            ),
         ));
     }
     let api = text(&r, "api")
         .map(|v| {
-            v.parse::<ApiGeneration>()
-                .map_err(|_| ApiError::field("api", format!("api must be \"v1\" or \"v2\", not {v:?}")))
+            v.parse::<ApiGeneration>().map_err(|_| {
+                ApiError::field("api", format!("api must be \"v1\" or \"v2\", not {v:?}"))
+            })
         })
         .transpose()?;
     let mut files = r.files.clone();
@@ -135,14 +161,22 @@ pub fn validate(
     match kind {
         Kind::Script => {
             let robots = robots.ok_or_else(|| {
-                ApiError::field("robots", "a script declares its number of robots: send `robots` (1 to 50)")
+                ApiError::field(
+                    "robots",
+                    "a script declares its number of robots: send `robots` (1 to 50)",
+                )
             })?;
             let duration_s = duration_s.ok_or_else(|| {
-                ApiError::field("duration_s", "a script declares its duration: send `duration_s` (at most 900)")
+                ApiError::field(
+                    "duration_s",
+                    "a script declares its duration: send `duration_s` (at most 900)",
+                )
             })?;
-            let source = std::fs::read(&main_path).map_err(|e| ApiError::internal(e.to_string()))?;
+            let source =
+                std::fs::read(&main_path).map_err(|e| ApiError::internal(e.to_string()))?;
             compile(python, &main_path, &main)?;
-            let api = api.unwrap_or_else(|| twin_script::api::detect(&String::from_utf8_lossy(&source)).api);
+            let api = api
+                .unwrap_or_else(|| twin_script::api::detect(&String::from_utf8_lossy(&source)).api);
             let barriers = barriers(&r)?.unwrap_or(true);
             let world = (!barriers).then(|| barrier_free_world(api));
             Ok(Validated {
@@ -163,19 +197,33 @@ pub fn validate(
         }
         Kind::Scene => {
             if !files.is_empty() {
-                return Err(ApiError::field("files", "a scene takes no extra files (they are for scripts)"));
+                return Err(ApiError::field(
+                    "files",
+                    "a scene takes no extra files (they are for scripts)",
+                ));
             }
             if api.is_some() {
-                return Err(ApiError::field("api", "api is for scripts; a scene's robot model sets it"));
+                return Err(ApiError::field(
+                    "api",
+                    "api is for scripts; a scene's robot model sets it",
+                ));
             }
             let scene = Scene::load(&main_path)
                 .and_then(|s| ControllerRegistry::builtin().build(&s).map(|_| s))
-                .map_err(|e| ApiError::field("scene", e.to_string().replace(&staged.display().to_string(), "")))?;
+                .map_err(|e| {
+                    ApiError::field(
+                        "scene",
+                        e.to_string().replace(&staged.display().to_string(), ""),
+                    )
+                })?;
             let n = scene.robots.len();
             if !(1..=limits.max_robots).contains(&n) {
                 return Err(ApiError::field(
                     "scene",
-                    format!("the scene has {n} robots; an experiment has 1 to {}", limits.max_robots),
+                    format!(
+                        "the scene has {n} robots; an experiment has 1 to {}",
+                        limits.max_robots
+                    ),
                 ));
             }
             if let Some(declared) = robots
@@ -183,13 +231,18 @@ pub fn validate(
             {
                 return Err(ApiError::field(
                     "robots",
-                    format!("robots says {declared} but the scene has {n} (the testbed's MismatchingNumbers)"),
+                    format!(
+                        "robots says {declared} but the scene has {n} (the testbed's MismatchingNumbers)"
+                    ),
                 ));
             }
             if scene.duration_s > limits.max_duration_s {
                 return Err(ApiError::field(
                     "scene",
-                    format!("the scene's duration_s is {} s; the testbed's limit is {} s", scene.duration_s, limits.max_duration_s),
+                    format!(
+                        "the scene's duration_s is {} s; the testbed's limit is {} s",
+                        scene.duration_s, limits.max_duration_s
+                    ),
                 ));
             }
             if let Some(d) = duration_s
@@ -197,7 +250,10 @@ pub fn validate(
             {
                 return Err(ApiError::field(
                     "duration_s",
-                    format!("duration_s says {d} but the scene's is {}", scene.duration_s),
+                    format!(
+                        "duration_s says {d} but the scene's is {}",
+                        scene.duration_s
+                    ),
                 ));
             }
             if let Some(b) = barriers(&r)?
@@ -242,7 +298,9 @@ pub fn validate(
 #[must_use]
 pub fn barrier_free_world(api: ApiGeneration) -> String {
     let base = twin_script::world::World::testbed(api).source;
-    format!("{base}# Submitted with barriers off: it runs only with a passing verification.\nenabled = false\n")
+    format!(
+        "{base}# Submitted with barriers off: it runs only with a passing verification.\nenabled = false\n"
+    )
 }
 
 /// Compiles the script with `python` (no code runs): a syntax error is the
@@ -261,16 +319,27 @@ except ValueError as e:\n    print(f'{sys.argv[2]}: {e}'); sys.exit(3)\n";
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
         .spawn()
-        .map_err(|e| ApiError::internal(format!("cannot start {} to check the script: {e}", python.display())))?;
+        .map_err(|e| {
+            ApiError::internal(format!(
+                "cannot start {} to check the script: {e}",
+                python.display()
+            ))
+        })?;
     let deadline = std::time::Instant::now() + Duration::from_secs(20);
     let status = loop {
-        if let Some(s) = child.try_wait().map_err(|e| ApiError::internal(e.to_string()))? {
+        if let Some(s) = child
+            .try_wait()
+            .map_err(|e| ApiError::internal(e.to_string()))?
+        {
             break s;
         }
         if std::time::Instant::now() > deadline {
             let _ = child.kill();
             let _ = child.wait();
-            return Err(ApiError::field("script", "the script took too long to compile"));
+            return Err(ApiError::field(
+                "script",
+                "the script took too long to compile",
+            ));
         }
         std::thread::sleep(Duration::from_millis(10));
     };
@@ -280,13 +349,19 @@ except ValueError as e:\n    print(f'{sys.argv[2]}: {e}'); sys.exit(3)\n";
     }
     match status.code() {
         Some(0) => Ok(()),
-        Some(3) => Err(ApiError::field("script", format!("the script does not parse: {}", out.trim()))),
+        Some(3) => Err(ApiError::field(
+            "script",
+            format!("the script does not parse: {}", out.trim()),
+        )),
         _ => {
             let mut err = String::new();
             if let Some(mut e) = child.stderr.take() {
                 let _ = e.read_to_string(&mut err);
             }
-            Err(ApiError::internal(format!("checking the script failed ({status}): {}", err.trim())))
+            Err(ApiError::internal(format!(
+                "checking the script failed ({status}): {}",
+                err.trim()
+            )))
         }
     }
 }
@@ -303,11 +378,14 @@ fn unpack(
 ) -> Result<(), ApiError> {
     let bad = |m: String| ApiError::field("bundle", m);
     let f = std::fs::File::open(zip_path).map_err(|e| ApiError::internal(e.to_string()))?;
-    let mut z = zip::ZipArchive::new(f).map_err(|e| bad(format!("the bundle is not a readable zip: {e}")))?;
+    let mut z = zip::ZipArchive::new(f)
+        .map_err(|e| bad(format!("the bundle is not a readable zip: {e}")))?;
     let mut names: BTreeSet<String> = files.iter().cloned().collect();
     let mut total = 0u64;
     for i in 0..z.len() {
-        let mut entry = z.by_index(i).map_err(|e| bad(format!("bundle entry {i}: {e}")))?;
+        let mut entry = z
+            .by_index(i)
+            .map_err(|e| bad(format!("bundle entry {i}: {e}")))?;
         let name = entry
             .name()
             .map_err(|e| bad(format!("bundle entry {i}: its name is not readable: {e}")))?
@@ -330,7 +408,10 @@ fn unpack(
         let over = |what: &str| {
             ApiError::too_large(
                 "bundle",
-                format!("{what} (the limits: {} bytes a file, {} bytes in all)", limits.max_file_bytes, limits.max_bundle_bytes),
+                format!(
+                    "{what} (the limits: {} bytes a file, {} bytes in all)",
+                    limits.max_file_bytes, limits.max_bundle_bytes
+                ),
             )
         };
         if entry.size() > limits.max_file_bytes || total + entry.size() > limits.max_bundle_bytes {
@@ -338,7 +419,8 @@ fn unpack(
         }
         let cap = limits.max_file_bytes.min(limits.max_bundle_bytes - total);
         let out_path = dir.join(&name);
-        let mut out = std::fs::File::create(&out_path).map_err(|e| ApiError::internal(e.to_string()))?;
+        let mut out =
+            std::fs::File::create(&out_path).map_err(|e| ApiError::internal(e.to_string()))?;
         let n = std::io::copy(&mut (&mut entry).take(cap + 1), &mut out)
             .map_err(|e| bad(format!("bundle entry {name:?}: {e}")))?;
         if n > cap {

@@ -39,7 +39,11 @@ impl Role {
     }
 
     fn parse(s: &str) -> Role {
-        if s == "admin" { Role::Admin } else { Role::User }
+        if s == "admin" {
+            Role::Admin
+        } else {
+            Role::User
+        }
     }
 }
 
@@ -231,7 +235,8 @@ mod tests {
     use crate::clock::SystemClock;
 
     fn db(name: &str) -> Db {
-        let d = std::env::temp_dir().join(format!("twin-serve-users-{}-{name}", std::process::id()));
+        let d =
+            std::env::temp_dir().join(format!("twin-serve-users-{}-{name}", std::process::id()));
         let _ = std::fs::remove_dir_all(&d);
         Db::open(&d).unwrap()
     }
@@ -247,13 +252,23 @@ mod tests {
         assert_eq!(auth.authenticate(&db, &ta).unwrap(), Some(alice));
         assert!(auth.authenticate(&db, &tb).unwrap().unwrap().is_admin());
         // Alice's id with another secret, garbage, nothing.
-        let forged = format!("{}{}", &ta[..ta.len() - 1], if ta.ends_with('0') { '1' } else { '0' });
+        let forged = format!(
+            "{}{}",
+            &ta[..ta.len() - 1],
+            if ta.ends_with('0') { '1' } else { '0' }
+        );
         assert_eq!(auth.authenticate(&db, &forged).unwrap(), None);
         assert_eq!(auth.authenticate(&db, "twin_x").unwrap(), None);
         assert_eq!(auth.authenticate(&db, "").unwrap(), None);
         // The database holds no token.
         let stored: String = db
-            .with(|c| c.query_row("SELECT token_hash FROM users WHERE name = 'alice'", [], |r| r.get(0)))
+            .with(|c| {
+                c.query_row(
+                    "SELECT token_hash FROM users WHERE name = 'alice'",
+                    [],
+                    |r| r.get(0),
+                )
+            })
             .unwrap();
         assert!(stored.starts_with("$argon2id$") && !stored.contains(&ta[22..]));
     }
@@ -281,6 +296,9 @@ mod tests {
             add(&db, &SystemClock, "dave", Role::User),
             Err(ServeError::UserExists(_))
         ));
-        assert!(matches!(rotate(&db, "erin"), Err(ServeError::NoSuchUser(_))));
+        assert!(matches!(
+            rotate(&db, "erin"),
+            Err(ServeError::NoSuchUser(_))
+        ));
     }
 }

@@ -181,7 +181,11 @@ mod tests {
         let l = TestbedLimits::default();
         let d = decide(&file(false, 0, 0, 0), false, ApiGeneration::V2, &l);
         assert!(!d.accepted);
-        assert!(d.rejections[0].contains("without online barriers"), "{:?}", d.rejections);
+        assert!(
+            d.rejections[0].contains("without online barriers"),
+            "{:?}",
+            d.rejections
+        );
         assert!(d.rejections[0].contains("E[S]"));
         // With barriers kept, the same verdict does not stop it.
         assert!(decide(&file(false, 0, 0, 0), true, ApiGeneration::V2, &l).accepted);
@@ -194,7 +198,11 @@ mod tests {
         // 4 runs: 400 pairs is 100 per run (allowed), 404 is 101 (not).
         assert!(decide(&file(true, 0, 400, 0), true, ApiGeneration::V2, &l).accepted);
         let d = decide(&file(true, 0, 404, 0), true, ApiGeneration::V2, &l);
-        assert!(d.rejections[0].starts_with("RobotsTooClose"), "{:?}", d.rejections);
+        assert!(
+            d.rejections[0].starts_with("RobotsTooClose"),
+            "{:?}",
+            d.rejections
+        );
         assert_eq!(d.too_close_per_run, 101.0);
         // v1 counts the worst robot instead of pairs.
         assert!(decide(&file(true, 0, 404, 0), true, ApiGeneration::V1, &l).accepted);

@@ -21,7 +21,11 @@ use crate::users::User;
 /// admin). Someone else's is "not found", as one that does not exist.
 pub fn visible(svc: &Service, user: &User, id: &str) -> Result<Experiment, ApiError> {
     let valid = id.len() == 32 && id.chars().all(|c| c.is_ascii_hexdigit());
-    let e = if valid { experiments::get(&svc.db, id)? } else { None };
+    let e = if valid {
+        experiments::get(&svc.db, id)?
+    } else {
+        None
+    };
     match e {
         Some(e) if e.user_id == user.id || user.is_admin() => Ok(e),
         _ => Err(ApiError::not_found("such experiment")),
@@ -45,7 +49,9 @@ pub async fn login(
     let cookie = format!("{COOKIE}={token}; HttpOnly; SameSite=Strict; Path=/");
     headers.insert(
         header::SET_COOKIE,
-        HeaderValue::from_str(&cookie).map_err(|_| ApiError::field("token", "the token has characters a token cannot have"))?,
+        HeaderValue::from_str(&cookie).map_err(|_| {
+            ApiError::field("token", "the token has characters a token cannot have")
+        })?,
     );
     Ok((headers, Json(user)))
 }
@@ -54,7 +60,10 @@ pub async fn login(
 pub async fn logout() -> impl IntoResponse {
     (
         StatusCode::NO_CONTENT,
-        [(header::SET_COOKIE, format!("{COOKIE}=; HttpOnly; SameSite=Strict; Path=/; Max-Age=0"))],
+        [(
+            header::SET_COOKIE,
+            format!("{COOKIE}=; HttpOnly; SameSite=Strict; Path=/; Max-Age=0"),
+        )],
     )
 }
 
@@ -108,7 +117,11 @@ pub async fn cancel(
     let e = visible(&svc, &user, &id)?;
     match experiments::request_cancel(&svc.db, svc.clock.as_ref(), e.seq, &user.name)? {
         CancelOutcome::Cancelled(_) => {
-            svc.announce(&e, St::Cancelled, Some(format!("cancelled by {}", user.name)));
+            svc.announce(
+                &e,
+                St::Cancelled,
+                Some(format!("cancelled by {}", user.name)),
+            );
         }
         CancelOutcome::Requested(_) => {}
         CancelOutcome::Final(s) => {
@@ -137,7 +150,10 @@ pub struct Queue {
 
 /// `GET /api/queue` (admins): everything not final, in the order it is
 /// taken.
-pub async fn queue(State(svc): State<Arc<Service>>, Caller(user): Caller) -> Result<Json<Queue>, ApiError> {
+pub async fn queue(
+    State(svc): State<Arc<Service>>,
+    Caller(user): Caller,
+) -> Result<Json<Queue>, ApiError> {
     if !user.is_admin() {
         return Err(ApiError::forbidden("the queue is for admins"));
     }

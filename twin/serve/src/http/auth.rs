@@ -26,7 +26,9 @@ pub struct Caller(pub User);
 fn token(parts: &Parts) -> Option<(String, bool)> {
     if let Some(v) = parts.headers.get(header::AUTHORIZATION) {
         let v = v.to_str().ok()?;
-        let t = v.strip_prefix("Bearer ").or_else(|| v.strip_prefix("bearer "))?;
+        let t = v
+            .strip_prefix("Bearer ")
+            .or_else(|| v.strip_prefix("bearer "))?;
         return Some((t.trim().to_string(), false));
     }
     for v in parts.headers.get_all(header::COOKIE) {

@@ -8,8 +8,8 @@ use std::convert::Infallible;
 use std::sync::Arc;
 
 use axum::extract::{Path, State};
-use axum::response::sse::{Event as Sse, KeepAlive};
 use axum::response::Sse as SseResponse;
+use axum::response::sse::{Event as Sse, KeepAlive};
 use futures_util::Stream;
 use tokio::sync::broadcast::error::RecvError;
 
@@ -84,8 +84,15 @@ pub async fn all(
     Caller(user): Caller,
 ) -> SseResponse<impl Stream<Item = Result<Sse, Infallible>>> {
     let rx = svc.events.subscribe();
-    SseResponse::new(stream(Follow { svc, rx, user, only: None, first: None, done: false }))
-        .keep_alive(KeepAlive::default())
+    SseResponse::new(stream(Follow {
+        svc,
+        rx,
+        user,
+        only: None,
+        first: None,
+        done: false,
+    }))
+    .keep_alive(KeepAlive::default())
 }
 
 /// `GET /api/experiments/{id}/events`.

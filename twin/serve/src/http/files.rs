@@ -32,7 +32,12 @@ pub async fn list(
 ) -> Result<Json<Files>, ApiError> {
     let e = visible(&svc, &user, &id)?;
     Ok(Json(Files {
-        files: svc.blobs.files(&e.id).into_iter().map(|f| FileView::of(&e.id, f)).collect(),
+        files: svc
+            .blobs
+            .files(&e.id)
+            .into_iter()
+            .map(|f| FileView::of(&e.id, f))
+            .collect(),
         archive: format!("/api/experiments/{}/archive", e.id),
     }))
 }
@@ -40,8 +45,14 @@ pub async fn list(
 /// Uploaded files are served as data, never as a page of this site.
 fn harden(r: &mut Response) {
     let h = r.headers_mut();
-    h.insert(header::X_CONTENT_TYPE_OPTIONS, HeaderValue::from_static("nosniff"));
-    h.insert(header::CONTENT_SECURITY_POLICY, HeaderValue::from_static("sandbox; default-src 'none'"));
+    h.insert(
+        header::X_CONTENT_TYPE_OPTIONS,
+        HeaderValue::from_static("nosniff"),
+    );
+    h.insert(
+        header::CONTENT_SECURITY_POLICY,
+        HeaderValue::from_static("sandbox; default-src 'none'"),
+    );
 }
 
 /// `GET /api/experiments/{id}/files/{*path}`: a file the store lists.
@@ -61,13 +72,21 @@ pub async fn download(
         .map_err(|e| ApiError::internal(e.to_string()))?
         .map(Body::new);
     let name = path.rsplit('/').next().unwrap_or("file");
-    let inline = [".mp4", ".png", ".txt", ".json", ".log"].iter().any(|x| name.ends_with(x));
+    let inline = [".mp4", ".png", ".txt", ".json", ".log"]
+        .iter()
+        .any(|x| name.ends_with(x));
     if !inline && let Ok(v) = HeaderValue::from_str(&format!("attachment; filename=\"{name}\"")) {
         r.headers_mut().insert(header::CONTENT_DISPOSITION, v);
     }
-    if name.ends_with(".py") || name.ends_with(".toml") || name.ends_with(".log") || name.ends_with(".txt") {
-        r.headers_mut()
-            .insert(header::CONTENT_TYPE, HeaderValue::from_static("text/plain; charset=utf-8"));
+    if name.ends_with(".py")
+        || name.ends_with(".toml")
+        || name.ends_with(".log")
+        || name.ends_with(".txt")
+    {
+        r.headers_mut().insert(
+            header::CONTENT_TYPE,
+            HeaderValue::from_static("text/plain; charset=utf-8"),
+        );
     }
     harden(&mut r);
     Ok(r)
@@ -96,9 +115,14 @@ pub async fn archive(
     let mut r = Response::new(Body::from_stream(stream));
     *r.status_mut() = StatusCode::OK;
     let h = r.headers_mut();
-    h.insert(header::CONTENT_TYPE, HeaderValue::from_static("application/zip"));
+    h.insert(
+        header::CONTENT_TYPE,
+        HeaderValue::from_static("application/zip"),
+    );
     h.insert(header::CONTENT_LENGTH, HeaderValue::from(len));
-    if let Ok(v) = HeaderValue::from_str(&format!("attachment; filename=\"experiment-{}.zip\"", e.id)) {
+    if let Ok(v) =
+        HeaderValue::from_str(&format!("attachment; filename=\"experiment-{}.zip\"", e.id))
+    {
         h.insert(header::CONTENT_DISPOSITION, v);
     }
     harden(&mut r);

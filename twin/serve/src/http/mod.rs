@@ -26,7 +26,9 @@ pub fn router(svc: Arc<Service>) -> Router {
         .route("/me", get(api::me))
         .route(
             "/experiments",
-            get(api::list).post(submit::submit).layer(DefaultBodyLimit::max(max_body)),
+            get(api::list)
+                .post(submit::submit)
+                .layer(DefaultBodyLimit::max(max_body)),
         )
         .route("/experiments/{id}", get(api::get))
         .route("/experiments/{id}/cancel", post(api::cancel))

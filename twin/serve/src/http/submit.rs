@@ -9,8 +9,8 @@ use std::io::Write;
 use std::sync::Arc;
 
 use axum::Json;
-use axum::extract::{Multipart, State};
 use axum::extract::multipart::Field;
+use axum::extract::{Multipart, State};
 use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
 use axum::response::IntoResponse;
 
@@ -79,7 +79,14 @@ pub async fn submit(
         if let Some(world) = &v.world {
             crate::blobs::write_atomic(&svc2.blobs.dir(&id).join("world.toml"), world.as_bytes())?;
         }
-        let e = experiments::insert(&svc2.db, svc2.clock.as_ref(), &id, user_id, &v.name, &v.settings)?;
+        let e = experiments::insert(
+            &svc2.db,
+            svc2.clock.as_ref(),
+            &id,
+            user_id,
+            &v.name,
+            &v.settings,
+        )?;
         svc2.announce(&e, St::Submitted, None);
         Ok(e)
     })
@@ -105,11 +112,18 @@ fn multipart_error(e: axum::extract::multipart::MultipartError) -> ApiError {
     if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
         ApiError::new(StatusCode::PAYLOAD_TOO_LARGE, "too_large", e.body_text())
     } else {
-        ApiError::field("form", format!("the form is not readable multipart data: {}", e.body_text()))
+        ApiError::field(
+            "form",
+            format!("the form is not readable multipart data: {}", e.body_text()),
+        )
     }
 }
 
-async fn receive(svc: &Service, staged: &Staged, form: &mut Multipart) -> Result<Received, ApiError> {
+async fn receive(
+    svc: &Service,
+    staged: &Staged,
+    form: &mut Multipart,
+) -> Result<Received, ApiError> {
     let limits = &svc.config.limits;
     let mut r = Received::default();
     while let Some(mut field) = form.next_field().await.map_err(multipart_error)? {
@@ -117,12 +131,22 @@ async fn receive(svc: &Service, staged: &Staged, form: &mut Multipart) -> Result
         match name.as_str() {
             "script" | "scene" => {
                 if r.main.is_some() {
-                    return Err(ApiError::field(&name, "one main file only (`script` or `scene`)"));
+                    return Err(ApiError::field(
+                        &name,
+                        "one main file only (`script` or `scene`)",
+                    ));
                 }
-                let (kind, ext) = if name == "script" { (Kind::Script, ".py") } else { (Kind::Scene, ".toml") };
+                let (kind, ext) = if name == "script" {
+                    (Kind::Script, ".py")
+                } else {
+                    (Kind::Scene, ".toml")
+                };
                 let file = file_name(&field, &name)?;
                 if !file.ends_with(ext) {
-                    return Err(ApiError::field(&name, format!("the {name} must be a {ext} file, not {file:?}")));
+                    return Err(ApiError::field(
+                        &name,
+                        format!("the {name} must be a {ext} file, not {file:?}"),
+                    ));
                 }
                 save(&mut field, &name, staged, &file, limits.max_file_bytes).await?;
                 r.main = Some((kind, file));
@@ -130,10 +154,16 @@ async fn receive(svc: &Service, staged: &Staged, form: &mut Multipart) -> Result
             "files" => {
                 let file = file_name(&field, &name)?;
                 if r.files.contains(&file) {
-                    return Err(ApiError::field("files", format!("the file {file:?} is given twice")));
+                    return Err(ApiError::field(
+                        "files",
+                        format!("the file {file:?} is given twice"),
+                    ));
                 }
                 if r.files.len() >= limits.max_files {
-                    return Err(ApiError::too_large("files", format!("more than {} extra files", limits.max_files)));
+                    return Err(ApiError::too_large(
+                        "files",
+                        format!("more than {} extra files", limits.max_files),
+                    ));
                 }
                 save(&mut field, &name, staged, &file, limits.max_file_bytes).await?;
                 r.files.push(file);
@@ -142,7 +172,14 @@ async fn receive(svc: &Service, staged: &Staged, form: &mut Multipart) -> Result
                 if r.bundle {
                     return Err(ApiError::field("bundle", "one bundle only"));
                 }
-                save(&mut field, &name, staged, BUNDLE_FILE, limits.max_file_bytes).await?;
+                save(
+                    &mut field,
+                    &name,
+                    staged,
+                    BUNDLE_FILE,
+                    limits.max_file_bytes,
+                )
+                .await?;
                 r.bundle = true;
             }
             _ => {
@@ -150,7 +187,10 @@ async fn receive(svc: &Service, staged: &Staged, form: &mut Multipart) -> Result
                 while let Some(chunk) = field.chunk().await.map_err(multipart_error)? {
                     value.extend_from_slice(&chunk);
                     if value.len() > MAX_TEXT_BYTES {
-                        return Err(ApiError::field(&name, format!("{name} is longer than {MAX_TEXT_BYTES} bytes")));
+                        return Err(ApiError::field(
+                            &name,
+                            format!("{name} is longer than {MAX_TEXT_BYTES} bytes"),
+                        ));
                     }
                 }
                 let value = String::from_utf8(value)
@@ -164,21 +204,32 @@ async fn receive(svc: &Service, staged: &Staged, form: &mut Multipart) -> Result
     if let Some((_, main)) = &r.main
         && r.files.contains(main)
     {
-        return Err(ApiError::field("files", format!("an extra file has the main file's name {main:?}")));
+        return Err(ApiError::field(
+            "files",
+            format!("an extra file has the main file's name {main:?}"),
+        ));
     }
     Ok(r)
 }
 
 /// The field's file name, if it is a plain, safe one.
 fn file_name(field: &Field<'_>, name: &str) -> Result<String, ApiError> {
-    let file = field
-        .file_name()
-        .ok_or_else(|| ApiError::field(name, format!("{name} must be a file (with a file name)")))?;
-    safe_name(file).map(str::to_string).map_err(|m| ApiError::field(name, m))
+    let file = field.file_name().ok_or_else(|| {
+        ApiError::field(name, format!("{name} must be a file (with a file name)"))
+    })?;
+    safe_name(file)
+        .map(str::to_string)
+        .map_err(|m| ApiError::field(name, m))
 }
 
 /// Streams a file field to `staged/<file>`, at most `max` bytes.
-async fn save(field: &mut Field<'_>, name: &str, staged: &Staged, file: &str, max: u64) -> Result<(), ApiError> {
+async fn save(
+    field: &mut Field<'_>,
+    name: &str,
+    staged: &Staged,
+    file: &str,
+    max: u64,
+) -> Result<(), ApiError> {
     let path = staged.path().join(file);
     let mut out = std::fs::File::create(&path).map_err(|e| ApiError::internal(e.to_string()))?;
     let mut n = 0u64;
@@ -192,7 +243,8 @@ async fn save(field: &mut Field<'_>, name: &str, staged: &Staged, file: &str, ma
                 format!("{file:?} is larger than {max} bytes (the limit for one file)"),
             ));
         }
-        out.write_all(&chunk).map_err(|e| ApiError::internal(e.to_string()))?;
+        out.write_all(&chunk)
+            .map_err(|e| ApiError::internal(e.to_string()))?;
     }
     Ok(())
 }

@@ -26,7 +26,10 @@ fn staged(name: &str) -> PathBuf {
 fn script(dir: &Path, source: &str, fields: &[(&str, &str)]) -> Received {
     std::fs::write(dir.join("exp.py"), source).unwrap();
     Received {
-        text: fields.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect(),
+        text: fields
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.to_string()))
+            .collect(),
         main: Some((Kind::Script, "exp.py".into())),
         ..Received::default()
     }
@@ -42,15 +45,33 @@ const OK: &str = "import rps.robotarium as robotarium\nr = robotarium.Robotarium
 #[test]
 fn a_script_with_its_declarations_is_accepted() {
     let d = staged("ok");
-    let v = validate(&config(), &python(), &d, script(&d, OK, &[("robots", "2"), ("duration_s", "30")])).unwrap();
-    assert_eq!((v.settings.robots, v.settings.duration_s, v.settings.api), (2, 30.0, ApiGeneration::V2));
+    let v = validate(
+        &config(),
+        &python(),
+        &d,
+        script(&d, OK, &[("robots", "2"), ("duration_s", "30")]),
+    )
+    .unwrap();
+    assert_eq!(
+        (v.settings.robots, v.settings.duration_s, v.settings.api),
+        (2, 30.0, ApiGeneration::V2)
+    );
     assert!(v.settings.barriers && v.world.is_none());
     assert_eq!(v.name, "exp");
     let v = validate(
         &config(),
         &python(),
         &d,
-        script(&d, OK, &[("robots", "2"), ("duration_s", "30"), ("barriers", "off"), ("api", "v1")]),
+        script(
+            &d,
+            OK,
+            &[
+                ("robots", "2"),
+                ("duration_s", "30"),
+                ("barriers", "off"),
+                ("api", "v1"),
+            ],
+        ),
     )
     .unwrap();
     let world = v.world.unwrap();
@@ -66,16 +87,56 @@ fn each_wrong_field_is_named() {
     let d = staged("fields");
     let c = config();
     for (fields, field, words) in [
-        (&[("duration_s", "30")][..], "robots", "declares its number of robots"),
-        (&[("robots", "0"), ("duration_s", "30")][..], "robots", "1 to 50, not 0"),
-        (&[("robots", "51"), ("duration_s", "30")][..], "robots", "not 51"),
-        (&[("robots", "two"), ("duration_s", "30")][..], "robots", "whole number"),
-        (&[("robots", "2")][..], "duration_s", "declares its duration"),
-        (&[("robots", "2"), ("duration_s", "901")][..], "duration_s", "at most 900"),
-        (&[("robots", "2"), ("duration_s", "-1")][..], "duration_s", "more than 0"),
-        (&[("robots", "2"), ("duration_s", "3"), ("api", "v3")][..], "api", "\"v1\" or \"v2\""),
-        (&[("robots", "2"), ("duration_s", "3"), ("barriers", "maybe")][..], "barriers", "on"),
-        (&[("robots", "2"), ("duration_s", "3"), ("colour", "red")][..], "colour", "unknown field"),
+        (
+            &[("duration_s", "30")][..],
+            "robots",
+            "declares its number of robots",
+        ),
+        (
+            &[("robots", "0"), ("duration_s", "30")][..],
+            "robots",
+            "1 to 50, not 0",
+        ),
+        (
+            &[("robots", "51"), ("duration_s", "30")][..],
+            "robots",
+            "not 51",
+        ),
+        (
+            &[("robots", "two"), ("duration_s", "30")][..],
+            "robots",
+            "whole number",
+        ),
+        (
+            &[("robots", "2")][..],
+            "duration_s",
+            "declares its duration",
+        ),
+        (
+            &[("robots", "2"), ("duration_s", "901")][..],
+            "duration_s",
+            "at most 900",
+        ),
+        (
+            &[("robots", "2"), ("duration_s", "-1")][..],
+            "duration_s",
+            "more than 0",
+        ),
+        (
+            &[("robots", "2"), ("duration_s", "3"), ("api", "v3")][..],
+            "api",
+            "\"v1\" or \"v2\"",
+        ),
+        (
+            &[("robots", "2"), ("duration_s", "3"), ("barriers", "maybe")][..],
+            "barriers",
+            "on",
+        ),
+        (
+            &[("robots", "2"), ("duration_s", "3"), ("colour", "red")][..],
+            "colour",
+            "unknown field",
+        ),
     ] {
         let (f, m, status) = field_of(validate(&c, &python(), &d, script(&d, OK, fields)));
         assert_eq!((f.as_str(), status), (field, 400), "{fields:?}: {m}");
@@ -90,7 +151,11 @@ fn a_syntax_error_is_refused_with_its_line() {
         &config(),
         &python(),
         &d,
-        script(&d, "x = 1\ndef f(:\n    pass\n", &[("robots", "2"), ("duration_s", "3")]),
+        script(
+            &d,
+            "x = 1\ndef f(:\n    pass\n",
+            &[("robots", "2"), ("duration_s", "3")],
+        ),
     ));
     assert_eq!(f, "script");
     assert!(m.contains("exp.py line 2"), "{m}");
@@ -100,9 +165,11 @@ fn zip_with(path: &Path, entries: &[(&str, &[u8])]) {
     let mut z = zip::ZipWriter::new(std::fs::File::create(path).unwrap());
     for (name, data) in entries {
         if name.ends_with('/') {
-            z.add_directory(*name, zip::write::SimpleFileOptions::default()).unwrap();
+            z.add_directory(*name, zip::write::SimpleFileOptions::default())
+                .unwrap();
         } else {
-            z.start_file(*name, zip::write::SimpleFileOptions::default()).unwrap();
+            z.start_file(*name, zip::write::SimpleFileOptions::default())
+                .unwrap();
             z.write_all(data).unwrap();
         }
     }
@@ -156,7 +223,10 @@ fn scenes_are_loaded_and_checked() {
     let scene = |text: &str, fields: &[(&str, &str)]| {
         std::fs::write(d.join("s.toml"), text).unwrap();
         let r = Received {
-            text: fields.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect(),
+            text: fields
+                .iter()
+                .map(|(k, v)| (k.to_string(), v.to_string()))
+                .collect(),
             main: Some((Kind::Scene, "s.toml".into())),
             ..Received::default()
         };
@@ -164,7 +234,14 @@ fn scenes_are_loaded_and_checked() {
     };
     let good = "name = \"two\"\nduration_s = 2.0\n[[robots]]\nid = 0\npose = [0.0, 0.0, 0.0]\n[[robots]]\nid = 1\npose = [0.5, 0.0, 0.0]\n[controller.go_to_pose]\ngoals = [[0.0, 0.5, 0.0], [0.5, 0.5, 0.0]]\n";
     let v = scene(good, &[]).unwrap();
-    assert_eq!((v.settings.robots, v.settings.duration_s, v.settings.barriers), (2, 2.0, true));
+    assert_eq!(
+        (
+            v.settings.robots,
+            v.settings.duration_s,
+            v.settings.barriers
+        ),
+        (2, 2.0, true)
+    );
     let (f, m, _) = field_of(scene(good, &[("robots", "3")]));
     assert_eq!(f, "robots", "{m}");
     assert!(m.contains("MismatchingNumbers"));
