@@ -9,6 +9,7 @@ APT_PACKAGES=(
     mesa-vulkan-drivers                    # lavapipe: software Vulkan for the offscreen renderer
     ffmpeg                                 # video encoding and ffprobe
     slurmctld slurmd slurm-client munge    # twin verify --slurm: the real single-node Slurm test
+    chromium chromium-driver               # twin serve's browser test (headless, WebDriver)
 )
 # Independent readers used by the tests: the MCAP Python reader and rerun's own CLI,
 # at the same version as the rerun crate.

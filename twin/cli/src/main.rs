@@ -14,6 +14,7 @@ mod run;
 mod scenes;
 mod script;
 mod slurm;
+mod serve;
 mod sweep;
 mod track;
 mod verify;
@@ -59,6 +60,9 @@ enum Command {
     Sweep(sweep::SweepArgs),
     /// Track robots' ArUco markers in a video or camera (OpenCV).
     Track(track::TrackArgs),
+    /// The remotely accessible testbed: an HTTP server and web page where
+    /// users submit experiments that are verified, queued and run.
+    Serve(serve::ServeArgs),
     /// Serve one Python script over an inherited socket (the `rps` package
     /// starts this when a script runs outside `twin run`).
     #[command(hide = true)]
@@ -104,6 +108,7 @@ fn main() -> ExitCode {
         Command::Verify(args) => verify::verify(&args),
         Command::Sweep(args) => sweep::sweep(&args),
         Command::Track(args) => track::track(&args),
+        Command::Serve(args) => serve::serve(&args),
         Command::Link(args) => script::link(&args),
     };
     match result {
