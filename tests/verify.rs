@@ -6,7 +6,10 @@ use std::path::Path;
 use twin_tests::{scratch, twin_env};
 
 /// Two robots swap places. `lanes_m` = 0 drives them head-on through each
-/// other; a lateral offset makes them pass side by side.
+/// other; a lateral offset makes them pass side by side. The damage
+/// thresholds are the paper's (its GRITSBot's kinetic energy at 0.1 m/s),
+/// under which a head-on hit at 0.15 m/s is a failure; the default ones
+/// (at the model's top speed) forgive one such hit.
 fn swap_scene(lanes_m: f64) -> String {
     format!(
         r#"name = "swap2"
@@ -14,6 +17,9 @@ duration_s = 20.0
 seed = 11
 [safety]
 enabled = false
+[damage]
+d_max_j = 0.0006
+robot_d_max_j = 0.0003
 [[robots]]
 id = 0
 pose = [-0.8, {a}, 0.0]
