@@ -2,7 +2,7 @@
 //! 127.0.0.1:0 with a real SQLite file in a scratch folder, its users, and
 //! the experiments the tests submit.
 
-#![allow(dead_code)]
+#![allow(dead_code, unused_imports)]
 
 use std::path::{Path, PathBuf};
 use std::process::Command;

@@ -3,7 +3,9 @@
 //!
 //! Whatever is wrong, the rest of the request body is read (up to the
 //! request limit) before the answer goes out, so the client reads the
-//! answer instead of a reset connection.
+//! answer instead of a reset connection. A request that declares more than
+//! the limit in its `Content-Length` is refused at once, before any of its
+//! body is read.
 
 use std::io::Write;
 use std::sync::Arc;
@@ -28,9 +30,21 @@ const MAX_TEXT_BYTES: usize = 1024;
 
 pub async fn submit(
     State(svc): State<Arc<Service>>,
+    headers: HeaderMap,
     caller: Result<Caller, ApiError>,
     mut form: Multipart,
 ) -> Result<impl IntoResponse, ApiError> {
+    let max = svc.config.limits.max_request_bytes;
+    let declared = headers
+        .get(header::CONTENT_LENGTH)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.trim().parse::<u64>().ok());
+    if let Some(n) = declared.filter(|n| *n > max) {
+        return Err(ApiError::too_large(
+            "request",
+            format!("the request declares {n} bytes; a submission may have at most {max}"),
+        ));
+    }
     let caller = match caller {
         Ok(c) => c,
         Err(e) => return Err(drain(&mut form, e).await),
