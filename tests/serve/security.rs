@@ -106,6 +106,10 @@ fn every_door_is_locked() {
     assert_eq!(root.get("/api/queue").unwrap().status, 200);
     assert_refused(&alice.get("/api/queue").unwrap(), 403, None);
 
+    // The one accepted experiment finishes first, so that every file
+    // written after this point would be the attacks' doing.
+    let done = wait_final(&s, &alice, &id, 180);
+    assert_eq!(done["state"], "done", "{done}");
     let before = outside_files(&s);
     let evil = b"open('/tmp/pwned', 'w')\n".to_vec();
     // File names with folders in them, in every field that takes a file.
