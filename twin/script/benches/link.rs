@@ -9,7 +9,8 @@
 //! - `link (Rust client)`: a Rust script over the socket (the link's
 //!   framing and the two wake-ups, without Python);
 //! - `link (Python rps)`: a real `rps` script in its own process, timed
-//!   inside the script (`get_poses`, `set_velocities`, `step`).
+//!   inside the script (`get_poses`, `set_velocities`, `step`); V2 at
+//!   N = 10, v1 at N = 50 (V2 places robots from 22 charger slots).
 //! The link's overhead is each row minus the pipeline's.
 
 use std::io::Write;
@@ -42,9 +43,13 @@ fn grid(n: usize) -> Vec<[f64; 3]> {
 }
 
 fn options(n: usize) -> SessionOptions {
+    options_for(ApiGeneration::V2, n)
+}
+
+fn options_for(api: ApiGeneration, n: usize) -> SessionOptions {
     let mut o = SessionOptions::new(
-        ApiGeneration::V2,
-        World::testbed(ApiGeneration::V2),
+        api,
+        World::testbed(api),
         "bench",
         1,
         900.0,
@@ -145,8 +150,18 @@ fn python() -> Option<PathBuf> {
 }
 
 fn job(script: &Path, python: &Path, dir: &Path, n: Option<usize>) -> ScriptJob {
+    job_for(ApiGeneration::V2, script, python, dir, n)
+}
+
+fn job_for(
+    api: ApiGeneration,
+    script: &Path,
+    python: &Path,
+    dir: &Path,
+    n: Option<usize>,
+) -> ScriptJob {
     let package_dir = twin_script::package::install(&dir.join("cache")).unwrap();
-    let mut o = options(n.unwrap_or(10));
+    let mut o = options_for(api, n.unwrap_or(10));
     o.declared_robots = n;
     ScriptJob {
         script: script.to_path_buf(),
@@ -163,23 +178,37 @@ fn job(script: &Path, python: &Path, dir: &Path, n: Option<usize>) -> ScriptJob 
 }
 
 /// A Python `rps` script: microseconds per iteration, timed in the script.
+/// V2 places its robots from 22 charger slots, so above 22 robots the
+/// script is a v1 one (as a researcher with 50 robots writes it).
 fn python_link(n: usize, python: &Path, dir: &Path) -> f64 {
     let script = dir.join(format!("steps_{n}.py"));
     let mut f = std::fs::File::create(&script).unwrap();
+    let v1 = n > 22;
+    let create = if v1 {
+        "r = robotarium.Robotarium(N, False, False, x0)"
+    } else {
+        "r = robotarium.Robotarium(number_of_robots=N, show_figure=False, initial_conditions=x0, skip_initialization=True, sim_in_real_time=False)"
+    };
+    let end = if v1 { "r.call_at_scripts_end()\n" } else { "" };
     write!(
         f,
         "import time\nimport numpy as np\nimport rps.robotarium as robotarium\n\
          N = {n}\nx0 = np.array({poses:?}).T\n\
-         r = robotarium.Robotarium(number_of_robots=N, show_figure=False, initial_conditions=x0, skip_initialization=True, sim_in_real_time=False)\n\
+         {create}\n\
          ids = np.arange(N)\nzero = np.zeros((2, N))\n\
          t0 = time.perf_counter()\n\
          for k in range({STEPS}):\n    x = r.get_poses()\n    r.set_velocities(ids, zero)\n    r.step()\n\
-         print('us per step', (time.perf_counter() - t0) / {STEPS} * 1e6)\n",
+         print('us per step', (time.perf_counter() - t0) / {STEPS} * 1e6)\n{end}",
         poses = grid(n).iter().map(|p| p.to_vec()).collect::<Vec<_>>()
     )
     .unwrap();
     drop(f);
-    let out = run(&job(&script, python, dir, Some(n)), &mut Quiet).unwrap();
+    let api = if v1 {
+        ApiGeneration::V1
+    } else {
+        ApiGeneration::V2
+    };
+    let out = run(&job_for(api, &script, python, dir, Some(n)), &mut Quiet).unwrap();
     assert!(out.outcome.ending.is_normal(), "{:?}", out.outcome.ending);
     let log = std::fs::read_to_string(dir.join("log.txt")).unwrap();
     log.lines()
