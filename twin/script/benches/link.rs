@@ -47,13 +47,7 @@ fn options(n: usize) -> SessionOptions {
 }
 
 fn options_for(api: ApiGeneration, n: usize) -> SessionOptions {
-    let mut o = SessionOptions::new(
-        api,
-        World::testbed(api),
-        "bench",
-        1,
-        900.0,
-    );
+    let mut o = SessionOptions::new(api, World::testbed(api), "bench", 1, 900.0);
     o.declared_robots = Some(n);
     o.wall_clock_limit = None;
     o
