@@ -9,7 +9,7 @@
 //! (scripts/deps.sh installs them). Without them the test fails, saying so;
 //! `TWIN_SKIP_SLURM=1` skips it explicitly.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
@@ -35,52 +35,8 @@ goals = [[0.6, 0.0], [-0.6, 0.1], [0.0, 0.5]]
 max_speed_mps = 0.15
 "#;
 
-/// The cluster, stopped when dropped (also when the test panics).
-struct Cluster {
-    dir: PathBuf,
-    conf: PathBuf,
-}
-
-impl Cluster {
-    fn start(dir: &Path) -> Option<Self> {
-        if std::env::var_os("TWIN_SKIP_SLURM").is_some_and(|v| v == "1") {
-            eprintln!("TWIN_SKIP_SLURM=1: the real-Slurm test is skipped");
-            return None;
-        }
-        let script = root().join("scripts/slurm-cluster.sh");
-        let o = Command::new(&script)
-            .args(["start", dir.to_str().unwrap()])
-            .output()
-            .expect("run scripts/slurm-cluster.sh");
-        let cluster = Self {
-            dir: dir.to_path_buf(),
-            conf: dir.join("slurm.conf"),
-        };
-        assert!(
-            o.status.success(),
-            "could not start a single-node Slurm cluster ({}): {}\n\
-             This test needs root and the packages slurmctld slurmd slurm-client munge \
-             (scripts/deps.sh installs them); set TWIN_SKIP_SLURM=1 to skip it on purpose.",
-            o.status,
-            String::from_utf8_lossy(&o.stderr)
-        );
-        Some(cluster)
-    }
-
-    fn cmd(&self, program: &str) -> Command {
-        let mut c = Command::new(program);
-        c.env("SLURM_CONF", &self.conf);
-        c
-    }
-}
-
-impl Drop for Cluster {
-    fn drop(&mut self) {
-        let _ = Command::new(root().join("scripts/slurm-cluster.sh"))
-            .args(["stop", self.dir.to_str().unwrap()])
-            .status();
-    }
-}
+mod slurm_cluster;
+use slurm_cluster::Cluster;
 
 fn twin_cmd(cluster: &Cluster, cache: &Path, args: &[&str]) -> Command {
     let mut c = cluster.cmd(twin_bin().to_str().unwrap());

@@ -20,6 +20,8 @@ pub struct TestServer {
     pub alice: String,
     pub bob: String,
     pub root: String,
+    /// More environment of the server process (kept for restarts).
+    pub env: Vec<(String, std::ffi::OsString)>,
 }
 
 /// Mesa wants a private runtime dir (the video is rendered with lavapipe).
@@ -46,6 +48,11 @@ impl TestServer {
     /// Writes the config in a fresh scratch folder `name`, adds the users
     /// and starts the server.
     pub fn start(name: &str, extra: &str) -> Self {
+        Self::start_with_env(name, extra, Vec::new())
+    }
+
+    /// [`Self::start`], the server with more environment (`SLURM_CONF`).
+    pub fn start_with_env(name: &str, extra: &str, env: Vec<(String, std::ffi::OsString)>) -> Self {
         let dir = scratch(name);
         let config = dir.join("serve.toml");
         std::fs::write(&config, config_text(extra)).unwrap();
@@ -53,7 +60,7 @@ impl TestServer {
             twin_serve::client::add_user(&twin_bin(), &config, n, admin).unwrap()
         };
         let (alice, bob, root) = (add("alice", false), add("bob", false), add("root", true));
-        let process = Self::spawn(&config);
+        let process = Self::spawn(&config, &env);
         Self {
             dir,
             config,
@@ -61,17 +68,20 @@ impl TestServer {
             alice,
             bob,
             root,
+            env,
         }
     }
 
-    fn spawn(config: &Path) -> ServerProcess {
+    fn spawn(config: &Path, env: &[(String, std::ffi::OsString)]) -> ServerProcess {
         let xdg = runtime_dir();
-        ServerProcess::start(&twin_bin(), config, &[("XDG_RUNTIME_DIR", xdg.as_os_str())]).unwrap()
+        let mut all: Vec<(&str, &std::ffi::OsStr)> = vec![("XDG_RUNTIME_DIR", xdg.as_os_str())];
+        all.extend(env.iter().map(|(k, v)| (k.as_str(), v.as_os_str())));
+        ServerProcess::start(&twin_bin(), config, &all).unwrap()
     }
 
     /// Starts the server again on the same data (after a stop or a kill).
     pub fn restart(&mut self) {
-        self.process = Self::spawn(&self.config);
+        self.process = Self::spawn(&self.config, &self.env);
     }
 
     pub fn data(&self) -> PathBuf {

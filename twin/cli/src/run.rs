@@ -54,9 +54,14 @@ pub struct RunArgs {
     pub video: Option<PathBuf>,
     #[command(flatten)]
     pub script: crate::script::ScriptOptions,
+    #[command(flatten)]
+    pub slurm: crate::slurm::SlurmOptions,
 }
 
 pub fn run(args: &RunArgs) -> Result<(), Failure> {
+    if args.slurm.slurm {
+        return crate::slurm::run(args, &args.slurm);
+    }
     if args.video.is_some() && args.no_log {
         return Err(Failure::input(
             "--video renders the run's MCAP log, which --no-log turns off: drop one of them",

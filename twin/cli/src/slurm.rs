@@ -5,13 +5,14 @@
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use twin_slurm::{
-    Arg, BatchScript, Event, FollowOptions, Output, Outputs, Resources, Slurm, SystemClock,
-    VerifyJob,
+    Arg, BatchScript, CommandJob, Event, FollowOptions, JobId, Output, Outputs, Resources,
+    Scheduler as _, Slurm, SystemClock, VerifyJob,
 };
 
 use crate::Failure;
@@ -127,6 +128,48 @@ fn absolute(p: &Path) -> Result<PathBuf, Failure> {
 
 fn twin_exe() -> Result<PathBuf, Failure> {
     std::env::current_exe().map_err(|e| Failure::run(format!("cannot find the twin binary: {e}")))
+}
+
+/// The jobs this process submitted: when it is told to stop (SIGTERM, as
+/// `twin serve` stops a worker, or Ctrl-C), they are cancelled before it
+/// exits, so nothing keeps running on the cluster for nobody.
+fn cancel_on_stop() -> Result<Arc<Mutex<Vec<JobId>>>, Failure> {
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
+    let jobs: Arc<Mutex<Vec<JobId>>> = Arc::default();
+    let mut signals = signal_hook::iterator::Signals::new([SIGTERM, SIGINT, SIGHUP])
+        .map_err(|e| Failure::run(format!("cannot watch for signals: {e}")))?;
+    let watched = Arc::clone(&jobs);
+    std::thread::spawn(move || {
+        if let Some(sig) = signals.forever().next() {
+            let jobs = watched.lock().map(|j| j.clone()).unwrap_or_default();
+            if !jobs.is_empty() {
+                let list: Vec<String> = jobs.iter().map(ToString::to_string).collect();
+                eprintln!(
+                    "twin: stopped (signal {sig}): cancelling Slurm job(s) {}",
+                    list.join(", ")
+                );
+                if let Err(e) = Slurm::new().cancel(&jobs) {
+                    eprintln!("twin: scancel failed: {e}");
+                }
+            }
+            std::process::exit(128 + sig);
+        }
+    });
+    Ok(jobs)
+}
+
+/// [`reporter`], and each submitted job noted in `jobs` (for
+/// [`cancel_on_stop`]).
+fn reporter_noting(total: usize, jobs: Arc<Mutex<Vec<JobId>>>) -> impl FnMut(&Event) {
+    let mut report = reporter(total);
+    move |e: &Event| {
+        if let Event::Submitted { job, .. } = e
+            && let Ok(mut j) = jobs.lock()
+        {
+            j.push(*job);
+        }
+        report(e);
+    }
 }
 
 /// Prints the driver's events: a progress bar on a terminal, lines else.
@@ -249,14 +292,18 @@ pub fn verify(args: &crate::verify::VerifyArgs, o: &SlurmOptions) -> Result<(), 
         );
         return Ok(());
     }
+    let jobs = cancel_on_stop()?;
     let (v, _report) = twin_slurm::verify(
         &job,
         &slurm,
         &SystemClock::default(),
         &o.follow(),
-        &mut reporter(job.shards),
+        &mut reporter_noting(job.shards, jobs),
     )
-    .map_err(|e| Failure::run(e.to_string()))?;
+    .map_err(|e| match e {
+        twin_slurm::VerifyError::Driver(d) => driver_failure(d, &job.script()),
+        e => Failure::run(e.to_string()),
+    })?;
     crate::verify::finish_to(&v, &args.scene, &out, args.json)
 }
 
@@ -265,6 +312,7 @@ struct SweepShards<'a> {
     out: &'a Path,
     shards: usize,
     want: crate::sweep::SweepIdentity,
+    script: &'a BatchScript,
 }
 
 impl SweepShards<'_> {
@@ -277,7 +325,15 @@ impl SweepShards<'_> {
 impl Outputs for SweepShards<'_> {
     fn check(&self, k: usize) -> Output {
         let Ok(text) = std::fs::read_to_string(self.path(k)) else {
-            return Output::Missing;
+            // Without its shard, the task may have said why it failed.
+            let status = self
+                .script
+                .status_path(k)
+                .and_then(|p| twin_slurm::exit_status(&p));
+            return match status {
+                Some(s) if s != 0 => Output::Exited(s),
+                _ => Output::Missing,
+            };
         };
         let Ok(s) = serde_json::from_str::<crate::sweep::SweepShard>(&text) else {
             return Output::Missing;
@@ -289,7 +345,16 @@ impl Outputs for SweepShards<'_> {
     }
 
     fn discard(&self, k: usize) -> std::io::Result<()> {
-        std::fs::remove_file(self.path(k))
+        for path in [Some(self.path(k)), self.script.status_path(k)]
+            .into_iter()
+            .flatten()
+        {
+            match std::fs::remove_file(path) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(e),
+                _ => {}
+            }
+        }
+        Ok(())
     }
 }
 
@@ -343,6 +408,7 @@ pub fn sweep(
             out.display()
         ),
         merge_command: merge_command.clone(),
+        status_dir: Some(out.join("slurm")),
     };
     let path = script.write(&out).map_err(|e| {
         Failure::run(format!(
@@ -352,7 +418,6 @@ pub fn sweep(
     })?;
     let slurm = Slurm::new();
     if o.no_wait {
-        use twin_slurm::Scheduler as _;
         let tasks: Vec<usize> = (0..shards).collect();
         let id = slurm
             .submit(&path, &tasks)
@@ -367,7 +432,9 @@ pub fn sweep(
         out: &out,
         shards,
         want,
+        script: &script,
     };
+    let jobs = cancel_on_stop()?;
     twin_slurm::run_array(
         &path,
         shards,
@@ -375,8 +442,148 @@ pub fn sweep(
         &SystemClock::default(),
         &outputs,
         &o.follow(),
-        &mut reporter(shards),
+        &mut reporter_noting(shards, jobs),
+    )
+    .map_err(|e| driver_failure(e, &script))?;
+    crate::sweep::merge_and_write(&[out.clone()], &out)
+}
+
+/// `twin run <scene|script> --slurm ...`: the run as a Slurm job of one
+/// task, followed to its end (resubmitted if lost before it ended); this
+/// process then ends as the run did on its node (the same exit status, its
+/// output, `--json`'s summary). The run's files are written by the node
+/// into `--out` (a shared file system).
+pub fn run(args: &crate::run::RunArgs, o: &SlurmOptions) -> Result<(), Failure> {
+    if o.shards.is_some() {
+        return Err(Failure::input(
+            "--shards splits a verification or a sweep; a run is one task",
+        ));
+    }
+    if args.bridge.is_some() {
+        return Err(Failure::input(
+            "--bridge drives physical robots from this machine; a mixed run cannot go to Slurm (drop --slurm)",
+        ));
+    }
+    if args.spawn || args.connect.is_some() {
+        return Err(Failure::input(
+            "--spawn and --connect stream to a viewer here; with --slurm save the recording (--rrd FILE) instead",
+        ));
+    }
+    let input = absolute(&args.scene)?;
+    let name = if crate::script::is_script(&input) {
+        input.file_stem().map_or_else(
+            || "script".to_string(),
+            |s| s.to_string_lossy().into_owned(),
+        )
+    } else {
+        twin_core::scene::Scene::load(&input)
+            .map_err(Failure::input)?
+            .name
+    };
+    let out = absolute(
+        &args
+            .out
+            .clone()
+            .unwrap_or_else(|| PathBuf::from("recordings").join(&name)),
+    )?;
+    let mut task_args = vec![
+        "run".to_string(),
+        input.display().to_string(),
+        "--out".to_string(),
+        out.display().to_string(),
+    ];
+    task_args.extend(passed_args(&args.scene));
+    let job = CommandJob {
+        twin: twin_exe()?,
+        args: task_args,
+        name: format!("twin-run-{name}"),
+        title: format!("twin run of {}, into {}", input.display(), out.display()),
+        dir: out.clone(),
+        workdir: absolute(Path::new("."))?,
+        resources: o.resources(None),
+    };
+    let slurm = Slurm::new();
+    if o.no_wait {
+        let script = job.script();
+        let path = script.write(&out).map_err(|e| {
+            Failure::run(format!(
+                "cannot write the sbatch script into {}: {e}",
+                out.display()
+            ))
+        })?;
+        let id = slurm
+            .submit(&path, &[0])
+            .map_err(|e| Failure::run(e.to_string()))?;
+        println!(
+            "twin run: submitted job {id} (script {})\n  follow: squeue --job {id}\n  the run writes into {}; its exit status: {}",
+            path.display(),
+            out.display(),
+            script
+                .status_path(0)
+                .expect("a run keeps its status")
+                .display()
+        );
+        return Ok(());
+    }
+    let jobs = cancel_on_stop()?;
+    let done = twin_slurm::run_command(
+        &job,
+        &slurm,
+        &SystemClock::default(),
+        &o.follow(),
+        &mut reporter_noting(1, jobs),
     )
     .map_err(|e| Failure::run(e.to_string()))?;
-    crate::sweep::merge_and_write(&[out.clone()], &out)
+    if done.status != 0 {
+        return Err(task_failure(done.job, done.status, &done.log));
+    }
+    let log = std::fs::read_to_string(&done.log).unwrap_or_default();
+    if args.json {
+        let path = out.join("summary.json");
+        let text = std::fs::read_to_string(&path).map_err(|e| {
+            Failure::run(format!(
+                "the run ended but {} cannot be read: {e}",
+                path.display()
+            ))
+        })?;
+        println!("{}", text.trim_end());
+        eprint!("{log}");
+    } else {
+        print!("{log}");
+    }
+    Ok(())
+}
+
+/// How a task's own failure ends this process: its log on stderr, then its
+/// exit status, with its own error as the message (what `twin` would have
+/// said here; `twin serve` reads it as it reads a local run's).
+fn task_failure(job: JobId, status: i32, log_path: &Path) -> Failure {
+    let log = std::fs::read_to_string(log_path).unwrap_or_default();
+    eprint!("{log}");
+    let said = log
+        .match_indices("error: ")
+        .filter(|(i, _)| *i == 0 || log.as_bytes()[i - 1] == b'\n')
+        .last()
+        .map_or("the task failed", |(i, _)| {
+            log[i + "error: ".len()..].trim()
+        })
+        .to_string();
+    Failure {
+        code: u8::try_from(status).unwrap_or(1),
+        message: format!(
+            "{said} (on Slurm: job {job}, exit status {status}, log {})",
+            log_path.display()
+        ),
+    }
+}
+
+/// A driver's error as this process's failure: a task whose command
+/// failed ends it as that command ended ([`task_failure`]).
+fn driver_failure(e: twin_slurm::DriverError, script: &BatchScript) -> Failure {
+    match e {
+        twin_slurm::DriverError::Exited { task, job, status } => {
+            task_failure(job, status, &script.log_path(job, task))
+        }
+        e => Failure::run(e.to_string()),
+    }
 }

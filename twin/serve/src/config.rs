@@ -43,6 +43,94 @@ pub struct Config {
     pub process_wall_s: u64,
     pub limits: Limits,
     pub testbed: TestbedLimits,
+    /// Where verifications and runs execute.
+    pub executor: Executor,
+}
+
+/// Where the workers' `twin verify` and `twin run` execute.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ExecutorKind {
+    /// As child processes on this machine.
+    #[default]
+    Local,
+    /// As Slurm jobs (`twin verify --slurm`: the runs sharded over a job
+    /// array; `twin run --slurm`: one task), followed to their end. The
+    /// data folder must be on a file system the nodes share. Mixed
+    /// experiments still run here: their robots are this machine's.
+    Slurm,
+}
+
+/// The executor: `[executor]` in the config.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Executor {
+    pub kind: ExecutorKind,
+    /// `--partition` of the jobs (default: the cluster's default).
+    pub partition: Option<String>,
+    /// `--time` of one task (default: the partition's).
+    pub time: Option<String>,
+    /// Shards of a verification, one array task each (default: one per 25
+    /// runs).
+    pub shards: Option<usize>,
+    /// CPUs per task (default: `verification_jobs` for verifications, 1
+    /// for runs).
+    pub cpus_per_task: Option<usize>,
+    /// More sbatch options, as `#SBATCH` lines (`--account=lab`).
+    pub sbatch_args: Vec<String>,
+    /// Resubmissions of a task that failed or was lost.
+    pub retries: u32,
+    /// Seconds between two `squeue` queries.
+    pub poll_secs: f64,
+}
+
+impl Default for Executor {
+    fn default() -> Self {
+        Self {
+            kind: ExecutorKind::Local,
+            partition: None,
+            time: None,
+            shards: None,
+            cpus_per_task: None,
+            sbatch_args: Vec::new(),
+            retries: 3,
+            poll_secs: 5.0,
+        }
+    }
+}
+
+impl Executor {
+    /// The `--slurm ...` options of a `twin verify` (`verification`) or a
+    /// `twin run`; none for the local executor.
+    #[must_use]
+    pub fn args(&self, verification: bool) -> Vec<String> {
+        if self.kind == ExecutorKind::Local {
+            return Vec::new();
+        }
+        let mut a = vec![
+            "--slurm".to_string(),
+            "--retries".to_string(),
+            self.retries.to_string(),
+            "--poll-secs".to_string(),
+            self.poll_secs.to_string(),
+        ];
+        let mut opt = |name: &str, v: &Option<String>| {
+            if let Some(v) = v {
+                a.extend([name.to_string(), v.clone()]);
+            }
+        };
+        opt("--partition", &self.partition);
+        opt("--time", &self.time);
+        opt(
+            "--cpus-per-task",
+            &self.cpus_per_task.map(|c| c.to_string()),
+        );
+        if verification {
+            opt("--shards", &self.shards.map(|c| c.to_string()));
+        }
+        a.extend(self.sbatch_args.iter().map(|s| format!("--sbatch-arg={s}")));
+        a
+    }
 }
 
 /// The twin refuses to bypass the barriers on a verification of fewer runs
@@ -130,6 +218,8 @@ struct RawConfig {
     limits: Limits,
     #[serde(default)]
     testbed: TestbedLimits,
+    #[serde(default)]
+    executor: Executor,
 }
 
 /// Command-line values that win over the file's.
@@ -196,6 +286,7 @@ impl Config {
             process_wall_s: raw.process_wall_s.unwrap_or(3600),
             limits: raw.limits,
             testbed: raw.testbed,
+            executor: raw.executor,
         };
         config.validate()?;
         Ok(config)
@@ -220,6 +311,15 @@ impl Config {
         }
         if l.max_file_bytes == 0 || l.max_request_bytes < l.max_file_bytes {
             return bad("limits.max_request_bytes must be at least limits.max_file_bytes (> 0)");
+        }
+        let x = &self.executor;
+        if !(x.poll_secs > 0.0 && x.poll_secs.is_finite())
+            || x.shards == Some(0)
+            || x.cpus_per_task == Some(0)
+        {
+            return bad(
+                "executor.poll_secs, executor.shards and executor.cpus_per_task must be positive",
+            );
         }
         let t = &self.testbed;
         if !(1..=twin_script::session::MAX_ROBOTS).contains(&t.max_robots) {
@@ -268,6 +368,27 @@ mod tests {
     fn few_runs_still_fifty_for_a_bypass() {
         let c = from_text("verification_runs = 2\n").unwrap();
         assert_eq!((c.runs_for(true), c.runs_for(false)), (2, 50));
+    }
+
+    #[test]
+    fn the_slurm_executor_adds_its_options() {
+        let c = from_text("").unwrap();
+        assert_eq!(c.executor.kind, ExecutorKind::Local);
+        assert!(c.executor.args(true).is_empty());
+        let c = from_text(
+            "[executor]\nkind = \"slurm\"\npartition = \"short\"\nshards = 4\npoll_secs = 0.5\nsbatch_args = [\"--account=lab\"]\n",
+        )
+        .unwrap();
+        let a = c.executor.args(true).join(" ");
+        assert_eq!(
+            a,
+            "--slurm --retries 3 --poll-secs 0.5 --partition short --shards 4 --sbatch-arg=--account=lab"
+        );
+        assert!(!c.executor.args(false).contains(&"--shards".to_string()));
+        let e = from_text("[executor]\nkind = \"cloud\"\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("cloud") && e.contains("kind"), "{e}");
     }
 
     #[test]

@@ -164,7 +164,8 @@ fn verify(svc: &Service, e: &Experiment) -> Result<(), ServeError> {
         .args(["--jobs", &svc.config.verification_jobs.to_string()])
         .arg("--out")
         .arg(&attempt)
-        .arg("--json");
+        .arg("--json")
+        .args(svc.config.executor.args(true));
     if s.kind == Kind::Script {
         cmd.args(["--max-wall-s", &svc.config.process_wall_s.to_string()]);
     }
@@ -273,7 +274,11 @@ fn run(svc: &Service, e: &Experiment) -> Result<(), ServeError> {
     if s.mixed
         && let Some(bridge) = &svc.config.bridge
     {
+        // A mixed run drives this machine's robots: it runs here whatever
+        // the executor.
         cmd.arg("--bridge").arg(bridge);
+    } else {
+        cmd.args(svc.config.executor.args(false));
     }
     let log = attempt.join("run.log");
     let mut child =

@@ -54,13 +54,28 @@ pub enum Output {
     Done,
     /// There, but another job's (another input, seed, size...): why.
     Foreign(String),
+    /// Not there, and the task's command said why: it exited with this
+    /// status (a bad input, a script that fails). An answer, not a lost
+    /// task: running it again would end the same way, so the array stops.
+    Exited(i32),
+}
+
+/// The exit status a task's script wrote in `path` (see
+/// [`BatchScript::status_dir`](crate::BatchScript::status_dir)): `None`
+/// when there is none yet, or when the command was killed by a signal
+/// (128 + n: cancelled, timed out, its node went down), which makes the
+/// task lost, not answered.
+#[must_use]
+pub fn exit_status(path: &Path) -> Option<i32> {
+    let status: i32 = std::fs::read_to_string(path).ok()?.trim().parse().ok()?;
+    (status < 128).then_some(status)
 }
 
 /// The tasks' outputs, as the driver sees them.
 pub trait Outputs {
     fn check(&self, task: usize) -> Output;
-    /// Removes a foreign output found before the job starts (the task
-    /// would overwrite it anyway).
+    /// Removes a foreign output (or an earlier job's exit status) found
+    /// before the job starts (the task would overwrite it anyway).
     fn discard(&self, task: usize) -> std::io::Result<()>;
 }
 
@@ -181,6 +196,14 @@ pub enum DriverError {
     Foreign { task: usize, why: String },
     #[error("cannot remove the stale output of task {task}: {source}")]
     Discard { task: usize, source: std::io::Error },
+    #[error(
+        "task {task} (job {job}) ended with exit status {status} without its output; the rest was cancelled"
+    )]
+    Exited {
+        task: usize,
+        job: JobId,
+        status: i32,
+    },
 }
 
 fn list(jobs: &[JobId]) -> String {
@@ -270,6 +293,18 @@ impl Driver<'_> {
             Output::Foreign(why) => {
                 let _ = self.sched.cancel(&self.report.jobs);
                 Err(DriverError::Foreign { task: k, why })
+            }
+            Output::Exited(status) => {
+                let _ = self.sched.cancel(&self.report.jobs);
+                let job = match &self.slots[k] {
+                    Slot::Out { job, .. } => *job,
+                    _ => JobId(0),
+                };
+                Err(DriverError::Exited {
+                    task: k,
+                    job,
+                    status,
+                })
             }
         }
     }
@@ -416,6 +451,17 @@ pub fn run_array(
                 d.report.kept.push(k);
             }
             Output::Missing => todo.push(k),
+            // An exit status left by an earlier job: this one runs it again.
+            Output::Exited(status) => {
+                outputs
+                    .discard(k)
+                    .map_err(|source| DriverError::Discard { task: k, source })?;
+                (d.on_event)(&Event::Discarded {
+                    task: k,
+                    why: format!("an earlier job's exit status {status}"),
+                });
+                todo.push(k);
+            }
             Output::Foreign(why) => {
                 outputs
                     .discard(k)

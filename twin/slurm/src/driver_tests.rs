@@ -17,6 +17,8 @@ enum Fate {
     NoOutput,
     /// Writes another job's output.
     Foreign,
+    /// Its command exits with this status, without output (it says why).
+    Exit(i32),
 }
 
 struct Submitted {
@@ -92,6 +94,7 @@ impl Clock for Cluster {
                 let out = match s.fate {
                     Fate::Succeed => Output::Done,
                     Fate::Foreign => Output::Foreign("content b, not a".into()),
+                    Fate::Exit(status) => Output::Exited(status),
                     _ => continue,
                 };
                 self.outputs.borrow_mut()[s.task] = out;
@@ -272,6 +275,31 @@ fn a_foreign_output_stops_the_job() {
         other => panic!("{other:?}"),
     }
     assert_eq!(*c.cancelled.borrow(), [JobId(100)]);
+}
+
+#[test]
+fn a_task_whose_command_fails_is_an_answer_not_retried() {
+    // Task 1's command fails (a script that raises): the array stops at
+    // once, with the task's status; nothing is resubmitted.
+    let c = Cluster::new(3, |k, _| if k == 1 { Fate::Exit(3) } else { Fate::Succeed });
+    let (r, events) = run(&c, 3);
+    match r.unwrap_err() {
+        DriverError::Exited { task, job, status } => {
+            assert_eq!((task, job, status), (1, JobId(100), 3));
+        }
+        other => panic!("{other:?}"),
+    }
+    assert_eq!(c.attempts(1), 1);
+    assert!(
+        !events
+            .iter()
+            .any(|e| matches!(e, Event::Resubmitting { .. }))
+    );
+    assert_eq!(*c.cancelled.borrow(), [JobId(100)]);
+    // A status an earlier job left is no answer for this one: it runs.
+    let c = Cluster::new(1, |_, _| Fate::Succeed);
+    c.outputs.borrow_mut()[0] = Output::Exited(3);
+    assert_eq!(run(&c, 1).0.unwrap().jobs, [JobId(100)]);
 }
 
 #[test]

@@ -22,6 +22,8 @@
 //!   resubmission; time injected ([`Clock`]).
 //! - [`verify`]: a twin verification on Slurm ([`VerifyJob`],
 //!   [`verify()`], [`submit`]), returning the merged [`Verification`](twin_core::verify::Verification).
+//! - [`run`]: one twin command (`twin run`) as a job of one task, its exit
+//!   status kept ([`CommandJob`], [`run_command`]).
 //!
 //! # Calling it from a service
 //! ```no_run
@@ -46,14 +48,16 @@
 //! ```
 
 pub mod driver;
+pub mod run;
 pub mod scheduler;
 pub mod script;
 pub mod verify;
 
 pub use driver::{
     Clock, DriverError, Event, FollowOptions, Output, Outputs, Progress, Report, SystemClock,
-    run_array,
+    exit_status, run_array,
 };
+pub use run::{CommandError, CommandJob, Finished, run_command};
 pub use scheduler::{JobId, Scheduler, SchedulerError, Slurm, TaskRecord, TaskState};
 pub use script::{Arg, BatchScript, Resources};
 pub use verify::{VerifyError, VerifyJob, default_shards, submit, verify};

@@ -65,6 +65,12 @@ pub struct BatchScript {
     pub task_comment: String,
     /// The command that merges the tasks' outputs, shown in the header.
     pub merge_command: String,
+    /// Where each task writes its twin's exit status (`exit-K`, written
+    /// whole: a temporary file renamed), for jobs whose outcome is the exit
+    /// status itself (a run: a failing script is an answer, not a lost
+    /// task). `None`: the task becomes the twin (`exec`) and its outputs
+    /// say how it went.
+    pub status_dir: Option<PathBuf>,
 }
 
 /// `s` quoted for a POSIX shell where it needs it.
@@ -100,14 +106,13 @@ impl BatchScript {
             "# {title}\n\
              #\n\
              # A Slurm job array written by twin {version}: task K of the array (K = 0..{last},\n\
-             # $SLURM_ARRAY_TASK_ID) runs one twin process, shard K of {n}. `twin ... --slurm`\n\
+             # $SLURM_ARRAY_TASK_ID) runs one twin process, task K of {n}. `twin ... --slurm`\n\
              # submitted it with `sbatch --array`, followed it with squeue (and sacct where\n\
-             # the cluster keeps accounting), resubmitted tasks that failed or were lost, and\n\
-             # merged. You may keep this file, edit it and submit it yourself:\n\
+             # the cluster keeps accounting), resubmitted tasks that failed or were lost{and_merged}.\n\
+             # You may keep this file, edit it and submit it yourself:\n\
              #     sbatch --array=0-{last} {path}    # every task\n\
              #     sbatch --array=3,5 {path}    # only tasks 3 and 5 (e.g. failed ones)\n\
-             # and once every task has written its output, merge:\n\
-             #     {merge}\n\
+             {merge}\
              # sbatch hands the submitting shell's environment to the tasks (SLURM_CONF,\n\
              # TWIN_PYTHON, ...). The paths below must be the same on the compute nodes (a\n\
              # shared file system).\n\
@@ -115,7 +120,19 @@ impl BatchScript {
             title = self.title,
             version = env!("CARGO_PKG_VERSION"),
             n = self.tasks,
-            merge = self.merge_command,
+            and_merged = if self.merge_command.is_empty() {
+                ""
+            } else {
+                ", and merged"
+            },
+            merge = if self.merge_command.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    "# and once every task has written its output, merge:\n#     {}\n",
+                    self.merge_command
+                )
+            },
         );
         s += "# The job's name, as squeue and sacct show it.\n";
         let _ = writeln!(s, "#SBATCH --job-name={}", self.job_name);
@@ -160,17 +177,39 @@ impl BatchScript {
         for line in self.task_comment.lines() {
             let _ = writeln!(s, "# {line}");
         }
-        s += "exec \"$TWIN\"";
+        let mut command = String::from("\"$TWIN\"");
         for a in &self.args {
-            s.push(' ');
+            command.push(' ');
             match a {
-                Arg::Text(t) => s += &shell_quote(t),
-                Arg::Shard => s += "\"$K/$N\"",
-                Arg::Cpus => s += "\"${SLURM_CPUS_PER_TASK:-1}\"",
+                Arg::Text(t) => command += &shell_quote(t),
+                Arg::Shard => command += "\"$K/$N\"",
+                Arg::Cpus => command += "\"${SLURM_CPUS_PER_TASK:-1}\"",
             }
         }
-        s.push('\n');
+        match &self.status_dir {
+            None => {
+                let _ = writeln!(s, "exec {command}");
+            }
+            Some(dir) => {
+                let dir = shell_quote(&dir.display().to_string());
+                let _ = writeln!(s, "rc=0\n{command} || rc=$?");
+                s += "# The twin's exit status is the task's answer (0: done; 2: bad input; 3: the\n\
+                      # script failed; ...): written whole, so a half-written file is never read.\n";
+                let _ = writeln!(
+                    s,
+                    "echo \"$rc\" > {dir}/exit-\"$K\".tmp\nmv -f {dir}/exit-\"$K\".tmp {dir}/exit-\"$K\"\nexit \"$rc\""
+                );
+            }
+        }
         s
+    }
+
+    /// Where task `task` writes its exit status (with [`Self::status_dir`]).
+    #[must_use]
+    pub fn status_path(&self, task: usize) -> Option<PathBuf> {
+        self.status_dir
+            .as_ref()
+            .map(|d| d.join(format!("exit-{task}")))
     }
 
     /// Writes the script into `dir` (and creates the log folder); returns
@@ -224,6 +263,7 @@ mod tests {
             ],
             task_comment: "Shard K of N of the runs.".into(),
             merge_command: "twin verify merge /data/out --out /data/out".into(),
+            status_dir: None,
         }
     }
 

@@ -7,7 +7,9 @@ use std::path::PathBuf;
 use twin_core::verify::Verification;
 use twin_core::verify::shard::{ShardError, ShardFile, ShardIdentity, ShardSpec, merge};
 
-use crate::driver::{Clock, DriverError, Event, FollowOptions, Output, Outputs, Report, run_array};
+use crate::driver::{
+    Clock, DriverError, Event, FollowOptions, Output, Outputs, Report, exit_status, run_array,
+};
 use crate::scheduler::{JobId, Scheduler, SchedulerError};
 use crate::script::{Arg, BatchScript, Resources, shell_quote};
 
@@ -117,6 +119,7 @@ impl VerifyJob {
                 r = self.runs
             ),
             merge_command: self.merge_command(),
+            status_dir: Some(self.out.join("slurm")),
         }
     }
 
@@ -152,7 +155,16 @@ impl Outputs for Shards<'_> {
     fn check(&self, k: usize) -> Output {
         let path = self.job.shard_path(k);
         if !path.exists() {
-            return Output::Missing;
+            // Without its shard, the task may have said why it failed.
+            let status = self
+                .job
+                .script()
+                .status_path(k)
+                .and_then(|p| exit_status(&p));
+            return match status {
+                Some(s) if s != 0 => Output::Exited(s),
+                _ => Output::Missing,
+            };
         }
         let shard = match ShardFile::read(&path) {
             Ok(s) => s,
@@ -174,7 +186,19 @@ impl Outputs for Shards<'_> {
     }
 
     fn discard(&self, k: usize) -> std::io::Result<()> {
-        std::fs::remove_file(self.job.shard_path(k))
+        for path in [
+            Some(self.job.shard_path(k)),
+            self.job.script().status_path(k),
+        ]
+        .into_iter()
+        .flatten()
+        {
+            match std::fs::remove_file(path) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(e),
+                _ => {}
+            }
+        }
+        Ok(())
     }
 }
 
