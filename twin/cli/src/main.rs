@@ -6,6 +6,7 @@ mod barrier;
 mod bridge;
 mod check;
 mod gap;
+mod operate;
 mod plot;
 mod render;
 mod replay;
@@ -58,6 +59,10 @@ enum Command {
     /// Run or verify every point of a parameter grid of a scene: one table
     /// (CSV) and a plot (PNG) of the verdict metrics.
     Sweep(sweep::SweepArgs),
+    /// Continuous operation in simulated time: an experiment back to back,
+    /// robots charging in between, with faults; charge cycles, success rate,
+    /// interventions, availability, battery traces.
+    Operate(operate::OperateArgs),
     /// Track robots' ArUco markers in a video or camera (OpenCV).
     Track(track::TrackArgs),
     /// The remotely accessible testbed: an HTTP server and web page where
@@ -107,6 +112,7 @@ fn main() -> ExitCode {
         Command::Gap(args) => gap::gap(&args),
         Command::Verify(args) => verify::verify(&args),
         Command::Sweep(args) => sweep::sweep(&args),
+        Command::Operate(args) => operate::operate_cmd(&args),
         Command::Track(args) => track::track(&args),
         Command::Serve(args) => serve::serve(&args),
         Command::Link(args) => script::link(&args),

@@ -106,3 +106,63 @@ pub fn sweep(path: &Path, head: &SweepShard, rows: &[PointRow]) -> Result<(), Fa
     root.present().map_err(failure)?;
     Ok(())
 }
+
+/// Every robot's state of charge over an operation (`twin operate`), in
+/// hours of simulated time, one line per robot in its colour.
+pub fn soc(
+    path: &Path,
+    name: &str,
+    report: &twin_maint::operate::OperateReport,
+) -> Result<(), Failure> {
+    font();
+    let root = BitMapBackend::new(path, (1000, 560)).into_drawing_area();
+    root.fill(&WHITE).map_err(failure)?;
+    let hours = (report.duration_s / 3600.0).max(1e-3);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            format!(
+                "{name}: state of charge, {} robots, {:.1} h",
+                report.robots.len(),
+                hours
+            ),
+            ("sans-serif", 20),
+        )
+        .margin(15)
+        .x_label_area_size(50)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0f64..hours, 0.0f64..100.0)
+        .map_err(failure)?;
+    chart
+        .configure_mesh()
+        .x_desc("simulated time (h)")
+        .y_desc("state of charge (%)")
+        .draw()
+        .map_err(failure)?;
+    for (i, robot) in report.robots.iter().enumerate() {
+        let c = twin_style::robot_rgb(robot.id);
+        let colour = RGBColor(c[0], c[1], c[2]);
+        let points: Vec<(f64, f64)> = report
+            .trace
+            .iter()
+            .filter_map(|(t, soc)| soc.get(i).map(|s| (t / 3600.0, 100.0 * s)))
+            .collect();
+        chart
+            .draw_series(LineSeries::new(
+                points,
+                ShapeStyle::from(&colour).stroke_width(2),
+            ))
+            .map_err(failure)?
+            .label(format!("robot {}", robot.id))
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], colour));
+    }
+    if report.robots.len() <= 12 {
+        chart
+            .configure_series_labels()
+            .border_style(BLACK)
+            .background_style(WHITE.mix(0.8))
+            .draw()
+            .map_err(failure)?;
+    }
+    root.present().map_err(failure)?;
+    Ok(())
+}

@@ -10,11 +10,14 @@
 //! - [`watch`]: freezes, heartbeats, flat batteries during a cycle.
 //! - [`fleet`]: the robots between experiments: pads, cells, service.
 //! - [`cycle`]: one maintenance cycle (drive-in, experiment, docking).
+//! - [`operate`]: continuous operation: cycles back to back, charging in
+//!   between, injected faults, an operator's interventions.
 
 pub mod cycle;
 pub mod dock;
 pub mod drive;
 pub mod fleet;
+pub mod operate;
 pub mod phase;
 pub mod select;
 pub mod slots;

@@ -20,10 +20,12 @@
 //! - `recorder`: [`RunRecorder`], the MCAP log and the rerun recording of a
 //!   live run.
 //! - `replay`: [`replay`], a log to a recording.
+//! - `operation`: [`save_operation`], a continuous operation's batteries.
 //! - `error`: [`RerunError`].
 
 mod error;
 mod logger;
+mod operation;
 pub mod paths;
 mod recorder;
 mod replay;
@@ -33,6 +35,7 @@ mod target;
 
 pub use error::RerunError;
 pub use logger::FrameLogger;
+pub use operation::{OPERATION_TIMELINE, save_operation};
 pub use recorder::RunRecorder;
 pub use replay::{ReplayStats, replay};
 pub use statics::safety_radius_m;
