@@ -8,14 +8,18 @@
 //! - **no prior**: a fresh tracker per frame (what `tests/independent.rs` measures), a
 //!   full search of a frame nothing is known about;
 //! - **full search every frame**: one tracker, `full_search_every = 1`;
-//! - **tracking**: one tracker with its defaults (the previous frame's markers as the
-//!   prior, a full search every `full_search_every` frames).
+//! - **tracking**: one tracker with its defaults: the first frame of a repeat is searched
+//!   in full (no prior, as in the first row); every later frame follows the previous
+//!   frame's markers, searches windows around those it loses and one band of
+//!   `1 / full_search_every` of the rows (the rolling search). Its two kinds of frame
+//!   are two rows: the later frames, and the first frames.
 //!
 //! Next to them, in the same run, the baseline: OpenCV's `detect_markers` with its default
-//! parameters on the same grey frames. Found robots and the errors are over every frame
-//! of every repeat. Times are the tracker's own per frame (wall clock, all stages) and the
-//! process's CPU time per frame (every thread; on a machine shared with other work the
-//! wall clock includes waiting for a core). Prints tables; `cargo bench -p twin-track
+//! parameters on the same grey frames. Found robots and the errors are over the frames of
+//! the row, every repeat. Times are the tracker's own per frame (wall clock, all stages)
+//! and the process's CPU time per frame (`CLOCK_PROCESS_CPUTIME_ID` around each call:
+//! every thread; on a machine shared with other work the wall clock includes waiting for a
+//! core, the CPU time does not), mean and max. Prints tables; `cargo bench -p twin-track
 //! --bench independent`.
 
 #[allow(dead_code)]
@@ -58,29 +62,33 @@ fn at(start: &[Placed], k: u64) -> Vec<Placed> {
 /// CPU time of the whole process (every thread, user and system), seconds: on a shared
 /// machine the wall clock includes waiting for a core, this does not.
 fn cpu_s() -> f64 {
-    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
-    let fields: Vec<&str> = stat
-        .rsplit(')')
-        .next()
-        .unwrap_or_default()
-        .split_whitespace()
-        .collect();
-    let ticks = |i: usize| {
-        fields
-            .get(i)
-            .and_then(|v| v.parse::<f64>().ok())
-            .unwrap_or(0.0)
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
     };
-    // utime and stime, in clock ticks of 1/100 s (Linux's USER_HZ).
-    (ticks(11) + ticks(12)) / 100.0
+    // SAFETY: `t` is a valid, writable timespec; the call only writes it.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut t) };
+    if rc != 0 {
+        return f64::NAN;
+    }
+    t.tv_sec as f64 + 1e-9 * t.tv_nsec as f64
 }
 
-/// Mean, median, 95th percentile and minimum, milliseconds.
-fn stats(mut v: Vec<f64>) -> [f64; 4] {
+/// Mean, median, 95th percentile, maximum and minimum, milliseconds.
+fn stats(mut v: Vec<f64>) -> [f64; 5] {
+    if v.is_empty() {
+        return [f64::NAN; 5];
+    }
     v.sort_by(f64::total_cmp);
     let mean = v.iter().sum::<f64>() / v.len() as f64;
     let p = |q: f64| v[((v.len() - 1) as f64 * q).round() as usize];
-    [mean * 1e3, p(0.5) * 1e3, p(0.95) * 1e3, v[0] * 1e3]
+    [
+        mean * 1e3,
+        p(0.5) * 1e3,
+        p(0.95) * 1e3,
+        v[v.len() - 1] * 1e3,
+        v[0] * 1e3,
+    ]
 }
 
 /// What one way of tracking found and took.
@@ -92,12 +100,13 @@ struct Run {
     heading_rad: Vec<f64>,
     full: usize,
     wrong: usize,
-    cpu_s: f64,
+    cpu_s: Vec<f64>,
 }
 
 impl Run {
-    fn score(&mut self, tracked: &TrackedFrame, truth: &[Truth]) {
+    fn score(&mut self, tracked: &TrackedFrame, truth: &[Truth], cpu_s: f64) {
         self.frame_s.push(tracked.stage_time_s.total_s());
+        self.cpu_s.push(cpu_s);
         self.full += usize::from(tracked.full_search);
         let mut found = 0;
         for r in truth {
@@ -159,31 +168,41 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         for (name, every, fresh) in [
             ("no prior (fresh tracker per frame)", 1, true),
             ("full search every frame", 1, false),
-            ("tracking (prior: the last frame's markers)", 0, false),
+            (
+                "tracking (prior + windows + rolling band), frames after the first",
+                0,
+                false,
+            ),
         ] {
             let mut cfg = config.clone();
             if every > 0 {
                 cfg.full_search_every = every;
             }
             let mut run = Run::default();
-            let mut cpu0 = 0.0;
+            let mut first = Run::default();
             for repeat in 0..=REPEATS {
-                if repeat == 1 {
-                    cpu0 = cpu_s();
-                }
                 let mut tracker = Tracker::new(calib.clone(), cfg.clone())?;
-                for (frame, truth) in &frames {
+                for (k, (frame, truth)) in frames.iter().enumerate() {
                     if fresh {
                         tracker = Tracker::new(calib.clone(), cfg.clone())?;
                     }
+                    let cpu0 = cpu_s();
                     let tracked = tracker.track(frame)?;
+                    let cpu = cpu_s() - cpu0;
                     if repeat > 0 {
-                        run.score(&tracked, truth);
+                        // The tracking row's first frames (no prior) are a row of their own.
+                        if every == 0 && k == 0 {
+                            first.score(&tracked, truth, cpu);
+                        } else {
+                            run.score(&tracked, truth, cpu);
+                        }
                     }
                 }
             }
-            run.cpu_s = cpu_s() - cpu0;
             runs.push((name, run));
+            if every == 0 {
+                runs.push(("tracking, first frames (full search, no prior)", first));
+            }
         }
 
         let grays: Vec<_> = frames
@@ -191,20 +210,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .map(|(f, _)| f.to_gray())
             .collect::<Result<_, _>>()?;
         let mut baseline = Vec::new();
+        let mut baseline_cpu = Vec::new();
         let mut baseline_found = 0;
-        let mut cpu0 = 0.0;
         for repeat in 0..=REPEATS {
-            if repeat == 1 {
-                cpu0 = cpu_s();
-            }
             for (g, (_, truth)) in grays.iter().zip(&frames) {
                 let mut corners = Vector::<Vector<Point2f>>::new();
                 let mut ids = Vector::<i32>::new();
                 let mut rejected = Vector::<Vector<Point2f>>::new();
+                let cpu0 = cpu_s();
                 let t0 = Instant::now();
                 aruco::detect_markers(g, &dict, &mut corners, &mut ids, &params, &mut rejected)?;
                 if repeat > 0 {
                     baseline.push(t0.elapsed().as_secs_f64());
+                    baseline_cpu.push(cpu_s() - cpu0);
                     baseline_found += ids
                         .iter()
                         .filter(|id| truth.iter().any(|r| r.id as i32 == *id))
@@ -212,9 +230,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 }
             }
         }
-        let baseline_cpu_ms = 1e3 * (cpu_s() - cpu0) / (FRAMES as usize * REPEATS) as f64;
         let n = (FRAMES as usize * REPEATS) as f64;
         let b = stats(baseline);
+        let bc = stats(baseline_cpu);
         println!();
         println!(
             "blur {blur_px} px + noise {noise} (load average after: {})",
@@ -222,34 +240,34 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         );
         println!();
         println!(
-            "| ms per frame | found of {ROBOTS} (mean, min) | wrong ids | position mean / max mm | heading mean / max deg | mean | median | p95 | min | CPU mean |"
+            "| ms per frame | frames | found of {ROBOTS} (mean, min) | wrong ids | position mean / max mm | heading mean / max deg | mean | median | p95 | max | CPU mean | CPU max |"
         );
-        println!("|---|---|---|---|---|---:|---:|---:|---:|---:|");
+        println!("|---|---:|---|---|---|---|---:|---:|---:|---:|---:|---:|");
         println!(
-            "| baseline `detect_markers` (default parameters) | {:.1} | | | | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |",
+            "| baseline `detect_markers` (default parameters) | {} | {:.1} | | | | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |",
+            (FRAMES as usize) * REPEATS,
             baseline_found as f64 / n,
             b[0],
             b[1],
             b[2],
             b[3],
-            baseline_cpu_ms
+            bc[0],
+            bc[3],
         );
         for (name, run) in &runs {
             let s = stats(run.frame_s.clone());
+            let c = stats(run.cpu_s.clone());
             let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
             let max = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
             let found: Vec<f64> = run.found.iter().map(|&f| f as f64).collect();
             println!(
-                "| {name}{} | {:.2}, {} | {} | {:.2} / {:.2} | {:.2} / {:.2} | {:.2} ({:.2}x) | {:.2} | {:.2} | {:.2} ({:.2}x) | {:.2} ({:.2}x) |",
-                if run.full < run.frame_s.len() {
-                    format!(
-                        ", {} of {} frames searched in full",
-                        run.full,
-                        run.frame_s.len()
-                    )
+                "| {name}{} | {} | {:.2}, {} | {} | {:.2} / {:.2} | {:.2} / {:.2} | {:.2} ({:.2}x) | {:.2} | {:.2} | {:.2} | {:.2} ({:.2}x) | {:.2} |",
+                if run.full > 0 && run.full < run.frame_s.len() {
+                    format!(", {} searched in full", run.full)
                 } else {
                     String::new()
                 },
+                run.frame_s.len(),
                 mean(&found),
                 run.found.iter().min().copied().unwrap_or(0),
                 run.wrong,
@@ -262,9 +280,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 s[1],
                 s[2],
                 s[3],
-                s[3] / b[3],
-                1e3 * run.cpu_s / n,
-                1e3 * run.cpu_s / n / baseline_cpu_ms,
+                c[0],
+                c[0] / bc[0],
+                c[3],
             );
         }
     }

@@ -37,7 +37,35 @@ pub struct Detector {
     passes: Vec<Ptr<aruco::Dictionary>>,
     codes: Vec<Codes>,
     params: Ptr<DetectorParameters>,
+    window_px: i32,
+    threshold_constant: f64,
     smoothing_px: f64,
+}
+
+/// The detector's parameters, tuned for small markers, with the perimeter limits (rates of
+/// the searched image's larger side) times `perimeter_scale`: an image smaller than the
+/// frame (a mosaic of windows) is searched for markers of the frame's sizes.
+fn tuned_params(
+    window_px: i32,
+    constant: f64,
+    perimeter_scale: f64,
+) -> Result<Ptr<DetectorParameters>> {
+    let mut params = DetectorParameters::create()?;
+    params.set_adaptive_thresh_win_size_min(window_px);
+    params.set_adaptive_thresh_win_size_max(window_px);
+    params.set_adaptive_thresh_win_size_step(10);
+    params.set_adaptive_thresh_constant(constant);
+    // Perimeter limits as fractions of the image's larger side: 0.015 of 1280 px is
+    // a 5 px marker, 0.5 a 160 px one.
+    params.set_min_marker_perimeter_rate(0.015 * perimeter_scale);
+    params.set_max_marker_perimeter_rate(0.5 * perimeter_scale);
+    params.set_polygonal_approx_accuracy_rate(0.05);
+    params.set_min_distance_to_border(2);
+    // Read the bits from the middle fifth of each cell only: the contour's corners
+    // are half a pixel off and a cell is 2 px.
+    params.set_perspective_remove_ignored_margin_per_cell(0.4);
+    params.set_corner_refinement_method(aruco::CornerRefineMethod::CORNER_REFINE_NONE as i32);
+    Ok(params)
 }
 
 fn predefined(d: Dictionary) -> Result<Name> {
@@ -80,26 +108,14 @@ impl Detector {
             .map(|d| Ok(aruco::get_predefined_dictionary(predefined(d)?)?))
             .collect::<Result<Vec<_>>>()?;
         let codes = passes.iter().map(Codes::of).collect::<Result<Vec<_>>>()?;
-        let mut params = DetectorParameters::create()?;
         let window = config.threshold_window_px as i32;
-        params.set_adaptive_thresh_win_size_min(window);
-        params.set_adaptive_thresh_win_size_max(window);
-        params.set_adaptive_thresh_win_size_step(10);
-        params.set_adaptive_thresh_constant(config.threshold_constant);
-        // Perimeter limits as fractions of the image's larger side: 0.015 of 1280 px is
-        // a 5 px marker, 0.5 a 160 px one.
-        params.set_min_marker_perimeter_rate(0.015);
-        params.set_max_marker_perimeter_rate(0.5);
-        params.set_polygonal_approx_accuracy_rate(0.05);
-        params.set_min_distance_to_border(2);
-        // Read the bits from the middle fifth of each cell only: the contour's corners
-        // are half a pixel off and a cell is 2 px.
-        params.set_perspective_remove_ignored_margin_per_cell(0.4);
-        params.set_corner_refinement_method(aruco::CornerRefineMethod::CORNER_REFINE_NONE as i32);
+        let params = tuned_params(window, config.threshold_constant, 1.0)?;
         Ok(Detector {
             passes,
             codes,
             params,
+            window_px: window,
+            threshold_constant: config.threshold_constant,
             smoothing_px: config.smoothing_px,
         })
     }
@@ -117,8 +133,17 @@ impl Detector {
     /// Markers inside `windows` only (pixels, inside the image): the windows are copied
     /// into one small mosaic with white gaps, searched in one pass per dictionary, and the
     /// corners moved back. About a twentieth of the pixels of a 1280 x 720 frame for 24
-    /// markers.
-    pub fn detect_near(&self, gray: &Mat, windows: &[Rect]) -> Result<Detections> {
+    /// markers. `bright`: the mosaic of the windows' negatives (still with white gaps) is
+    /// searched instead, as [`Detector::detect_bright`] searches a frame. `noisy`: whether
+    /// the frame is (from a search of real rows: the mosaic's white gaps hide the noise
+    /// from [`noise_level`]), which decides the smoothing.
+    pub fn detect_near(
+        &self,
+        gray: &Mat,
+        windows: &[Rect],
+        bright: bool,
+        noisy: bool,
+    ) -> Result<Detections> {
         const GAP_PX: i32 = 6;
         let cell = windows
             .iter()
@@ -144,10 +169,23 @@ impl Detector {
             );
             let src = Mat::roi(gray, *w)?;
             let mut dst = Mat::roi_mut(&mut mosaic, at)?;
-            src.copy_to(&mut dst)?;
+            if bright {
+                core::bitwise_not(&src, &mut dst, &core::no_array())?;
+            } else {
+                src.copy_to(&mut dst)?;
+            }
             origins.push((at, *w));
         }
-        let mut found = self.detect(&mosaic)?;
+        let smoothed = self.smoothed(&mosaic, noisy)?;
+        let mut found = self.detect_in(smoothed.as_ref().unwrap_or(&mosaic), frame_side(gray))?;
+        if bright {
+            let read = found
+                .accepted
+                .drain(..)
+                .map(|(pass, m)| (pass, m.corners_px));
+            let read: Vec<_> = read.collect();
+            found.rejected.extend(read);
+        }
         let back = |q: &mut [[f64; 2]; 4]| {
             let c = [
                 0.25 * q.iter().map(|p| p[0]).sum::<f64>(),
@@ -172,26 +210,62 @@ impl Detector {
         Ok(found)
     }
 
+    /// The markers and outlines in the rows `band` of `gray` (the rolling search's band
+    /// of this frame): the band searched as [`Detector::detect`] searches a frame, and its
+    /// negative as [`Detector::detect_bright`] does (those outlines after the band's own,
+    /// as rejected); corners in the frame's pixels. Also whether the band is noisy (see
+    /// [`noise_level`]).
+    pub fn detect_band(&self, gray: &Mat, band: Rect) -> Result<(Detections, bool)> {
+        // A copy, continuous for the noise estimate; a seventh of the frame by default.
+        let rows = Mat::roi(gray, band)?.try_clone()?;
+        let noisy = self.is_noisy(&rows)?;
+        let smoothed = self.smoothed(&rows, noisy)?;
+        let image = smoothed.as_ref().unwrap_or(&rows);
+        let mut found = self.detect_in(image, frame_side(gray))?;
+        let mut negative = Mat::default();
+        core::bitwise_not(image, &mut negative, &core::no_array())?;
+        let bright = self.detect_in(&negative, frame_side(gray))?;
+        found.rejected.extend(
+            bright
+                .accepted
+                .into_iter()
+                .map(|(pass, m)| (pass, m.corners_px))
+                .chain(bright.rejected),
+        );
+        let shift = |q: &mut [[f64; 2]; 4]| {
+            for p in q.iter_mut() {
+                p[0] += f64::from(band.x);
+                p[1] += f64::from(band.y);
+            }
+        };
+        found
+            .accepted
+            .iter_mut()
+            .for_each(|(_, m)| shift(&mut m.corners_px));
+        found.rejected.iter_mut().for_each(|(_, q)| shift(q));
+        Ok((found, noisy))
+    }
+
     /// Every marker found in `gray` (8-bit grey) and the rejected outlines, unsorted,
-    /// searched in `gray` smoothed by `smoothing_px`.
-    pub fn detect(&self, gray: &Mat) -> Result<Detections> {
-        let smoothed = self.smoothed(gray)?;
-        self.detect_in(smoothed.as_ref().unwrap_or(gray))
+    /// searched in `gray` smoothed by `smoothing_px` when `noisy` (see [`Detector::is_noisy`]).
+    pub fn detect(&self, gray: &Mat, noisy: bool) -> Result<Detections> {
+        let smoothed = self.smoothed(gray, noisy)?;
+        self.detect_in(smoothed.as_ref().unwrap_or(gray), frame_side(gray))
     }
 
     /// The outlines of bright squares in `gray`: the search run on the negative image.
     /// Under blur a small marker's thin black border rarely closes into an outline, while
     /// its white margin (paper on the robot or the floor) still does. Everything found
     /// here is returned as rejected (OpenCV's readings of the negative mean nothing).
-    pub fn detect_bright(&self, gray: &Mat) -> Result<Detections> {
-        let smoothed = self.smoothed(gray)?;
+    pub fn detect_bright(&self, gray: &Mat, noisy: bool) -> Result<Detections> {
+        let smoothed = self.smoothed(gray, noisy)?;
         let mut negative = Mat::default();
         core::bitwise_not(
             smoothed.as_ref().unwrap_or(gray),
             &mut negative,
             &core::no_array(),
         )?;
-        let mut found = self.detect_in(&negative)?;
+        let mut found = self.detect_in(&negative, frame_side(gray))?;
         let read: Vec<(usize, [[f64; 2]; 4])> = found
             .accepted
             .drain(..)
@@ -201,9 +275,15 @@ impl Detector {
         Ok(found)
     }
 
-    /// `gray` smoothed by `smoothing_px` if it is noisy (see [`noise_level`]).
-    fn smoothed(&self, gray: &Mat) -> Result<Option<Mat>> {
-        if self.smoothing_px <= 0.0 || noise_level(gray)? < NOISY_GREY_LEVELS {
+    /// Whether `gray` is noisy enough to be smoothed before the outline search (see
+    /// [`noise_level`]); never when `smoothing_px` is 0.
+    pub fn is_noisy(&self, gray: &Mat) -> Result<bool> {
+        Ok(self.smoothing_px > 0.0 && noise_level(gray)? >= NOISY_GREY_LEVELS)
+    }
+
+    /// `gray` smoothed by `smoothing_px` if `noisy`.
+    fn smoothed(&self, gray: &Mat, noisy: bool) -> Result<Option<Mat>> {
+        if !noisy || self.smoothing_px <= 0.0 {
             return Ok(None);
         }
         let mut s = Mat::default();
@@ -218,20 +298,24 @@ impl Detector {
         Ok(Some(s))
     }
 
-    fn detect_in(&self, gray: &Mat) -> Result<Detections> {
+    /// OpenCV's search of `gray`, for markers of the sizes they have in a frame whose larger
+    /// side is `frame_side_px` (`gray` may be a band or a mosaic cut from it).
+    fn detect_in(&self, gray: &Mat, frame_side_px: i32) -> Result<Detections> {
+        let side = gray.cols().max(gray.rows()).max(1);
+        let scaled;
+        let params = if side == frame_side_px {
+            &self.params
+        } else {
+            let scale = f64::from(frame_side_px) / f64::from(side);
+            scaled = tuned_params(self.window_px, self.threshold_constant, scale)?;
+            &scaled
+        };
         let mut out = Detections::default();
         for (pass, dict) in self.passes.iter().enumerate() {
             let mut corners = Vector::<Vector<Point2f>>::new();
             let mut ids = Vector::<i32>::new();
             let mut rejected = Vector::<Vector<Point2f>>::new();
-            aruco::detect_markers(
-                gray,
-                dict,
-                &mut corners,
-                &mut ids,
-                &self.params,
-                &mut rejected,
-            )?;
+            aruco::detect_markers(gray, dict, &mut corners, &mut ids, params, &mut rejected)?;
             for (id, quad) in ids.iter().zip(corners.iter()) {
                 if let (Some(corners_px), Ok(id)) = (quad_of(&quad), u32::try_from(id)) {
                     out.accepted.push((pass, RawMarker { id, corners_px }));
@@ -273,6 +357,11 @@ pub fn noise_level(gray: &Mat) -> Result<f64> {
     let mid = diffs.len() / 2;
     let (_, median, _) = diffs.select_nth_unstable(mid);
     Ok(f64::from(*median) / 4.0 / 0.6745 / 1.25f64.sqrt())
+}
+
+/// The larger side of a frame, pixels.
+fn frame_side(gray: &Mat) -> i32 {
+    gray.cols().max(gray.rows())
 }
 
 fn quad_of(quad: &Vector<Point2f>) -> Option<[[f64; 2]; 4]> {

@@ -98,9 +98,12 @@ pub struct TrackedFrame {
     pub duplicate_ids: Vec<u32>,
     /// Reference marker ids seen this frame, sorted.
     pub references_seen: Vec<u32>,
-    /// Whether the whole frame was searched (else only windows around the last frame's
-    /// markers, see [`crate::Tracker::track`]).
+    /// Whether the whole frame was searched (else the last frame's markers were followed,
+    /// windows around those lost searched and one band of rows, see
+    /// [`crate::Tracker::track`]).
     pub full_search: bool,
+    /// The rows `[from, to)` of the band searched this frame, when not in full.
+    pub band_rows_px: Option<[u32; 2]>,
     pub stage_time_s: StageTimes,
 }
 

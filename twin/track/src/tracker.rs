@@ -16,7 +16,7 @@ use crate::calib::CameraCalibration;
 use crate::candidates::{Read, mean_side, read_candidates};
 use crate::config::TrackerConfig;
 use crate::decode::Hint;
-use crate::detect::{Detections, Detector, RawMarker};
+use crate::detect::{Detector, RawMarker};
 use crate::error::{Result, TrackError};
 use crate::geometry::{self, Homography};
 use crate::output::{ArenaStatus, PoseQuality, StageTimes, TrackedFrame, TrackedPose};
@@ -83,7 +83,10 @@ pub struct Tracker {
     seen: BTreeSet<u32>,
     /// The last frame's markers (the prior: followed first in the next frame).
     followed: Vec<Followed>,
-    frames_since_full: u32,
+    /// Whether the last band or full frame searched was noisy (windows are smoothed as it).
+    noisy: bool,
+    /// The band of rows the next rolling search searches.
+    next_band: u32,
     /// The last frame's missing robots.
     last_missing: Vec<u32>,
 }
@@ -101,7 +104,8 @@ impl Tracker {
             frames_since_fit: 0,
             seen: BTreeSet::new(),
             followed: Vec::new(),
-            frames_since_full: 0,
+            noisy: false,
+            next_band: 0,
             last_missing: Vec::new(),
         })
     }
@@ -115,11 +119,16 @@ impl Tracker {
     /// aspect ratio does not match the calibration's; everything about markers is in the
     /// returned [`TrackedFrame`].
     ///
-    /// Between full searches (every [`TrackerConfig::full_search_every`] frames) only
-    /// windows around the markers of the previous frame are searched; a frame in which
-    /// that loses a robot the previous frame saw, or the arena frame, is searched again
-    /// in full. A robot that was already missing (out of view, hidden) is looked for at
-    /// the next full search, at most `full_search_every - 1` frames later.
+    /// Until the arena has been fitted, and always with [`TrackerConfig::full_search_every`]
+    /// = 1, each frame is searched in full. After that each frame follows the markers of
+    /// the previous frame where they should be, searches windows around those it loses
+    /// (as the marker's outline and as its quiet zone's), and searches one band of the
+    /// frame's rows in full (a rolling search): the frame is cut into
+    /// `full_search_every` bands, each grown down by two marker sides so that any marker
+    /// lies whole in one, searched one a frame in turn. A robot that comes into view (or
+    /// was hidden, or was lost) is found within `full_search_every` frames when at rest,
+    /// one frame more when it moves into the band just searched; no frame pays for a
+    /// search of the whole frame.
     pub fn track(&mut self, frame: &Frame) -> Result<TrackedFrame> {
         let mut times = StageTimes::default();
         let clock = Instant::now();
@@ -127,23 +136,21 @@ impl Tracker {
         self.prepare_lens(frame)?;
         times.convert_s = clock.elapsed().as_secs_f64();
 
-        let windowed =
-            !self.followed.is_empty() && self.frames_since_full + 1 < self.config.full_search_every;
-        let before = (self.arena, self.frames_since_fit, self.followed.clone());
-        let mut out = self.track_gray(frame, &gray, windowed, &mut times)?;
-        // Nothing the last frame saw may be lost to the windows.
-        let kept = out.missing.iter().all(|id| self.last_missing.contains(id))
-            && matches!(out.arena, ArenaStatus::Fitted { .. });
-        if windowed && !kept {
-            (self.arena, self.frames_since_fit, self.followed) = before;
-            out = self.track_gray(frame, &gray, false, &mut times)?;
-        }
-        self.last_missing.clone_from(&out.missing);
-        self.frames_since_full = if out.full_search {
-            0
+        let bands = self.config.full_search_every;
+        let search = if bands > 1 && self.arena.is_some() {
+            let band = band_rows(
+                self.next_band % bands,
+                bands,
+                [gray.cols(), gray.rows()],
+                self.band_overlap_px(),
+            );
+            self.next_band = (self.next_band + 1) % bands;
+            Search::Band(band)
         } else {
-            self.frames_since_full + 1
+            Search::Full
         };
+        let mut out = self.track_gray(frame, &gray, search, &mut times)?;
+        self.last_missing.clone_from(&out.missing);
         out.stage_time_s = times;
         Ok(out)
     }
@@ -153,7 +160,7 @@ impl Tracker {
         &mut self,
         frame: &Frame,
         gray: &Mat,
-        windowed: bool,
+        search: Search,
         times: &mut StageTimes,
     ) -> Result<TrackedFrame> {
         let mut clock = Instant::now();
@@ -162,12 +169,13 @@ impl Tracker {
             *slot += (now - clock).as_secs_f64();
             clock = now;
         };
+        let mut full = matches!(search, Search::Full);
 
         // The prior first: each of the last frame's markers fitted where it should be.
         let view = gray_view(gray)?;
         let size = [view.width as i32, view.height as i32];
         let mut refined: Vec<Read> = Vec::new();
-        let mut lost = Vec::new();
+        let mut lost: Vec<(u32, Rect)> = Vec::new();
         for f in &self.followed {
             let predicted = f.predicted_px();
             let codes = self
@@ -195,28 +203,54 @@ impl Tracker {
                     true,
                     Some(r.hint),
                 )),
-                None => lost.extend(search_window(&predicted, size)),
+                None => lost.extend(search_window(&predicted, size).map(|w| (f.id, w))),
             }
         }
         lap(&mut times.refine_s);
 
-        // Then OpenCV's search: of the whole frame, or of the windows around the markers
-        // the prior lost.
-        let found = if !windowed {
-            self.detector.detect(gray)?
-        } else if lost.is_empty() {
-            Detections::default()
-        } else {
-            self.detector.detect_near(gray, &lost)?
-        };
-        lap(&mut times.detect_s);
-        read_candidates(&view, &self.detector, &self.config, found, &mut refined);
-        lap(&mut times.refine_s);
-        if !windowed && self.needs_bright_search(&refined) {
-            let bright = self.detector.detect_bright(gray)?;
+        if let Search::Band(band) = search {
+            // The windows of the markers the prior lost, as outlines and then, for those
+            // still lost, as quiet zones; then this frame's band.
+            for bright in [false, true] {
+                lost.retain(|(id, _)| !refined.iter().any(|(m, _, _)| m.id == *id));
+                if lost.is_empty() {
+                    break;
+                }
+                let windows: Vec<Rect> = lost.iter().map(|(_, w)| *w).collect();
+                let found = self
+                    .detector
+                    .detect_near(gray, &windows, bright, self.noisy)?;
+                lap(&mut times.detect_s);
+                read_candidates(&view, &self.detector, &self.config, found, &mut refined);
+                lap(&mut times.refine_s);
+            }
+            let (found, noisy) = self.detector.detect_band(gray, band)?;
+            self.noisy = noisy;
             lap(&mut times.detect_s);
-            read_candidates(&view, &self.detector, &self.config, bright, &mut refined);
+            read_candidates(&view, &self.detector, &self.config, found, &mut refined);
             lap(&mut times.refine_s);
+            // Nothing the last frame saw may be lost to the prior: a marker (robot or
+            // reference) neither followed nor found in its window or the band is looked
+            // for in the whole frame, in this call.
+            full = self
+                .followed
+                .iter()
+                .any(|f| !refined.iter().any(|(m, _, _)| m.id == f.id));
+        }
+        if full {
+            // OpenCV's search of the whole frame, then of its negative when something
+            // expected is still missing; outlines where a marker was read are skipped.
+            self.noisy = self.detector.is_noisy(gray)?;
+            let found = self.detector.detect(gray, self.noisy)?;
+            lap(&mut times.detect_s);
+            read_candidates(&view, &self.detector, &self.config, found, &mut refined);
+            lap(&mut times.refine_s);
+            if self.needs_bright_search(&refined) {
+                let bright = self.detector.detect_bright(gray, self.noisy)?;
+                lap(&mut times.detect_s);
+                read_candidates(&view, &self.detector, &self.config, bright, &mut refined);
+                lap(&mut times.refine_s);
+            }
         }
 
         let markers = self.undistort(&refined)?;
@@ -226,10 +260,26 @@ impl Tracker {
         lap(&mut times.arena_s);
 
         let mut out = self.poses(frame, &markers, arena, references_seen);
-        out.full_search = !windowed;
+        out.full_search = full;
+        out.band_rows_px = match search {
+            Search::Full => None,
+            Search::Band(b) => Some([b.y as u32, (b.y + b.height) as u32]),
+        };
         self.followed = self.next_prior(&refined);
         lap(&mut times.poses_s);
         Ok(out)
+    }
+
+    /// How far each band reaches into the next, pixels: two sides of the largest marker
+    /// followed and 6 px (a marker with its quiet zone, turned 45 degrees, and OpenCV's
+    /// distance from the image's border), so that every marker lies whole in some band.
+    fn band_overlap_px(&self) -> i32 {
+        let side = self
+            .followed
+            .iter()
+            .map(|f| mean_side(&f.corners_px))
+            .fold(DEFAULT_SIDE_PX, f64::max);
+        (2.0 * side + 6.0).ceil() as i32
     }
 
     /// The markers read this frame (ids read once), with their corners the frame before.
@@ -458,6 +508,7 @@ impl Tracker {
             duplicate_ids,
             references_seen,
             full_search: true,
+            band_rows_px: None,
             stage_time_s: StageTimes::default(),
         }
     }
@@ -486,6 +537,31 @@ impl Tracker {
             corners_px: m.corners_px,
         })
     }
+}
+
+/// What a frame searches besides following the last frame's markers.
+#[derive(Debug, Clone, Copy)]
+enum Search {
+    /// The whole frame.
+    Full,
+    /// The windows around the markers the prior lost and one band of rows.
+    Band(Rect),
+}
+
+/// The side assumed for the band overlap before any marker is followed, pixels (twice a
+/// marker under the testbed's camera).
+const DEFAULT_SIDE_PX: f64 = 24.0;
+
+/// Band `index` of `bands` of an image of `size_px`: rows `index * h / bands` to
+/// `(index + 1) * h / bands`, grown down by `overlap_px`, clipped to the image; the bands'
+/// first rows cut the image into equal parts, so any marker no taller than `overlap_px`
+/// lies whole in the band of its top row.
+fn band_rows(index: u32, bands: u32, size_px: [i32; 2], overlap_px: i32) -> Rect {
+    let [w, h] = size_px;
+    let row = |i: u32| (i64::from(i) * i64::from(h) / i64::from(bands.max(1))) as i32;
+    let y0 = row(index);
+    let y1 = (row(index + 1) + overlap_px).min(h);
+    Rect::new(0, y0, w, (y1 - y0).max(0))
 }
 
 /// The window searched for a marker in the next frame: its bounding box grown by a side
@@ -530,4 +606,36 @@ fn gray_view(gray: &Mat) -> Result<GrayView<'_>> {
         height: gray.rows() as usize,
         step,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_bands_cover_the_frame_and_each_marker_lies_whole_in_one() {
+        for (bands, h, overlap) in [
+            (10u32, 720i32, 30i32),
+            (3, 720, 30),
+            (7, 101, 12),
+            (1, 720, 30),
+        ] {
+            let rows: Vec<Rect> = (0..bands)
+                .map(|i| band_rows(i, bands, [1280, h], overlap))
+                .collect();
+            assert!(
+                rows.iter()
+                    .all(|r| r.x == 0 && r.width == 1280 && r.y >= 0 && r.y + r.height <= h)
+            );
+            // Any span of `overlap` rows inside the image lies whole in some band.
+            for top in 0..=h - overlap {
+                assert!(
+                    rows.iter()
+                        .any(|r| r.y <= top && top + overlap <= r.y + r.height),
+                    "{bands} bands of {h} rows: rows {top}..{} in none",
+                    top + overlap
+                );
+            }
+        }
+    }
 }

@@ -252,3 +252,90 @@ fn the_noise_estimate_finds_opencvs_noise() {
         );
     }
 }
+
+#[test]
+fn robots_coming_into_view_are_found_within_full_search_every_frames() {
+    // Eight robots in view from the start; eight more come into view one a frame from
+    // frame 3, so that they meet the rolling search's bands at every phase. A robot at
+    // rest is found within `full_search_every` frames of coming into view, one that moves
+    // within one more; then it is followed in every frame. No frame after the first
+    // searches the whole frame: a newcomer costs nothing extra.
+    let cam = Camera::off_centre();
+    let calib = CameraCalibration::robotarium_1280x720().unwrap();
+    let config = TrackerConfig::robotarium(cvf::MARKER_HEIGHT_M);
+    let bands = u64::from(config.full_search_every);
+    let start = cvf::random_robots(ROBOTS, 600);
+    let appears = |i: usize| if i < 8 { 0 } else { 3 + (i as u64 - 8) };
+    for moving in [false, true] {
+        let mut tracker = Tracker::new(calib.clone(), config.clone()).unwrap();
+        let mut first_seen: Vec<Option<u64>> = vec![None; ROBOTS];
+        let mut rows_searched = vec![false; 720];
+        for k in 0..3 + 8 + bands + 1 {
+            let t = k as f64 / 30.0;
+            let swing = if moving {
+                0.03 * (std::f64::consts::TAU * t).sin()
+            } else {
+                0.0
+            };
+            let robots: Vec<cvf::Placed> = start
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| appears(*i) <= k)
+                .map(|(_, r)| cvf::Placed {
+                    centre_m: [r.centre_m[0] + swing, r.centre_m[1] + 0.5 * swing],
+                    ..*r
+                })
+                .collect();
+            let g = cvf::frame(&cam, &robots, 0.8, BlurIn::Light, 2.0, 600 + k);
+            let frame = Frame {
+                index: k,
+                t_s: t,
+                image: g.image,
+            };
+            let tracked = tracker.track(&frame).unwrap();
+            assert_eq!(tracked.full_search, k == 0, "frame {k}");
+            if let Some([a, b]) = tracked.band_rows_px {
+                rows_searched[a as usize..b as usize].fill(true);
+            }
+            for p in &tracked.poses {
+                assert!(
+                    robots.iter().any(|r| r.id == p.id),
+                    "frame {k}: robot {} reported but not in the frame",
+                    p.id
+                );
+            }
+            for (i, r) in start.iter().enumerate() {
+                let seen = tracked.pose(r.id).is_some();
+                if seen && first_seen[i].is_none() {
+                    first_seen[i] = Some(k);
+                }
+                if let Some(first) = first_seen[i] {
+                    assert!(
+                        seen,
+                        "moving {moving}: robot {} lost at frame {k} (found at {first})",
+                        r.id
+                    );
+                }
+            }
+        }
+        let bound = bands + u64::from(moving);
+        for (i, r) in start.iter().enumerate() {
+            let first = first_seen[i].unwrap_or(u64::MAX);
+            println!(
+                "moving {moving}: robot {} in view from frame {}, found at {first}",
+                r.id,
+                appears(i)
+            );
+            assert!(
+                first >= appears(i) && first < appears(i) + bound,
+                "moving {moving}: robot {} in view from frame {}, found at {first}",
+                r.id,
+                appears(i)
+            );
+        }
+        assert!(
+            rows_searched.iter().all(|r| *r),
+            "every row is in some band"
+        );
+    }
+}

@@ -207,6 +207,7 @@ fn windowed_frames_give_the_full_searchs_poses_and_lose_nothing() {
     let mut windowed = Tracker::new(cam.calibration(), config_for_scene(&scene)).unwrap();
     // Robots 0-5 drive; robot 5 leaves at frame 6; robot 6 arrives at frame 8.
     let mut windowed_frames = 0;
+    let mut first_seen_6 = None;
     for k in 0..20u32 {
         let t = f64::from(k) / 30.0;
         let mut robots: Vec<RobotState> = (0..6)
@@ -233,9 +234,24 @@ fn windowed_frames_give_the_full_searchs_poses_and_lose_nothing() {
             assert!(b.full_search, "losing robot 5 forces a full search");
             assert_eq!(b.missing, vec![5]);
         }
-        // Robot 6 is new at frame 8: found at the next full search, frame 16 (the full
-        // search at frame 6, when robot 5 was lost, restarted the count of 10).
-        assert_eq!(b.pose(6).is_some(), k >= 16, "frame {k}");
+        // Robot 6 is new at frame 8: found by the rolling search within
+        // `full_search_every` (10) frames, when the band over it comes round, and
+        // followed from then on.
+        if b.pose(6).is_some() {
+            first_seen_6.get_or_insert(k);
+        }
+        if let Some(first) = first_seen_6 {
+            assert!(
+                (8..18).contains(&first),
+                "robot 6 first found at frame {first}"
+            );
+            assert!(
+                b.pose(6).is_some(),
+                "frame {k}: robot 6 lost after frame {first}"
+            );
+        }
+        // No frame but the first and the one that lost robot 5 searches in full.
+        assert_eq!(b.full_search, k == 0 || k == 6, "frame {k}");
         // The same poses to a few hundredths of a millimetre: a marker's corners are
         // refined from where it was last seen, which differs between the two where one
         // found it at a full search the other did not make.
@@ -250,8 +266,6 @@ fn windowed_frames_give_the_full_searchs_poses_and_lose_nothing() {
             );
         }
     }
-    assert!(
-        windowed_frames >= 12,
-        "only {windowed_frames} windowed frames"
-    );
+    assert_eq!(windowed_frames, 18);
+    assert!(first_seen_6.is_some(), "robot 6 never found");
 }
