@@ -10,8 +10,13 @@ use crate::model::{Affine, Axis, Samples};
 
 /// Most Levenberg-Marquardt evaluations.
 const MAX_EVALUATIONS: usize = 8;
-/// A step that moves no corner by more than this ends the fit, pixels.
+/// A step that moves no corner by more than this ends the fit, pixels (taken without
+/// evaluating it when the blur and levels hardly change either).
 const CONVERGED_PX: f64 = 5e-3;
+/// With [`CONVERGED_PX`], a step that changes the blur by less than this (cells) ...
+const CONVERGED_BLUR_CELLS: f64 = 2e-3;
+/// ... and each level by less than this fraction of the contrast ends the fit.
+const CONVERGED_LEVELS: f64 = 2e-3;
 /// Smallest blur, cells (a sharp frame still spreads an edge over its pixel).
 const MIN_BLUR_CELLS: f64 = 0.05;
 
@@ -83,15 +88,24 @@ pub fn align(
             q[i] += step[i];
         }
         q[6] = q[6].max(MIN_BLUR_CELLS);
+        let before = affine_of(&p, origin).corners(cells, 0.0)?;
+        let after = affine_of(&q, origin).corners(cells, 0.0)?;
+        let moved = before
+            .iter()
+            .zip(&after)
+            .map(|(a, b)| (a[0] - b[0]).hypot(a[1] - b[1]))
+            .fold(0.0, f64::max);
+        // A step this small (corners, blur and levels) is taken without evaluating the
+        // cost after it (the most expensive part of a fit): it cannot make the fit worse
+        // by anything that matters, and it ends the fit.
+        let small = (q[6] - p[6]).abs() < CONVERGED_BLUR_CELLS
+            && (7..PARAMS).all(|i| (q[i] - p[i]).abs() < CONVERGED_LEVELS * p[8].abs());
+        if moved < CONVERGED_PX && small {
+            p = q;
+            break;
+        }
         let (c2, jtj2, jtr2) = normal_equations(samples, &q, n, mask);
         if c2 < cost {
-            let before = affine_of(&p, origin).corners(cells, 0.0)?;
-            let after = affine_of(&q, origin).corners(cells, 0.0)?;
-            let moved = before
-                .iter()
-                .zip(&after)
-                .map(|(a, b)| (a[0] - b[0]).hypot(a[1] - b[1]))
-                .fold(0.0, f64::max);
             (p, cost, jtj, jtr) = (q, c2, jtj2, jtr2);
             lambda = (lambda * 0.3).max(1e-7);
             if moved < CONVERGED_PX {
