@@ -46,9 +46,9 @@ pub struct TrackArgs {
     /// (default: every robot seen so far).
     #[arg(long, value_delimiter = ',')]
     robots: Vec<u32>,
-    /// Search whole frames every N frames, in between only around the robots of the
-    /// previous frame (a robot that was missing is looked for again at the next full
-    /// search); 1 searches every frame in full.
+    /// The rolling search's period: each frame follows the robots of the previous frame
+    /// and searches one of N bands of the frame in turn, so a robot coming into view is
+    /// found within N frames; 1 searches every frame in full.
     #[arg(long, default_value_t = 10)]
     full_search_every: u32,
     /// Stop after this many frames.

@@ -32,7 +32,7 @@ use opencv::aruco;
 use opencv::core::{Point2f, Vector};
 use opencv_frames::{self as cvf, BlurIn, Camera, Placed, Truth};
 use twin_track::geometry::wrap_angle_rad;
-use twin_track::{CameraCalibration, Frame, TrackedFrame, Tracker, TrackerConfig};
+use twin_track::{CameraCalibration, Frame, StageTimes, TrackedFrame, Tracker, TrackerConfig};
 
 const ROBOTS: usize = 16;
 const FRAMES: u64 = 30;
@@ -95,6 +95,7 @@ fn stats(mut v: Vec<f64>) -> [f64; 5] {
 #[derive(Default)]
 struct Run {
     frame_s: Vec<f64>,
+    stages: Vec<StageTimes>,
     found: Vec<usize>,
     position_m: Vec<f64>,
     heading_rad: Vec<f64>,
@@ -106,6 +107,7 @@ struct Run {
 impl Run {
     fn score(&mut self, tracked: &TrackedFrame, truth: &[Truth], cpu_s: f64) {
         self.frame_s.push(tracked.stage_time_s.total_s());
+        self.stages.push(tracked.stage_time_s);
         self.cpu_s.push(cpu_s);
         self.full += usize::from(tracked.full_search);
         let mut found = 0;
@@ -283,6 +285,26 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 c[0],
                 c[0] / bc[0],
                 c[3],
+            );
+        }
+        println!();
+        println!(
+            "Stages (wall clock, ms per frame, mean / max): detect = OpenCV's searches, refine = following the prior and reading outlines"
+        );
+        println!();
+        println!("| stages | convert | detect | refine | undistort + arena + poses |");
+        println!("|---|---:|---:|---:|---:|");
+        for (name, run) in &runs {
+            let col = |f: &dyn Fn(&StageTimes) -> f64| {
+                let s = stats(run.stages.iter().map(f).collect());
+                format!("{:.2} / {:.2}", s[0], s[3])
+            };
+            println!(
+                "| {name} | {} | {} | {} | {} |",
+                col(&|t| t.convert_s),
+                col(&|t| t.detect_s),
+                col(&|t| t.refine_s),
+                col(&|t| t.undistort_s + t.arena_s + t.poses_s),
             );
         }
     }

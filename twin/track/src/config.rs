@@ -153,9 +153,12 @@ pub struct TrackerConfig {
     /// in (sensor noise otherwise breaks them into specks); 0 searches the frame as it is.
     /// Markers are read and fitted on the frame itself.
     pub smoothing_px: f64,
-    /// Search the whole frame every this many frames (and whenever the windows around
-    /// the last frame's markers lose one of them); in between a robot that was missing
-    /// is not looked for (see [`crate::Tracker::track`]). 1 searches every frame in full.
+    /// The rolling search's period, frames: once the arena is fitted, each frame follows
+    /// the last frame's markers and searches one of this many bands of the frame's rows,
+    /// in turn, so the whole frame is searched once every this many frames and a robot
+    /// coming into view is found within that many (see [`crate::Tracker::track`]). The
+    /// whole frame is searched at once only until the arena is fitted and when something
+    /// the last frame saw is lost. 1 searches every frame in full.
     pub full_search_every: u32,
 }
 

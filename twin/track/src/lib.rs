@@ -25,7 +25,8 @@
 //! - [`config`]: [`TrackerConfig`], [`Dictionary`], [`ReferenceMarker`].
 //! - `detect`: OpenCV ArUco detection (ids, rough corners, rejected outlines), on the
 //!   frame smoothed first when it is noisy ([`noise_level`]), and a search of the negative
-//!   for bright outlines (quiet zones) when a full search misses something; `refine`:
+//!   for bright outlines (quiet zones) when a full search misses something; of a band of
+//!   rows or a mosaic of windows for a tracked frame (the rolling search, see [`Tracker`]); `refine`:
 //!   sub-pixel corners from the marker's edges; `candidates`: which outlines are read and
 //!   how; `model`: the blurred marker `a + c W + e O` in cell coordinates; `decode`: the
 //!   id of a rejected outline as the code (and rotation) whose blurred pattern explains its

@@ -126,13 +126,27 @@ impl Tracker {
     /// frame's rows in full (a rolling search): the frame is cut into
     /// `full_search_every` bands, each grown down by two marker sides so that any marker
     /// lies whole in one, searched one a frame in turn. A robot that comes into view (or
-    /// was hidden, or was lost) is found within `full_search_every` frames when at rest,
-    /// one frame more when it moves into the band just searched; no frame pays for a
-    /// search of the whole frame.
+    /// was hidden) is found within `full_search_every` frames when at rest, one frame more
+    /// when it moves into the band just searched, at no extra cost. A frame in which a
+    /// marker the last frame saw is neither followed nor found in its window or the band
+    /// is searched in full too, in the same call, so that nothing is lost to the prior;
+    /// from the next frame that robot is missing and left to the rolling search.
     pub fn track(&mut self, frame: &Frame) -> Result<TrackedFrame> {
         let mut times = StageTimes::default();
         let clock = Instant::now();
-        let gray = frame.to_gray()?;
+        // A grey frame is searched as it is (no copy); others are converted.
+        let converted;
+        let image = &frame.image;
+        let borrow = image.channels() == 1
+            && image.depth() == core::CV_8U
+            && !image.empty()
+            && image.is_continuous();
+        let gray = if borrow {
+            image
+        } else {
+            converted = frame.to_gray()?;
+            &converted
+        };
         self.prepare_lens(frame)?;
         times.convert_s = clock.elapsed().as_secs_f64();
 
@@ -149,7 +163,7 @@ impl Tracker {
         } else {
             Search::Full
         };
-        let mut out = self.track_gray(frame, &gray, search, &mut times)?;
+        let mut out = self.track_gray(frame, gray, search, &mut times)?;
         self.last_missing.clone_from(&out.missing);
         out.stage_time_s = times;
         Ok(out)
