@@ -1,6 +1,6 @@
 //! The `twin` command line, end to end.
 
-use twin_tests::{scratch, twin, twin_ok};
+use twin_tests::{png_size, python, scratch, twin, twin_ok};
 
 #[test]
 fn run_json_has_the_documented_fields() {
@@ -126,4 +126,77 @@ fn bad_scene_is_exit_code_2_with_location() {
 fn scenes_lists_the_bundled_scenes() {
     let stdout = twin_ok(&["scenes"]);
     assert!(stdout.lines().any(|l| l.starts_with("demo ")), "{stdout}");
+}
+
+#[test]
+fn operate_reports_cycles_and_writes_its_trace_plot_and_recording() {
+    let out = scratch("operate-cli");
+    let stdout = twin_ok(&[
+        "operate",
+        "scenes/operate3.toml",
+        "--robots",
+        "4",
+        "--chargers",
+        "5",
+        "--hours",
+        "0.5",
+        "--faults",
+        "freeze=0.2,pad=0.2",
+        "--seed",
+        "5",
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(v["cycles"], 5, "{v}");
+    let robots = v["robots"].as_array().unwrap();
+    assert_eq!(robots.len(), 4);
+    let runs: u64 = robots
+        .iter()
+        .map(|r| r["experiments"].as_u64().unwrap())
+        .sum();
+    assert_eq!(runs, 3 * v["experiments"].as_u64().unwrap());
+    for key in ["success_rate", "availability", "required_soc", "damage_j"] {
+        assert!(v[key].is_number(), "{key}: {v}");
+    }
+    let file: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("operation.json")).unwrap())
+            .unwrap();
+    assert_eq!(file, v);
+    // The trace: 30 min, samples at least 30 s apart (at most 61).
+    let csv = std::fs::read_to_string(out.join("soc.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "time_s,soc_robot_0,soc_robot_1,soc_robot_2,soc_robot_3"
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    assert!((50..=61).contains(&rows.len()), "{} rows", rows.len());
+    assert!(rows.windows(2).all(|w| w[1][0] > w[0][0]), "time goes on");
+    assert!(rows.iter().flatten().all(|x| x.is_finite()));
+    assert_eq!(png_size(&out.join("soc.png")), (1000, 560));
+    // The recording, checked by rerun's own reader.
+    let o = std::process::Command::new(python().with_file_name("rerun"))
+        .env("CI", "1")
+        .args(["rrd", "verify"])
+        .arg(out.join("operation.rrd"))
+        .output()
+        .unwrap();
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        o.status.success() && text.contains("1 file verified"),
+        "rerun rrd verify: {text}"
+    );
+
+    // Bad fault settings: bad input, saying which.
+    let bad = twin(&["operate", "scenes/operate3.toml", "--faults", "melt=0.1"]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("melt"));
 }

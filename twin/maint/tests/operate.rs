@@ -50,6 +50,92 @@ fn the_papers_continuous_operation_3_robots_240_minutes() {
     for i in &r.interventions {
         eprintln!("{i:?}");
     }
+    // 240 minutes of 6-minute cycles: 40 cycles. The paper's runs had 60
+    // charge cycles per robot in 240 minutes (a 4-minute cycle); with the
+    // issue's 3 + 3 minutes a robot can have at most 40, fewer when it waits
+    // on its pad for charge (an experiment needs every robot above the
+    // charge of a whole cycle of driving plus the reserve).
     assert_eq!(r.cycles, 40);
     assert_eq!(r.experiments + r.skipped, 40);
+    assert!(r.experiments >= 28, "{} experiments", r.experiments);
+    let mut failures = 0;
+    for robot in &r.robots {
+        assert_eq!(robot.experiments, r.experiments, "{robot:?}");
+        assert_eq!(robot.charge_cycles + robot.failures, robot.experiments);
+        assert!(robot.charge_cycles >= 25, "{robot:?}");
+        assert!(robot.min_soc > 0.05, "a robot ran flat: {robot:?}");
+        failures += robot.failures;
+    }
+    // Only the injected freezes fail a cycle (as in the paper: robots whose
+    // software froze), each needing an operator.
+    assert_eq!(r.interventions.len() as u32, failures);
+    for i in &r.interventions {
+        assert!(i.reason.contains("froze"), "{i:?}");
+    }
+    // The paper: 98.1 %, 99.1 %, 100 %.
+    assert!(r.success_rate >= 0.95, "success {}", r.success_rate);
+    assert_eq!(r.damage_j, 0.0);
+    assert!(r.availability > 0.95, "availability {}", r.availability);
+}
+
+#[test]
+fn an_operation_is_deterministic_and_faults_are_put_right() {
+    let scene = experiment();
+    let registry = ControllerRegistry::builtin();
+    let settings = OperateSettings {
+        robots: 4,
+        chargers: 5,
+        duration_s: 30.0 * 60.0,
+        faults: FaultRates {
+            freeze: 0.2,
+            pad: 0.2,
+            miss: 0.2,
+        },
+        seed: 5,
+        ..OperateSettings::default()
+    };
+    let go = || {
+        operate(
+            &scene,
+            &mut |seed| Ok(registry.build_seeded(&scene, seed)?),
+            &settings,
+            &mut |_| {},
+        )
+        .unwrap()
+    };
+    let (a, b) = (go(), go());
+    assert_eq!(a, b, "same scene, settings and seed, another operation");
+    assert_eq!(a.cycles, 5);
+    // With faults this frequent some happened, and the operator put each
+    // right: frozen robots back on pads, failed pads repaired.
+    assert!(!a.interventions.is_empty());
+    assert!(
+        a.interventions.iter().any(|i| i.robot.is_some()),
+        "{:?}",
+        a.interventions
+    );
+    // A fleet larger than the experiment: each cycle takes 3 of the 4.
+    let runs: u32 = a.robots.iter().map(|r| r.experiments).sum();
+    assert_eq!(runs, 3 * a.experiments);
+}
+
+#[test]
+fn too_few_robots_or_pads_is_an_error() {
+    let scene = experiment();
+    let registry = ControllerRegistry::builtin();
+    let mut make = |seed| Ok(registry.build_seeded(&scene, seed)?);
+    let few = OperateSettings {
+        robots: 2,
+        chargers: 2,
+        ..OperateSettings::default()
+    };
+    let e = operate(&scene, &mut make, &few, &mut |_| {}).unwrap_err();
+    assert!(e.to_string().contains("3 robots"), "{e}");
+    let pads = OperateSettings {
+        robots: 3,
+        chargers: 2,
+        ..OperateSettings::default()
+    };
+    let e = operate(&scene, &mut make, &pads, &mut |_| {}).unwrap_err();
+    assert!(e.to_string().contains("chargers"), "{e}");
 }
