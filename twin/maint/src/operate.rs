@@ -16,7 +16,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 use twin_core::battery::PowerEvent;
 use twin_core::control::Controller;
-use twin_core::pipeline::{StepRecord, TwinError};
+use twin_core::pipeline::{SafetyStage, StepRecord, TwinError};
 use twin_core::scene::{Charger, RobotKind, Scene};
 
 use crate::cycle::{CycleFaults, CycleSettings, RobotOutcome, run_cycle};
@@ -135,16 +135,30 @@ pub struct OperateReport {
 /// Pads the arena's charger slots give ([`pads`]).
 pub const MAX_PADS: usize = crate::slots::SLOTS - 2;
 
-/// The pads of a fleet of `n`: the testbed's charger slots, 0.09 m from the
-/// walls (the paper profile's boundary certificate keeps a centre 0.075 m
-/// off a wall: slots against it cannot be reached), the corner column left
-/// out (its pre-dock poses are too close to the side wall).
+/// The pads of a fleet of `n`: the testbed's charger slots, set in from
+/// the walls by `inset_m` (a pad's centre from the wall behind it), the
+/// corner column left out (its pre-dock poses are too close to the side
+/// wall).
 #[must_use]
-pub fn pads(boundary: [f64; 4], n: usize) -> Vec<Charger> {
-    slot_chargers(boundary, 0.18, n + 2)
+pub fn pads(boundary: [f64; 4], n: usize, inset_m: f64) -> Vec<Charger> {
+    slot_chargers(boundary, 2.0 * inset_m, n + 2)
         .into_iter()
         .skip(2)
         .collect()
+}
+
+/// How far a pad's centre must be from the wall for `experiment`'s robots
+/// to reach it under its barrier certificates: the boundary certificate
+/// keeps a centre `D_s / 2` off a wall, so pads against the wall (the
+/// testbed simulator's slots, 0.055 m) cannot be reached; 0.015 m more
+/// than that, and at least 0.09 m.
+#[must_use]
+pub fn pad_inset_m(experiment: &Scene) -> f64 {
+    let half_ds = SafetyStage::new(experiment, &experiment.model)
+        .ok()
+        .and_then(|s| s.effective().map(|e| 0.5 * e.safety_distance_m))
+        .unwrap_or(0.0);
+    (half_ds + 0.015).max(0.09)
 }
 
 /// Runs the operation: `experiment` (its robots: how many take part and
@@ -177,7 +191,11 @@ pub fn operate(
     let model = experiment.model.clone();
     let mut fleet = Fleet::on_pads(
         n,
-        pads(experiment.arena.boundary, settings.chargers),
+        pads(
+            experiment.arena.boundary,
+            settings.chargers,
+            pad_inset_m(experiment),
+        ),
         &model,
         settings.initial_soc,
         RobotKind::Virtual,
@@ -311,8 +329,8 @@ pub fn operate(
         }
         // Charging until the next cycle (the rest of this one).
         let rest = (settings.cycle_s - elapsed)
-            .max(0.0)
-            .min(settings.duration_s - (cycle_start + elapsed));
+            .min(settings.duration_s - (cycle_start + elapsed))
+            .max(0.0);
         let mut done = 0.0;
         while done + 1e-9 < rest {
             let step = settings.trace_every_s.min(rest - done);
@@ -468,7 +486,7 @@ mod tests {
 
     #[test]
     fn the_pads_are_the_slots_off_the_walls() {
-        let p = pads([-1.6, 1.6, -1.0, 1.0], 3);
+        let p = pads([-1.6, 1.6, -1.0, 1.0], 3, 0.09);
         assert_eq!(p.len(), 3);
         for c in &p {
             assert!(c.position[0].abs() < 1.6 - 0.08 && c.position[1].abs() < 1.0 - 0.08);

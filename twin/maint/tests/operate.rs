@@ -114,6 +114,9 @@ fn an_operation_is_deterministic_and_faults_are_put_right() {
         "{:?}",
         a.interventions
     );
+    for r in &a.robots {
+        assert!((0.0..=1.0).contains(&r.availability), "{r:?}");
+    }
     // A fleet larger than the experiment: each cycle takes 3 of the 4.
     let runs: u32 = a.robots.iter().map(|r| r.experiments).sum();
     assert_eq!(runs, 3 * a.experiments);
@@ -138,4 +141,31 @@ fn too_few_robots_or_pads_is_an_error() {
     };
     let e = operate(&scene, &mut make, &pads, &mut |_| {}).unwrap_err();
     assert!(e.to_string().contains("chargers"), "{e}");
+}
+
+/// The 10-robot swap with its 0.2 m safety distance: the pads are set in
+/// from the walls far enough for its boundary certificate, so every robot
+/// docks after every experiment.
+#[test]
+fn ten_robots_with_a_wide_safety_distance_dock_every_cycle() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenes/swap10.toml");
+    let scene = Scene::load(std::path::Path::new(path)).unwrap();
+    let registry = ControllerRegistry::builtin();
+    let settings = OperateSettings {
+        robots: 10,
+        chargers: 10,
+        duration_s: 18.0 * 60.0,
+        experiment_s: 60.0,
+        ..OperateSettings::default()
+    };
+    let r = operate(
+        &scene,
+        &mut |seed| Ok(registry.build_seeded(&scene, seed)?),
+        &settings,
+        &mut |_| {},
+    )
+    .unwrap();
+    assert_eq!((r.cycles, r.experiments), (3, 3));
+    assert_eq!(r.success_rate, 1.0, "{:?}", r.interventions);
+    assert_eq!(r.damage_j, 0.0);
 }
