@@ -345,16 +345,7 @@ impl Outputs for SweepShards<'_> {
     }
 
     fn discard(&self, k: usize) -> std::io::Result<()> {
-        for path in [Some(self.path(k)), self.script.status_path(k)]
-            .into_iter()
-            .flatten()
-        {
-            match std::fs::remove_file(path) {
-                Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(e),
-                _ => {}
-            }
-        }
-        Ok(())
+        twin_slurm::driver::remove_files([Some(self.path(k)), self.script.status_path(k)])
     }
 }
 
@@ -560,14 +551,7 @@ pub fn run(args: &crate::run::RunArgs, o: &SlurmOptions) -> Result<(), Failure> 
 fn task_failure(job: JobId, status: i32, log_path: &Path) -> Failure {
     let log = std::fs::read_to_string(log_path).unwrap_or_default();
     eprint!("{log}");
-    let said = log
-        .match_indices("error: ")
-        .filter(|(i, _)| *i == 0 || log.as_bytes()[i - 1] == b'\n')
-        .last()
-        .map_or("the task failed", |(i, _)| {
-            log[i + "error: ".len()..].trim()
-        })
-        .to_string();
+    let said = twin_serve::process::error_text(log_path);
     Failure {
         code: u8::try_from(status).unwrap_or(1),
         message: format!(

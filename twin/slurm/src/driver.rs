@@ -60,6 +60,21 @@ pub enum Output {
     Exited(i32),
 }
 
+/// Removes the files among `paths` that are there (for
+/// [`Outputs::discard`]: a task's output and its exit status).
+///
+/// # Errors
+/// A file that is there cannot be removed.
+pub fn remove_files<const N: usize>(paths: [Option<std::path::PathBuf>; N]) -> std::io::Result<()> {
+    for path in paths.into_iter().flatten() {
+        match std::fs::remove_file(path) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(e),
+            _ => {}
+        }
+    }
+    Ok(())
+}
+
 /// The exit status a task's script wrote in `path` (see
 /// [`BatchScript::status_dir`](crate::BatchScript::status_dir)): `None`
 /// when there is none yet, or when the command was killed by a signal

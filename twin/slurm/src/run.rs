@@ -98,7 +98,7 @@ impl Outputs for Status {
     }
 
     fn discard(&self, _task: usize) -> std::io::Result<()> {
-        std::fs::remove_file(&self.0)
+        crate::driver::remove_files([Some(self.0.clone())])
     }
 }
 
@@ -120,16 +120,12 @@ pub fn run_command(
             source,
         })?;
     let status_path = script.status_path(0).expect("the script keeps its status");
-    match std::fs::remove_file(&status_path) {
-        Ok(()) => {}
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
-        Err(source) => {
-            return Err(CommandError::Stale {
-                path: status_path,
-                source,
-            });
+    crate::driver::remove_files([Some(status_path.clone())]).map_err(|source| {
+        CommandError::Stale {
+            path: status_path.clone(),
+            source,
         }
-    }
+    })?;
     let report = run_array(
         &path,
         1,

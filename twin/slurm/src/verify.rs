@@ -186,19 +186,10 @@ impl Outputs for Shards<'_> {
     }
 
     fn discard(&self, k: usize) -> std::io::Result<()> {
-        for path in [
+        crate::driver::remove_files([
             Some(self.job.shard_path(k)),
             self.job.script().status_path(k),
-        ]
-        .into_iter()
-        .flatten()
-        {
-            match std::fs::remove_file(path) {
-                Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(e),
-                _ => {}
-            }
-        }
-        Ok(())
+        ])
     }
 }
 
