@@ -15,11 +15,11 @@ use std::time::{Duration, Instant};
 
 use gritsbot_emu::{Emulator, EmulatorConfig, Pose2};
 use hwbridge::{Bridge, BridgeConfig, PoseSettings, Registry};
+use twin_control::wrap_angle as wrap;
 use twin_core::control::ControllerRegistry;
 use twin_core::pipeline::Twin;
 use twin_core::scene::Scene;
 use twin_render::{CameraModel, FrameState, Pose2 as RenderPose, RobotState, SceneStatic};
-use twin_track::geometry::wrap_angle_rad as wrap;
 use twin_track::{RenderedCamera, Tracker, camera_feed, config_for_scene};
 
 const ROBOT_TOP_M: f64 = 0.06;

@@ -19,6 +19,10 @@ pub struct Pose {
 }
 
 /// Wraps an angle to [-pi, pi].
+///
+/// The firmware's own wrap, not `twin_control::wrap_angle`: this crate is `no_std`
+/// (it runs on the robot's microcontroller) and computes in `f32` with `libm`, and it
+/// maps a non-finite angle to 0 as the robot must; the twin's `f64` wrap needs `std`.
 pub fn wrap_angle(a: f32) -> f32 {
     if !a.is_finite() {
         return 0.0;

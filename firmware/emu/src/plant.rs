@@ -70,7 +70,7 @@ impl Plant {
         let dy = a2 * ds * mid.sin();
         self.pose.x_m += dx;
         self.pose.y_m += dy;
-        self.pose.theta_rad = wrap(self.pose.theta_rad + a3 * dtheta);
+        self.pose.theta_rad = twin_control::wrap_angle(self.pose.theta_rad + a3 * dtheta);
         self.travelled_m += dx.hypot(dy);
     }
 
@@ -100,16 +100,6 @@ impl Plant {
             0.0
         };
         revs * WHEEL_CIRCUMFERENCE_M as f64 * (1.0 + slip)
-    }
-}
-
-/// Wraps an angle to (-pi, pi].
-pub fn wrap(a: f64) -> f64 {
-    let r = a.rem_euclid(std::f64::consts::TAU);
-    if r > std::f64::consts::PI {
-        r - std::f64::consts::TAU
-    } else {
-        r
     }
 }
 

@@ -238,20 +238,9 @@ pub fn go_to(pose: [f64; 3], goal: [f64; 2], v_max_mps: f64) -> [f64; 2] {
     if d < 0.01 {
         return [0.0, 0.0];
     }
-    let err = wrap(dy.atan2(dx) - pose[2]);
+    let err = twin_control::wrap_angle(dy.atan2(dx) - pose[2]);
     let v = (0.8 * d * err.cos()).clamp(0.0, v_max_mps);
     [v, 3.0 * err]
-}
-
-/// Angle into (-pi, pi].
-pub fn wrap(a: f64) -> f64 {
-    let mut a = a % std::f64::consts::TAU;
-    if a > std::f64::consts::PI {
-        a -= std::f64::consts::TAU;
-    } else if a <= -std::f64::consts::PI {
-        a += std::f64::consts::TAU;
-    }
-    a
 }
 
 /// One step of a hand-written control loop at `dt_s` over the bridge (what the twin

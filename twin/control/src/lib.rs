@@ -59,6 +59,7 @@ mod tests {
         assert!((wrap_angle(3.0 * PI) - PI).abs() < 1e-12);
         assert!((wrap_angle(-PI) - PI).abs() < 1e-12);
         assert!((wrap_angle(-0.1) + 0.1).abs() < 1e-12);
+        assert!((wrap_angle(-0.5) + 0.5).abs() < 1e-15);
         assert!((wrap_angle(6.0) - (6.0 - 2.0 * PI)).abs() < 1e-12);
         assert_eq!(wrap_angle(0.5), 0.5);
     }

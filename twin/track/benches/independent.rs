@@ -27,7 +27,7 @@ use std::time::Instant;
 use opencv::aruco;
 use opencv::core::{Point2f, Vector};
 use opencv_frames::{self as cvf, BlurIn, Camera, Placed, Truth};
-use twin_track::geometry::wrap_angle_rad;
+use twin_control::wrap_angle;
 use twin_track::{CameraCalibration, Frame, TrackedFrame, Tracker, TrackerConfig};
 
 const ROBOTS: usize = 16;
@@ -105,7 +105,7 @@ impl Run {
                 found += 1;
                 self.position_m.push((p.x_m - r.x_m).hypot(p.y_m - r.y_m));
                 self.heading_rad
-                    .push(wrap_angle_rad(p.theta_rad - r.theta_rad).abs());
+                    .push(wrap_angle(p.theta_rad - r.theta_rad).abs());
             }
         }
         self.wrong += tracked

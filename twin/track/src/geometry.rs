@@ -180,17 +180,6 @@ pub fn square_pose(corners_m: &[[f64; 2]; 4], side_m: f64) -> SquarePose {
     }
 }
 
-/// Wraps an angle to `(-pi, pi]`.
-#[must_use]
-pub fn wrap_angle_rad(a: f64) -> f64 {
-    let t = a.rem_euclid(std::f64::consts::TAU);
-    if t > std::f64::consts::PI {
-        t - std::f64::consts::TAU
-    } else {
-        t
-    }
-}
-
 /// Hartley normalisation: centroid to the origin, mean distance sqrt(2).
 struct Normalizer {
     centre: [f64; 2],
@@ -311,6 +300,7 @@ fn cross3(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use twin_control::wrap_angle;
 
     /// A pinhole camera at `c` looking straight down (image right = +x, image down = -y).
     fn project(c: [f64; 3], p: [f64; 3]) -> [f64; 2] {
@@ -379,7 +369,7 @@ mod tests {
             .map(|p| [0.4 + c * p[0] - s * p[1], -0.2 + s * p[0] + c * p[1]]);
         let pose = square_pose(&corners, side);
         assert!((pose.centre_m[0] - 0.4).abs() < 1e-12 && (pose.centre_m[1] + 0.2).abs() < 1e-12);
-        assert!((wrap_angle_rad(pose.theta_rad - theta)).abs() < 1e-12);
+        assert!((wrap_angle(pose.theta_rad - theta)).abs() < 1e-12);
         assert!(pose.residual_m < 1e-12);
         // The same square 10 % too big has a residual of 5 % of the half-diagonal.
         let big = square_pose(&corners, side / 1.1);
@@ -405,14 +395,8 @@ mod tests {
             ];
             let testbed = fwd[1].atan2(fwd[0]);
             let pose = square_pose(&q, 2.0 * h);
-            assert!(wrap_angle_rad(pose.theta_rad - testbed).abs() < 1e-12);
-            assert!(wrap_angle_rad(pose.theta_rad - th).abs() < 1e-12);
+            assert!(wrap_angle(pose.theta_rad - testbed).abs() < 1e-12);
+            assert!(wrap_angle(pose.theta_rad - th).abs() < 1e-12);
         }
-    }
-
-    #[test]
-    fn angles_wrap() {
-        assert!((wrap_angle_rad(3.0 * std::f64::consts::PI) - std::f64::consts::PI).abs() < 1e-12);
-        assert!((wrap_angle_rad(-0.5) + 0.5).abs() < 1e-15);
     }
 }

@@ -476,7 +476,7 @@ impl Tracker {
             id,
             x_m: sq.centre_m[0],
             y_m: sq.centre_m[1],
-            theta_rad: geometry::wrap_angle_rad(sq.theta_rad),
+            theta_rad: twin_control::wrap_angle(sq.theta_rad),
             t_s,
             quality: PoseQuality {
                 side_px: m.side_px,

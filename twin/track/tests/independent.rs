@@ -11,7 +11,7 @@ mod common;
 use common::opencv_frames::{self as cvf, BlurIn, Camera};
 use opencv::aruco;
 use opencv::core::{Point2f, Vector};
-use twin_track::geometry::wrap_angle_rad;
+use twin_control::wrap_angle;
 use twin_track::{CameraCalibration, Frame, Tracker, TrackerConfig};
 
 const ROBOTS: usize = 16;
@@ -84,7 +84,7 @@ fn run(blur_px: f64, noise: f64, seed: u64) -> Case {
                 found += 1;
                 case.position_m.push((p.x_m - r.x_m).hypot(p.y_m - r.y_m));
                 case.heading_rad
-                    .push(wrap_angle_rad(p.theta_rad - r.theta_rad).abs());
+                    .push(wrap_angle(p.theta_rad - r.theta_rad).abs());
             }
         }
         // Nothing is reported that is not there.
@@ -121,7 +121,7 @@ fn the_generated_frames_follow_project_points() {
     assert!(g.warp_error_px < 0.01);
     for (m, t) in robots.iter().zip(&g.truth) {
         assert!((t.x_m - m.centre_m[0]).hypot(t.y_m - m.centre_m[1]) < 1e-12);
-        assert!(wrap_angle_rad(t.theta_rad - m.right_rad).abs() < 1e-12);
+        assert!(wrap_angle(t.theta_rad - m.right_rad).abs() < 1e-12);
     }
     // The markers are about 11 px across from 3.2 m.
     let c = cam.project(&robots[4].corners_m());
@@ -201,7 +201,7 @@ fn run_sequence(blur_px: f64, noise: f64, seed: u64, frames: u64) -> Case {
                 found += 1;
                 case.position_m.push((p.x_m - r.x_m).hypot(p.y_m - r.y_m));
                 case.heading_rad
-                    .push(wrap_angle_rad(p.theta_rad - r.theta_rad).abs());
+                    .push(wrap_angle(p.theta_rad - r.theta_rad).abs());
             }
         }
         for p in &tracked.poses {

@@ -85,12 +85,7 @@ impl Pose {
     #[must_use]
     pub fn to_planar(&self) -> [f64; 3] {
         let q = self.orientation;
-        let mut theta = 2.0 * q.z.atan2(q.w);
-        if theta > std::f64::consts::PI {
-            theta -= std::f64::consts::TAU;
-        } else if theta <= -std::f64::consts::PI {
-            theta += std::f64::consts::TAU;
-        }
+        let theta = twin_control::wrap_angle(2.0 * q.z.atan2(q.w));
         [self.position.x, self.position.y, theta]
     }
 }

@@ -12,8 +12,8 @@ use opencv::prelude::*;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
+use twin_control::wrap_angle;
 use twin_render::{CameraModel, FrameState, Pose2, RobotState, SceneStatic};
-use twin_track::geometry::wrap_angle_rad;
 use twin_track::{Frame, RenderedCamera, TrackedFrame, Tracker, config_for_scene};
 
 /// Height of a GRITSBot X's top (its marker) above the floor in these tests, metres.
@@ -105,7 +105,7 @@ impl Errors {
                 self.position_m
                     .push((p.x_m - r.pose.x_m).hypot(p.y_m - r.pose.y_m));
                 self.heading_rad
-                    .push(wrap_angle_rad(p.theta_rad - r.pose.theta_rad).abs());
+                    .push(wrap_angle(p.theta_rad - r.pose.theta_rad).abs());
             }
         }
     }
