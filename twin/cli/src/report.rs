@@ -23,7 +23,7 @@ pub fn text(s: &RunSummary) -> String {
         .safety
         .status_steps
         .iter()
-        .map(|(k, v)| format!("{k} {v}"))
+        .map(|(k, v)| format!("{} {v}", k.name()))
         .collect();
     let _ = writeln!(
         w,

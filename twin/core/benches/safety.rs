@@ -22,7 +22,7 @@
 
 use twin_barrier::bench::CrossingCrowd;
 use twin_core::control::ControllerRegistry;
-use twin_core::pipeline::{SafetyOut, SafetyStage, Twin};
+use twin_core::pipeline::{SafetyOut, SafetyStage, SafetyStatus, Twin};
 use twin_core::scene::{BarrierSolver, Scene};
 
 const SPACING_M: f64 = 0.3;
@@ -76,7 +76,7 @@ fn record(scene: &Scene) -> Inputs {
         rec.poses.push(r.observed_poses.clone());
         rec.nominal.push(r.nominal.clone());
         rec.wall_ms.push(r.stage_time_s.safety * 1e3);
-        rec.unsolved += usize::from(r.safety_status != "solved");
+        rec.unsolved += usize::from(r.safety_status != SafetyStatus::Solved);
     });
     rec
 }

@@ -37,7 +37,7 @@ impl RunDigest {
         for c in &r.contacts {
             self.hasher.update(format!("{:?}{:?}", c.a, c.b).as_bytes());
         }
-        self.hasher.update(r.safety_status.as_bytes());
+        self.hasher.update(r.safety_status.name().as_bytes());
         for (m, b) in r.modified.iter().zip(&r.braked) {
             self.hasher.update([u8::from(*m), u8::from(*b)]);
         }

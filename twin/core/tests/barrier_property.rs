@@ -7,7 +7,7 @@ use proptest::prelude::*;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use twin_core::control::ControllerRegistry;
-use twin_core::pipeline::Twin;
+use twin_core::pipeline::{SafetyStatus, Twin};
 use twin_core::scene::Scene;
 
 /// `n` robots at random starts; each drives to another robot's start (a
@@ -116,9 +116,10 @@ fn check(
         // the QP is then relaxed to "do not get closer" (counted as
         // `relaxed`), or, if even that fails, braked (`infeasible`).
         prop_assert!(
-            statuses
-                .keys()
-                .all(|k| k == "solved" || k == "relaxed" || k == "infeasible"),
+            statuses.keys().all(|k| matches!(
+                k,
+                SafetyStatus::Solved | SafetyStatus::Relaxed | SafetyStatus::Infeasible
+            )),
             "{statuses:?}"
         );
     } else {
@@ -130,10 +131,12 @@ fn check(
         // 450 steps for 45 robots paper/decentralized with the gap, 1 of 450
         // for 34 robots without). Relaxed is tolerated, braked never.
         prop_assert!(
-            statuses.keys().all(|k| k == "solved" || k == "relaxed"),
+            statuses
+                .keys()
+                .all(|k| matches!(k, SafetyStatus::Solved | SafetyStatus::Relaxed)),
             "{statuses:?}"
         );
-        let relaxed = statuses.get("relaxed").copied().unwrap_or(0);
+        let relaxed = statuses.get(&SafetyStatus::Relaxed).copied().unwrap_or(0);
         prop_assert!(
             relaxed <= 10,
             "{relaxed} relaxed steps without noise: {statuses:?}"

@@ -133,7 +133,7 @@ impl<'a> StepMessages<'a> {
             barrier: Barrier {
                 step,
                 time_s,
-                status: Cow::Borrowed(&r.safety_status),
+                status: Cow::Borrowed(r.safety_status.name()),
                 modified: Cow::Borrowed(&r.modified),
                 braked: Cow::Borrowed(&r.braked),
                 deviation_mps: Cow::Borrowed(&r.deviation_mps),
@@ -141,7 +141,7 @@ impl<'a> StepMessages<'a> {
                     r.active_constraints
                         .iter()
                         .map(|a| ActiveConstraint {
-                            kind: a.kind.to_owned(),
+                            kind: a.kind.name().to_owned(),
                             i: a.robot as u32,
                             j: a.other.map(|o| o as u32),
                         })

@@ -164,7 +164,7 @@ fn barrier_activity_is_the_runs() {
             f.step
         );
         for (a, b) in f.barrier.active.iter().zip(&r.active_constraints) {
-            assert_eq!(a.kind, b.kind);
+            assert_eq!(a.kind, b.kind.name());
             assert_eq!(a.i as usize, b.robot);
             assert_eq!(a.j.map(|j| j as usize), b.other);
             kinds.insert(a.kind.clone());

@@ -5,6 +5,7 @@ mod fleet;
 mod mixed;
 mod record;
 mod safety;
+mod safety_status;
 mod summary;
 mod twin;
 
@@ -12,5 +13,6 @@ pub use crate::battery::ReportedPower;
 pub use fleet::{Fleet, FleetRobot, Lost, TrackedPose};
 pub use record::{Stage, StageTimes, StepRecord};
 pub use safety::{ActiveRow, EffectiveSafety, SafetyOut, SafetyStage};
+pub use safety_status::{RowKind, SafetyStatus};
 pub use summary::{BatterySummary, RobotSummary, RunSummary, SafetySummary};
 pub use twin::{StepOptions, Twin, TwinError};

@@ -3,6 +3,7 @@
 use serde::Serialize;
 
 use super::safety::ActiveRow;
+use super::safety_status::SafetyStatus;
 use crate::battery::{BatteryState, PowerEvent};
 use crate::checks::StepViolations;
 use crate::control::CommandKind;
@@ -159,7 +160,7 @@ pub struct StepRecord {
     /// Smallest centre distance between two robots at `t_{k+1}` (m).
     pub min_pair_distance_m: Option<f64>,
     /// The safety filter's status this step.
-    pub safety_status: String,
+    pub safety_status: SafetyStatus,
     /// Each robot's battery at `t_{k+1}` (empty with batteries off);
     /// physical robots' as they last reported it.
     pub battery: Vec<BatteryState>,

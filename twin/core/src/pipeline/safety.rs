@@ -15,14 +15,15 @@ use twin_barrier::{
     Obstacle as BarrierObstacle, Profile, SafetyFilter, Wall,
 };
 
+use super::safety_status::{RowKind, SafetyStatus};
 use crate::model::RobotModel;
 use crate::scene::{BarrierMode, BarrierProfile, BarrierSolver, Obstacle, Scene};
 
 /// A barrier row that holds with equality at the safe command.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct ActiveRow {
-    /// `pair`, `boundary`, `obstacle`, `speed` or `drive`.
-    pub kind: &'static str,
+    /// Which barrier the row certifies.
+    pub kind: RowKind,
     /// The (lower-index) robot.
     pub robot: usize,
     /// The other robot (pairs), the wall (0 x_max, 1 x_min, 2 y_max,
@@ -32,37 +33,24 @@ pub struct ActiveRow {
 
 impl ActiveRow {
     fn from_kind(kind: ConstraintKind) -> Self {
-        match kind {
-            ConstraintKind::Pair { i, j } => Self {
-                kind: "pair",
-                robot: i,
-                other: Some(j),
-            },
-            ConstraintKind::Boundary { robot, wall } => Self {
-                kind: "boundary",
+        let (robot, other) = match kind {
+            ConstraintKind::Pair { i, j } => (i, Some(j)),
+            ConstraintKind::Boundary { robot, wall } => (
                 robot,
-                other: Some(match wall {
+                Some(match wall {
                     Wall::XMax => 0,
                     Wall::XMin => 1,
                     Wall::YMax => 2,
                     Wall::YMin => 3,
                 }),
-            },
-            ConstraintKind::Obstacle { robot, obstacle } => Self {
-                kind: "obstacle",
-                robot,
-                other: Some(obstacle),
-            },
-            ConstraintKind::Speed { robot } => Self {
-                kind: "speed",
-                robot,
-                other: None,
-            },
-            ConstraintKind::Drive { robot } => Self {
-                kind: "drive",
-                robot,
-                other: None,
-            },
+            ),
+            ConstraintKind::Obstacle { robot, obstacle } => (robot, Some(obstacle)),
+            ConstraintKind::Speed { robot } | ConstraintKind::Drive { robot } => (robot, None),
+        };
+        Self {
+            kind: RowKind::from(kind),
+            robot,
+            other,
         }
     }
 }
@@ -218,13 +206,13 @@ impl SafetyStage {
     }
 
     /// Filters `nominal` unicycle commands of robots at `poses`; returns the
-    /// status name (`solved`, `infeasible`, `pass_through`, ...).
+    /// step's status.
     pub fn filter(
         &mut self,
         poses: &[[f64; 3]],
         nominal: &[[f64; 2]],
         out: SafetyOut<'_>,
-    ) -> &'static str {
+    ) -> SafetyStatus {
         out.active.clear();
         let Some(filter) = &mut self.filter else {
             return pass_through(nominal, out);
@@ -241,14 +229,14 @@ impl SafetyStage {
         }
         out.active
             .extend(o.active.iter().map(|a| ActiveRow::from_kind(a.kind)));
-        o.status.name()
+        o.status.into()
     }
 }
 
 /// Barriers off: commands unchanged, non-finite ones braked to zero.
-fn pass_through(nominal: &[[f64; 2]], out: SafetyOut<'_>) -> &'static str {
+fn pass_through(nominal: &[[f64; 2]], out: SafetyOut<'_>) -> SafetyStatus {
     out.safe.clear();
-    let mut status = "pass_through";
+    let mut status = SafetyStatus::PassThrough;
     for (i, u) in nominal.iter().enumerate() {
         let finite = u.iter().all(|v| v.is_finite());
         out.safe.push(if finite { *u } else { [0.0, 0.0] });
@@ -256,7 +244,7 @@ fn pass_through(nominal: &[[f64; 2]], out: SafetyOut<'_>) -> &'static str {
         out.braked[i] = !finite;
         out.deviation_mps[i] = 0.0;
         if !finite {
-            status = "non_finite_input";
+            status = SafetyStatus::NonFiniteInput;
         }
     }
     status

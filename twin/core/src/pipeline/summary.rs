@@ -6,6 +6,7 @@ use serde::Serialize;
 
 use super::record::StageTimes;
 use super::safety::EffectiveSafety;
+use super::safety_status::SafetyStatus;
 use crate::battery::ChargerState;
 use crate::checks::{CheckCounts, CheckVerdict};
 use crate::scene::{BarrierMode, BarrierProfile, RobotKind};
@@ -64,8 +65,8 @@ pub struct SafetySummary {
     pub mode: BarrierMode,
     /// The barrier settings in force, defaults applied (`None`: barriers off).
     pub settings: Option<EffectiveSafety>,
-    /// Steps per filter status (`solved`, `pass_through`, `infeasible`, ...).
-    pub status_steps: BTreeMap<String, u64>,
+    /// Steps per status (serialized by name: `solved`, `pass_through`, ...).
+    pub status_steps: BTreeMap<SafetyStatus, u64>,
 }
 
 /// Everything `twin run` reports.

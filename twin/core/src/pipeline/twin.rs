@@ -8,6 +8,7 @@ use super::fleet::Fleet;
 use super::mixed::Mixed;
 use super::record::{Stage, StageTimes, StepRecord};
 use super::safety::{SafetyOut, SafetyStage};
+use super::safety_status::SafetyStatus;
 use super::summary::{BatterySummary, RobotSummary, RunSummary, SafetySummary};
 use crate::battery::Batteries;
 use crate::checks::StepViolations;
@@ -129,7 +130,7 @@ struct Totals {
     deviation_sum_mps: Vec<f64>,
     deviation_max_mps: Vec<f64>,
     min_pair_distance_m: Option<f64>,
-    status_counts: std::collections::BTreeMap<String, u64>,
+    status_counts: std::collections::BTreeMap<SafetyStatus, u64>,
     battery_min_soc: Vec<f64>,
     cut_off_at_s: Vec<Option<f64>>,
     charging_s: Vec<f64>,
@@ -506,7 +507,7 @@ impl Twin {
                 active: &mut r.active_constraints,
             },
         );
-        r.safety_status = status.to_string();
+        r.safety_status = status;
         lap(Stage::Safety, &mut times);
 
         // actuate: wheel limits, the gap and the motors.
@@ -616,7 +617,7 @@ impl Twin {
         if let Some(m) = r.min_pair_distance_m {
             t.min_pair_distance_m = Some(t.min_pair_distance_m.map_or(m, |b: f64| b.min(m)));
         }
-        *t.status_counts.entry(r.safety_status.clone()).or_default() += 1;
+        *t.status_counts.entry(r.safety_status).or_default() += 1;
         for (i, b) in r.battery.iter().enumerate() {
             t.battery_min_soc[i] = t.battery_min_soc[i].min(b.soc);
             if b.charger == crate::battery::ChargerState::Charging {

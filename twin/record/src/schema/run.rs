@@ -414,7 +414,12 @@ impl RunEnd {
                 passed: v.passed,
                 message: v.message.clone(),
             },
-            safety_status_steps: summary.safety.status_steps.clone(),
+            safety_status_steps: summary
+                .safety
+                .status_steps
+                .iter()
+                .map(|(s, k)| (s.name().to_owned(), *k))
+                .collect(),
         }
     }
 }
