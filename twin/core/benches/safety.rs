@@ -20,38 +20,23 @@
 //! clarabel baseline takes tens of ms per step), `TWIN_SAFETY_N` and
 //! `TWIN_SAFETY_PROFILE` (`rps` | `paper`) run a part.
 
-use twin_barrier::bench::CrossingCrowd;
 use twin_core::control::ControllerRegistry;
 use twin_core::pipeline::{SafetyOut, SafetyStage, SafetyStatus, Twin};
+use twin_core::scene::bench::{CrossingCrowd, CrowdScene};
 use twin_core::scene::{BarrierSolver, Scene};
 
 const SPACING_M: f64 = 0.3;
 
-fn scene(crowd: &CrossingCrowd, profile: &str, mode: &str, solver: &str, steps: usize) -> String {
-    let mut robots = String::new();
-    for (i, p) in crowd.poses.iter().enumerate() {
-        robots.push_str(&format!(
-            "[[robots]]\nid = {i}\npose = [{}, {}, {}]\n",
-            p[0], p[1], p[2]
-        ));
+fn scene(crowd: &CrossingCrowd, profile: &str, mode: &str, solver: &str, steps: usize) -> Scene {
+    CrowdScene {
+        crowd,
+        name: None,
+        duration_s: steps as f64 / 30.0,
+        seed: 17,
+        safety: &format!("profile = \"{profile}\"\nmode = \"{mode}\"\nsolver = \"{solver}\""),
     }
-    let goals: Vec<String> = crowd
-        .goals
-        .iter()
-        .map(|g| format!("[{}, {}]", g[0], g[1]))
-        .collect();
-    let b = crowd.boundary;
-    format!(
-        "duration_s = {}\nseed = 17\n[arena]\nboundary = [{}, {}, {}, {}]\n\
-         [safety]\nprofile = \"{profile}\"\nmode = \"{mode}\"\nsolver = \"{solver}\"\n\
-         {robots}\n[controller.go_to]\ngoals = [{}]\n",
-        steps as f64 / 30.0,
-        b.x_min_m,
-        b.x_max_m,
-        b.y_min_m,
-        b.y_max_m,
-        goals.join(", ")
-    )
+    .scene("crowd.toml")
+    .expect("bench scene")
 }
 
 /// The inputs of the safety stage, step by step.
@@ -156,8 +141,7 @@ fn main() {
             let crowd = CrossingCrowd::new(n, SPACING_M, 1.0);
             let steps = steps_env.unwrap_or(if n >= 400 { 300 } else { 600 });
             for mode in ["centralized", "decentralized"] {
-                let text = scene(&crowd, profile, mode, "active_set", steps);
-                let s = Scene::parse(&text, "crowd.toml").expect("bench scene");
+                let s = scene(&crowd, profile, mode, "active_set", steps);
                 let rec = record(&s);
                 let base = stats(&replay(&s, BarrierSolver::Clarabel, &rec));
                 let new = stats(&replay(&s, BarrierSolver::ActiveSet, &rec));

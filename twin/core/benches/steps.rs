@@ -10,35 +10,21 @@ use rapier2d::prelude::*;
 use twin_core::control::ControllerRegistry;
 use twin_core::pipeline::Twin;
 use twin_core::scene::Scene;
+use twin_core::scene::bench::{CrossingCrowd, CrowdScene};
 
-/// `n` robots on a grid filling the arena, each driving to the mirror of
-/// its start (they cross, collide and push, since barriers are off).
-fn scene(n: usize, steps: usize) -> String {
-    let cols = ((n as f64 * 1.6).sqrt().ceil() as usize).max(1);
-    let rows = n.div_ceil(cols);
-    // 0.25 m between neighbours; the arena grows with the swarm.
-    let (w, h) = (0.25 * cols as f64, 0.25 * rows as f64);
-    let mut robots = String::new();
-    let mut goals = Vec::new();
-    for i in 0..n {
-        let (c, r) = (i % cols, i / cols);
-        let x = -w / 2.0 + w * (c as f64 + 0.5) / cols as f64;
-        let y = -h / 2.0 + h * (r as f64 + 0.5) / rows as f64;
-        robots.push_str(&format!(
-            "[[robots]]\nid = {i}\npose = [{x}, {y}, {}]\n",
-            (i as f64) * 0.7
-        ));
-        goals.push(format!("[{}, {}]", -x, -y));
+/// `n` robots on a 0.25 m grid (the crossing crowd, 1.6 times as wide as
+/// tall), each driving to the mirror of its start (they cross, collide and
+/// push, since barriers are off).
+fn scene(n: usize, steps: usize) -> Scene {
+    CrowdScene {
+        crowd: &CrossingCrowd::new(n, 0.25, 1.6),
+        name: None,
+        duration_s: steps as f64 / 30.0,
+        seed: 1,
+        safety: "enabled = false",
     }
-    format!(
-        "duration_s = {}\nseed = 1\n[arena]\nboundary = [{}, {}, {}, {}]\n[safety]\nenabled = false\n{robots}\n[controller.go_to]\ngoals = [{}]\n",
-        steps as f64 / 30.0,
-        -w / 2.0 - 0.1,
-        w / 2.0 + 0.1,
-        -h / 2.0 - 0.1,
-        h / 2.0 + 0.1,
-        goals.join(", ")
-    )
+    .scene("bench.toml")
+    .expect("bench scene")
 }
 
 /// Steps per second of a bare rapier world with the same robots moving.
@@ -78,7 +64,7 @@ fn main() {
         "robots", "steps", "twin step/s", "rapier step/s", "twin/rap", "physics", "score", "other"
     );
     for (n, steps) in [(10usize, 20_000usize), (100, 3_000), (1000, 300)] {
-        let s = Scene::parse(&scene(n, steps), "bench.toml").expect("bench scene");
+        let s = scene(n, steps);
         let registry = ControllerRegistry::builtin();
         // Warm-up run (allocations, caches), then the measured one.
         let mut warm = Twin::new(&s, &registry, 1).unwrap();

@@ -14,7 +14,8 @@
 //! dependencies; those live in their own crates.
 //!
 //! # Layout
-//! - [`scene`]: the scene file format, its checks and precise errors.
+//! - [`scene`]: the scene file format, its checks and precise errors;
+//!   [`scene::bench`]: the benches' scenes (the crossing crowd).
 //! - [`model`]: robot profiles, wheel limits, the simulation-to-hardware gap.
 //! - [`world`]: the rapier2d contact world and its motors.
 //! - [`control`]: the controller API, the registry, built-in controllers.

@@ -17,6 +17,7 @@ use std::time::Instant;
 use twin_core::control::ControllerRegistry;
 use twin_core::pipeline::Twin;
 use twin_core::scene::Scene;
+use twin_core::scene::bench::{CrossingCrowd, CrowdScene};
 use twin_record::LogOptions;
 use twin_record::schema::RunInfo;
 use twin_rerun::{RunRecorder, Targets};
@@ -25,33 +26,19 @@ const ROBOTS: usize = 100;
 const DURATION_S: f64 = 60.0;
 const REPEATS: usize = 5;
 
-/// `n` robots on a grid, each driving to the mirror of its start (they
-/// cross, collide and push: barriers are off), as in twin-core's bench.
-fn scene(n: usize) -> String {
-    let cols = ((n as f64 * 1.6).sqrt().ceil() as usize).max(1);
-    let rows = n.div_ceil(cols);
-    let (w, h) = (0.25 * cols as f64, 0.25 * rows as f64);
-    let mut robots = String::new();
-    let mut goals = Vec::new();
-    for i in 0..n {
-        let (c, r) = (i % cols, i / cols);
-        let x = -w / 2.0 + w * (c as f64 + 0.5) / cols as f64;
-        let y = -h / 2.0 + h * (r as f64 + 0.5) / rows as f64;
-        robots.push_str(&format!(
-            "[[robots]]\nid = {i}\npose = [{x}, {y}, {}]\n",
-            i as f64 * 0.7
-        ));
-        goals.push(format!("[{}, {}]", -x, -y));
+/// `n` robots on a 0.25 m grid, each driving to the mirror of its start
+/// (they cross, collide and push: barriers are off): the crowd of
+/// twin-core's steps bench.
+fn scene(n: usize) -> Scene {
+    CrowdScene {
+        crowd: &CrossingCrowd::new(n, 0.25, 1.6),
+        name: Some("overhead"),
+        duration_s: DURATION_S,
+        seed: 1,
+        safety: "enabled = false",
     }
-    format!(
-        "name = \"overhead\"\nduration_s = {DURATION_S}\nseed = 1\n[arena]\nboundary = [{}, {}, {}, {}]\n\
-         [safety]\nenabled = false\n{robots}\n[controller.go_to]\ngoals = [{}]\n",
-        -w / 2.0 - 0.1,
-        w / 2.0 + 0.1,
-        -h / 2.0 - 0.1,
-        h / 2.0 + 0.1,
-        goals.join(", ")
-    )
+    .scene("overhead.toml")
+    .unwrap()
 }
 
 #[derive(Clone, Copy, PartialEq)]
@@ -132,7 +119,7 @@ fn min(v: impl Iterator<Item = f64>) -> f64 {
 }
 
 fn main() {
-    let scene = Scene::parse(&scene(ROBOTS), "overhead.toml").unwrap();
+    let scene = scene(ROBOTS);
     let dir = std::env::temp_dir().join(format!("twin-overhead-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     println!(

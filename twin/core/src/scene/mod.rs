@@ -1,5 +1,7 @@
-//! Scene files: what a run simulates, read from TOML.
+//! Scene files: what a run simulates, read from TOML; [`bench`]: the
+//! benches' scenes.
 
+pub mod bench;
 mod error;
 mod load;
 mod raw;
