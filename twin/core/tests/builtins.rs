@@ -205,3 +205,34 @@ fn wrong_number_of_commands_is_an_error() {
         Some("the controller `one` returned 1 commands for 2 robots at step 0")
     );
 }
+
+/// Commands given from outside (`step_with`: scripts, maintenance) in the
+/// wrong number are the same mistake: not padded with NaN or cut, the robots
+/// stop and the run is finished, with a message.
+#[test]
+fn step_with_the_wrong_number_of_commands_is_an_error() {
+    use twin_core::control::Commands;
+    use twin_core::pipeline::{StepOptions, Twin};
+    let scene = twin_core::scene::Scene::parse(
+        "duration_s = 2.0\n[[robots]]\nid = 0\npose = [0.0, 0.0, 0.0]\n[[robots]]\nid = 1\npose = [0.5, 0.0, 0.0]\n[controller.constant]\ncommands = [[0.1, 0.0], [0.1, 0.0]]\n",
+        "wrong.toml",
+    )
+    .unwrap();
+    for given in [vec![[0.1, 0.0]], vec![[0.1, 0.0]; 3]] {
+        let got = given.len();
+        let mut twin = Twin::new(
+            &scene,
+            &twin_core::control::ControllerRegistry::builtin(),
+            0,
+        )
+        .unwrap();
+        let r = twin.step_with(Commands::unicycle(given), StepOptions::default());
+        assert_eq!(r.raw_commands, vec![[0.0, 0.0]; 2], "not padded or cut");
+        assert!(r.safe.iter().flatten().all(|v| *v == 0.0));
+        assert!(twin.is_finished());
+        assert_eq!(
+            twin.controller_error(),
+            Some(format!("step_with was given {got} commands for 2 robots at step 0").as_str())
+        );
+    }
+}

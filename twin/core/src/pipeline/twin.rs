@@ -315,7 +315,8 @@ impl Twin {
         self.step >= self.scene.steps() || self.controller_error.is_some()
     }
 
-    /// The controller's mistake that ended the run, if it made one.
+    /// The controller's mistake that ended the run, if it made one (or the
+    /// commands given to [`step_with`](Self::step_with) did not match the robots).
     #[must_use]
     pub fn controller_error(&self) -> Option<&str> {
         self.controller_error.as_deref()
@@ -360,19 +361,7 @@ impl Twin {
         let clock = Instant::now();
         let mut commands = self.controller.command(&obs);
         let control_time_s = clock.elapsed().as_secs_f64();
-        let n = self.ids.len();
-        if commands.values.len() != n {
-            // Not padded or cut: the robots stop and the run ends here.
-            self.controller_error.get_or_insert_with(|| {
-                format!(
-                    "the controller `{}` returned {} commands for {n} robots at step {}",
-                    self.scene.controller.name,
-                    commands.values.len(),
-                    self.step
-                )
-            });
-            commands.values = vec![[0.0, 0.0]; n];
-        }
+        self.check_count(&mut commands, true);
         self.advance(
             commands,
             StepOptions {
@@ -398,12 +387,39 @@ impl Twin {
     }
 
     /// Advances one step with `commands` instead of the controller's (one
-    /// per robot, scene order; a missing or non-finite command brakes its
-    /// robot): the sense stage (unless [`observe`](Self::observe) ran it),
-    /// then safety, actuate, physics and score.
-    pub fn step_with(&mut self, commands: Commands, options: StepOptions) -> &StepRecord {
+    /// per robot, scene order; a non-finite command brakes its robot): the
+    /// sense stage (unless [`observe`](Self::observe) ran it), then safety,
+    /// actuate, physics and score. The wrong number of commands is a
+    /// mistake as a controller's is ([`controller_error`](Self::controller_error)):
+    /// every robot stops and the run is finished.
+    pub fn step_with(&mut self, mut commands: Commands, options: StepOptions) -> &StepRecord {
         self.sense();
+        self.check_count(&mut commands, false);
         self.advance(commands, options)
+    }
+
+    /// One command per robot, or the run's mistake: never padded or cut,
+    /// the robots stop (zero commands) and the run ends with this step.
+    /// `from_controller`: the scene's controller made them (else the caller
+    /// of [`step_with`](Self::step_with)).
+    fn check_count(&mut self, commands: &mut Commands, from_controller: bool) {
+        let n = self.ids.len();
+        if commands.values.len() == n {
+            return;
+        }
+        let who = if from_controller {
+            format!("the controller `{}` returned", self.scene.controller.name)
+        } else {
+            "step_with was given".to_string()
+        };
+        self.controller_error.get_or_insert_with(|| {
+            format!(
+                "{who} {} commands for {n} robots at step {}",
+                commands.values.len(),
+                self.step
+            )
+        });
+        commands.values = vec![[0.0, 0.0]; n];
     }
 
     /// The sense stage of the coming step, once.
@@ -462,8 +478,8 @@ impl Twin {
 
         // control: the user's commands, as unicycle commands.
         r.nominal_kind = Some(commands.kind);
+        debug_assert_eq!(commands.values.len(), n, "checked by check_count");
         r.raw_commands = commands.values;
-        r.raw_commands.resize(n, [f64::NAN, f64::NAN]);
         r.nominal.clear();
         let d = self.scene.safety.projection_distance_m;
         for (u, pose) in r.raw_commands.iter().zip(&r.observed_poses) {
