@@ -146,7 +146,8 @@ impl UnicycleMotion {
         let mut phi = 0.0;
         for _ in 0..50 {
             let x = (dn - dt * v * an) / d;
-            if !(x.abs() < 1.0) {
+            // NaN as well: no angle has that sine.
+            if x.is_nan() || x.abs() >= 1.0 {
                 return None;
             }
             let phi_new = x.asin();
