@@ -3,6 +3,7 @@
 //!
 //! `cargo bench -p twin-core --bench verify`
 
+use std::f64::consts::FRAC_PI_2;
 use std::time::Instant;
 
 use twin_core::control::ControllerRegistry;
@@ -16,7 +17,7 @@ fn scene() -> String {
     for i in 0..10 {
         let x = -1.2 + 0.6 * (i % 5) as f64;
         let y = if i < 5 { -0.6 } else { 0.6 };
-        let th = if i < 5 { 1.5708 } else { -1.5708 };
+        let th = if i < 5 { FRAC_PI_2 } else { -FRAC_PI_2 };
         robots.push_str(&format!("[[robots]]\nid = {i}\npose = [{x}, {y}, {th}]\n"));
         goals.push(format!("[{}, {}]", -x, -y));
     }

@@ -46,7 +46,7 @@ pub struct StepMessages<'a> {
 #[must_use]
 pub fn battery_step(k: u64, dt_s: f64, events: bool) -> bool {
     let per_second = (1.0 / dt_s).round().max(1.0) as u64;
-    k == 0 || events || (k + 1) % per_second == 0
+    k == 0 || events || (k + 1).is_multiple_of(per_second)
 }
 
 fn body(b: world::Body) -> Body {

@@ -49,7 +49,7 @@ fn poses_commands_contacts_and_damage_are_the_runs() {
             assert_eq!((a[0], a[1]), (b[0], b[1]));
             let d = (a[2] - b[2]).rem_euclid(std::f64::consts::TAU);
             assert!(
-                d < 1e-12 || d > std::f64::consts::TAU - 1e-12,
+                !(1e-12..=std::f64::consts::TAU - 1e-12).contains(&d),
                 "heading {a:?} vs {b:?}"
             );
         }

@@ -173,11 +173,13 @@ impl Twin {
         let world = ContactWorld::new(scene, &model, &poses);
         let senses = Senses::new(scene, &model, seed);
         let batteries = Batteries::new(scene, &model);
-        let mut record = StepRecord::default();
-        record.true_poses = poses.clone();
-        record.velocities = vec![[0.0; 3]; n];
-        record.damage_j = vec![0.0; n];
-        record.lost = vec![false; n];
+        let mut record = StepRecord {
+            true_poses: poses.clone(),
+            velocities: vec![[0.0; 3]; n],
+            damage_j: vec![0.0; n],
+            lost: vec![false; n],
+            ..Default::default()
+        };
         if let Some(b) = &batteries {
             record.battery = (0..n).map(|i| b.state(i)).collect();
         }
