@@ -20,13 +20,14 @@ mod scene_run;
 use scene_run::{Run, centroid, dist, param, points, scenes_dir, spread};
 
 /// The scenes with an outcome test below (keep in step with `scenes/`).
-const TESTED: [&str; 9] = [
+const TESTED: [&str; 10] = [
     "attitude_sync9",
     "consensus",
     "coverage_r13",
     "demo",
     "hexagon6",
     "leader_follower",
+    "operate3",
     "rendezvous_faulty",
     "swap10",
     "waypoints",
@@ -320,7 +321,21 @@ fn consensus_meets_and_holds_still() {
 
 #[test]
 fn leader_follower_tours_and_keeps_formation() {
-    let run = Run::of("leader_follower");
+    assert_tour_in_formation("leader_follower", &[[0, 1], [1, 2], [1, 3], [2, 3]]);
+}
+
+/// `twin operate`'s experiment: the same leader-follower tour with 3 robots
+/// in a triangle.
+#[test]
+fn operate3_tours_and_keeps_formation() {
+    assert_tour_in_formation("operate3", &[[0, 1], [1, 2], [0, 2]]);
+}
+
+/// Leader-follower scenes: the leader reaches every waypoint in order and,
+/// after 20 s, the network's edges stay within 0.1 m of the desired
+/// distance (their mean within 0.05 m), safely.
+fn assert_tour_in_formation(name: &str, edges: &[[usize; 2]]) {
+    let run = Run::of(name);
     let wps = points(&param(&run.scene, "waypoints"));
     let mut k = 0;
     for poses in &run.poses {
@@ -329,29 +344,28 @@ fn leader_follower_tours_and_keeps_formation() {
         }
     }
     let want = param(&run.scene, "desired_distance_m").as_float().unwrap();
-    let edges = [[0, 1], [1, 2], [1, 3], [2, 3]];
     let from = run.step_at(20.0);
     let (mut lo, mut hi, mut sum, mut count) = (f64::MAX, 0.0_f64, 0.0, 0.0);
     for step in from..run.poses.len() {
         let p = run.positions(step);
-        for [a, b] in edges {
+        for &[a, b] in edges {
             let d = dist(p[a], p[b]);
             (lo, hi, sum, count) = (lo.min(d), hi.max(d), sum + d, count + 1.0);
         }
     }
     eprintln!(
-        "leader_follower: {k} of {} waypoints reached; edges after 20 s in [{lo:.3}, {hi:.3}] m, mean {:.3} m (desired {want} m)",
+        "{name}: {k} of {} waypoints reached; edges after 20 s in [{lo:.3}, {hi:.3}] m, mean {:.3} m (desired {want} m)",
         wps.len(),
         sum / count
     );
-    assert_eq!(k, wps.len(), "the leader missed waypoint {k}");
+    assert_eq!(k, wps.len(), "{name}: the leader missed waypoint {k}");
     assert!(
         lo >= want - 0.1 && hi <= want + 0.1,
-        "formation lost: edges in [{lo:.3}, {hi:.3}] m"
+        "{name}: formation lost: edges in [{lo:.3}, {hi:.3}] m"
     );
     assert!(
         (sum / count - want).abs() <= 0.05,
-        "mean edge {:.3} m",
+        "{name}: mean edge {:.3} m",
         sum / count
     );
     run.assert_safe();
