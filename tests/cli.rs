@@ -1,6 +1,6 @@
 //! The `twin` command line, end to end.
 
-use twin_tests::{png_size, python, scratch, twin, twin_ok};
+use twin_tests::{png_size, rrd_verify, scratch, twin, twin_ok};
 
 #[test]
 fn run_json_has_the_documented_fields() {
@@ -179,21 +179,7 @@ fn operate_reports_cycles_and_writes_its_trace_plot_and_recording() {
     assert!(rows.iter().flatten().all(|x| x.is_finite()));
     assert_eq!(png_size(&out.join("soc.png")), (1000, 560));
     // The recording, checked by rerun's own reader.
-    let o = std::process::Command::new(python().with_file_name("rerun"))
-        .env("CI", "1")
-        .args(["rrd", "verify"])
-        .arg(out.join("operation.rrd"))
-        .output()
-        .unwrap();
-    let text = format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
-    assert!(
-        o.status.success() && text.contains("1 file verified"),
-        "rerun rrd verify: {text}"
-    );
+    rrd_verify(&out.join("operation.rrd"));
 
     // Bad fault settings: bad input, saying which.
     let bad = twin(&["operate", "scenes/operate3.toml", "--faults", "melt=0.1"]);

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use serde_json::Value;
-use twin_tests::{python, root, scratch, twin, twin_ok};
+use twin_tests::{python, root, rrd_verify, scratch, twin, twin_ok};
 
 /// The `rerun` CLI next to the test venv's python.
 fn rerun() -> PathBuf {
@@ -166,15 +166,6 @@ print(len(a), a == b)
     );
     assert!(ok, "{text}");
     assert!(text.trim().ends_with("True"), "the logs differ: {text}");
-}
-
-fn rrd_verify(rrd: &Path) {
-    let (ok, text) = run_cmd(rerun_cmd().args(["rrd", "verify"]).arg(rrd));
-    assert!(
-        ok && text.contains("1 file verified"),
-        "rerun rrd verify {}:\n{text}",
-        rrd.display()
-    );
 }
 
 #[test]

@@ -56,6 +56,27 @@ pub fn twin_bin() -> PathBuf {
     .clone()
 }
 
+/// Checks `rrd` with rerun's own reader (`rerun rrd verify`, the venv's
+/// rerun-sdk); fails the test with its output unless it verifies.
+pub fn rrd_verify(rrd: &Path) {
+    let o = Command::new(python().with_file_name("rerun"))
+        .env("CI", "1")
+        .args(["rrd", "verify"])
+        .arg(rrd)
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run rerun: {e}"));
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        o.status.success() && text.contains("1 file verified"),
+        "rerun rrd verify {}:\n{text}",
+        rrd.display()
+    );
+}
+
 /// Runs `twin` with `args` from the workspace root.
 #[must_use]
 pub fn twin(args: &[&str]) -> Output {

@@ -15,7 +15,7 @@ use std::process::Command;
 
 use common::*;
 use serde_json::Value;
-use twin_tests::{python, root};
+use twin_tests::root;
 
 /// Downloads every file `v` lists into `into` and returns path -> bytes.
 fn download_all(c: &Client, v: &Value, into: &Path) -> BTreeMap<String, Vec<u8>> {
@@ -31,24 +31,6 @@ fn download_all(c: &Client, v: &Value, into: &Path) -> BTreeMap<String, Vec<u8>>
         out.insert(path.to_string(), r.body);
     }
     out
-}
-
-fn rerun_verify(rrd: &Path) {
-    let o = Command::new(python().with_file_name("rerun"))
-        .env("CI", "1")
-        .args(["rrd", "verify"])
-        .arg(rrd)
-        .output()
-        .unwrap();
-    let text = format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
-    assert!(
-        o.status.success() && text.contains("1 file verified"),
-        "rerun rrd verify: {text}"
-    );
 }
 
 fn ffprobe(mp4: &Path) -> Value {
@@ -129,7 +111,7 @@ fn check_results(c: &Client, v: &Value, local: &Path) {
         m["channels"]["/twin/commands"]["count"], summary["steps"],
         "{m}"
     );
-    rerun_verify(&local.join("result/run.rrd"));
+    twin_tests::rrd_verify(&local.join("result/run.rrd"));
     let p = ffprobe(&local.join("result/run.mp4"));
     assert_eq!(p["streams"][0]["codec_name"], "h264", "{p}");
     let secs: f64 = p["format"]["duration"].as_str().unwrap().parse().unwrap();
