@@ -344,16 +344,13 @@ pub fn operate(
             );
         }
         t = cycle_start + elapsed + rest;
-        for i in 0..n {
-            report.min_soc[i] = report.min_soc[i].min(trace.min_of(i));
-        }
     }
     for i in 0..n {
         if let Service::Out { since_s, .. } = fleet.robots[i].service {
             report.out_s[i] += t - since_s;
         }
     }
-    let mut out = report.finish(&fleet, t, cycle, trace.samples);
+    let mut out = report.finish(&fleet, t, cycle, trace);
     out.required_soc = budget.required_soc();
     Ok(out)
 }
@@ -377,7 +374,6 @@ pub enum OperateError {
 struct Tally {
     robots: Vec<RobotReport>,
     out_s: Vec<f64>,
-    min_soc: Vec<f64>,
     interventions: Vec<Intervention>,
     experiments: u32,
     skipped: u32,
@@ -398,7 +394,6 @@ impl Tally {
                 })
                 .collect(),
             out_s: vec![0.0; n],
-            min_soc: vec![1.0; n],
             interventions: Vec::new(),
             experiments: 0,
             skipped: 0,
@@ -411,7 +406,7 @@ impl Tally {
         fleet: &Fleet,
         duration_s: f64,
         cycles: u32,
-        trace: Vec<(f64, Vec<f64>)>,
+        trace: Trace,
     ) -> OperateReport {
         for (i, r) in self.robots.iter_mut().enumerate() {
             r.id = fleet.robots[i].id;
@@ -420,7 +415,7 @@ impl Tally {
             } else {
                 1.0
             };
-            r.min_soc = self.min_soc[i];
+            r.min_soc = trace.min_of(i);
         }
         let (ok, all) = self.robots.iter().fold((0, 0), |(ok, all), r| {
             (ok + r.charge_cycles, all + r.experiments)
@@ -441,7 +436,7 @@ impl Tally {
             damage_j: self.damage_j,
             robots: self.robots,
             interventions: self.interventions,
-            trace,
+            trace: trace.samples,
         }
     }
 }

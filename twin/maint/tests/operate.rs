@@ -4,17 +4,28 @@
 
 use twin_core::control::ControllerRegistry;
 use twin_core::scene::Scene;
-use twin_maint::operate::{FaultRates, OperateSettings, operate};
+use twin_maint::operate::{FaultRates, OperateError, OperateReport, OperateSettings, operate};
 
 fn experiment() -> Scene {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenes/operate3.toml");
     Scene::load(std::path::Path::new(path)).unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// `scene` operated with `settings`, its controller the built-in one the
+/// scene names.
+fn run(scene: &Scene, settings: &OperateSettings) -> Result<OperateReport, OperateError> {
+    let registry = ControllerRegistry::builtin();
+    operate(
+        scene,
+        &mut |seed| Ok(registry.build_seeded(scene, seed)?),
+        settings,
+        &mut |_| {},
+    )
+}
+
 #[test]
 fn the_papers_continuous_operation_3_robots_240_minutes() {
     let scene = experiment();
-    let registry = ControllerRegistry::builtin();
     let settings = OperateSettings {
         robots: 3,
         chargers: 3,
@@ -27,13 +38,7 @@ fn the_papers_continuous_operation_3_robots_240_minutes() {
         ..OperateSettings::default()
     };
     let t = std::time::Instant::now();
-    let r = operate(
-        &scene,
-        &mut |seed| Ok(registry.build_seeded(&scene, seed)?),
-        &settings,
-        &mut |_| {},
-    )
-    .unwrap();
+    let r = run(&scene, &settings).unwrap();
     eprintln!(
         "{:.1} s wall: cycles {}, experiments {}, skipped {}, success {:.3}, availability {:.3}, damage {} J",
         t.elapsed().as_secs_f64(),
@@ -81,7 +86,6 @@ fn the_papers_continuous_operation_3_robots_240_minutes() {
 #[test]
 fn an_operation_is_deterministic_and_faults_are_put_right() {
     let scene = experiment();
-    let registry = ControllerRegistry::builtin();
     let settings = OperateSettings {
         robots: 4,
         chargers: 5,
@@ -94,16 +98,10 @@ fn an_operation_is_deterministic_and_faults_are_put_right() {
         seed: 5,
         ..OperateSettings::default()
     };
-    let go = || {
-        operate(
-            &scene,
-            &mut |seed| Ok(registry.build_seeded(&scene, seed)?),
-            &settings,
-            &mut |_| {},
-        )
-        .unwrap()
-    };
-    let (a, b) = (go(), go());
+    let (a, b) = (
+        run(&scene, &settings).unwrap(),
+        run(&scene, &settings).unwrap(),
+    );
     assert_eq!(a, b, "same scene, settings and seed, another operation");
     assert_eq!(a.cycles, 5);
     // With faults this frequent some happened, and the operator put each
@@ -125,21 +123,19 @@ fn an_operation_is_deterministic_and_faults_are_put_right() {
 #[test]
 fn too_few_robots_or_pads_is_an_error() {
     let scene = experiment();
-    let registry = ControllerRegistry::builtin();
-    let mut make = |seed| Ok(registry.build_seeded(&scene, seed)?);
     let few = OperateSettings {
         robots: 2,
         chargers: 2,
         ..OperateSettings::default()
     };
-    let e = operate(&scene, &mut make, &few, &mut |_| {}).unwrap_err();
+    let e = run(&scene, &few).unwrap_err();
     assert!(e.to_string().contains("3 robots"), "{e}");
     let pads = OperateSettings {
         robots: 3,
         chargers: 2,
         ..OperateSettings::default()
     };
-    let e = operate(&scene, &mut make, &pads, &mut |_| {}).unwrap_err();
+    let e = run(&scene, &pads).unwrap_err();
     assert!(e.to_string().contains("chargers"), "{e}");
 }
 
@@ -150,7 +146,6 @@ fn too_few_robots_or_pads_is_an_error() {
 fn ten_robots_with_a_wide_safety_distance_dock_every_cycle() {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenes/swap10.toml");
     let scene = Scene::load(std::path::Path::new(path)).unwrap();
-    let registry = ControllerRegistry::builtin();
     let settings = OperateSettings {
         robots: 10,
         chargers: 10,
@@ -158,13 +153,7 @@ fn ten_robots_with_a_wide_safety_distance_dock_every_cycle() {
         experiment_s: 60.0,
         ..OperateSettings::default()
     };
-    let r = operate(
-        &scene,
-        &mut |seed| Ok(registry.build_seeded(&scene, seed)?),
-        &settings,
-        &mut |_| {},
-    )
-    .unwrap();
+    let r = run(&scene, &settings).unwrap();
     assert_eq!((r.cycles, r.experiments), (3, 3));
     assert_eq!(r.success_rate, 1.0, "{:?}", r.interventions);
     assert_eq!(r.damage_j, 0.0);
