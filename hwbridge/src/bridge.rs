@@ -88,6 +88,17 @@ pub struct Observed {
     pub age_s: Option<f64>,
 }
 
+/// A robot's battery as its reports give it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RobotPower {
+    /// Battery voltage (V, `vBat`).
+    pub v_bat_volts: f64,
+    /// Battery current (A, `iBat`; positive discharging).
+    pub i_bat_amps: f64,
+    /// What its charger does.
+    pub charger: firmware::hal::ChargerStatus,
+}
+
 /// The bridge. Dropping it stops every robot and the I/O thread.
 pub struct Bridge {
     shared: Arc<Shared>,
@@ -221,6 +232,27 @@ impl Bridge {
         self.attached
             .iter()
             .map(|&i| state.robots[i].entry.id)
+            .collect()
+    }
+
+    /// Every attached robot's battery as it last reported it, in order: its
+    /// newest heartbeat's `vBat` and `iBat` and its charger state (see
+    /// [`LinkHealth::charger`](crate::LinkHealth)); `None` before its first
+    /// heartbeat.
+    #[must_use]
+    pub fn power(&self) -> Vec<Option<RobotPower>> {
+        let state = self.shared.lock();
+        self.attached
+            .iter()
+            .map(|&i| {
+                let link = &state.robots[i].link;
+                let h = link.last_heartbeat?;
+                Some(RobotPower {
+                    v_bat_volts: f64::from(h.v_bat_volts),
+                    i_bat_amps: f64::from(h.i_bat_amps),
+                    charger: link.charger.unwrap_or_default(),
+                })
+            })
             .collect()
     }
 

@@ -122,6 +122,27 @@ pub struct EmulatorSettings {
     pub slip_std: f64,
     /// Firmware polls and plant steps per second.
     pub tick_hz: f64,
+    /// Every robot's state of charge at boot, 0..=1.
+    pub initial_soc: f64,
+    /// The arena's charging pads (`[[emulator.chargers]]`): a robot whose
+    /// centre is within `radius_m` of a pad's `position` charges.
+    pub chargers: Vec<EmulatedPad>,
+}
+
+/// A charging pad of the emulated arena.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EmulatedPad {
+    /// Its centre `[x_m, y_m]`.
+    pub position: [f64; 2],
+    /// How far off its centre a robot still charges (m).
+    #[serde(default = "default_pad_radius")]
+    pub radius_m: f64,
+}
+
+/// The twin's default pad alignment tolerance (m).
+fn default_pad_radius() -> f64 {
+    0.02
 }
 
 impl Default for EmulatorSettings {
@@ -131,6 +152,8 @@ impl Default for EmulatorSettings {
             gap: gritsbot_emu::config::PAPER_GAP,
             slip_std: 0.02,
             tick_hz: 200.0,
+            initial_soc: 1.0,
+            chargers: Vec::new(),
         }
     }
 }

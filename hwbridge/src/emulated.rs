@@ -5,7 +5,7 @@
 
 use std::net::{IpAddr, Ipv4Addr, SocketAddr};
 
-use gritsbot_emu::{Emulator, EmulatorConfig, PlantConfig, Pose2};
+use gritsbot_emu::{ChargerPad, Emulator, EmulatorConfig, PlantConfig, Pose2};
 
 use crate::bridge::{Bridge, BridgeError};
 use crate::config::{BridgeConfig, EmulatorSettings};
@@ -71,6 +71,16 @@ fn emulator_config(
             whole_steps: true,
         },
         tick_hz: s.tick_hz,
+        initial_soc: s.initial_soc,
+        chargers: s
+            .chargers
+            .iter()
+            .map(|c| ChargerPad {
+                x_m: c.position[0],
+                y_m: c.position[1],
+                radius_m: c.radius_m,
+            })
+            .collect(),
         ..EmulatorConfig::default()
     }
 }

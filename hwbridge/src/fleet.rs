@@ -1,8 +1,10 @@
 //! The bridge as the twin's [`Fleet`]: `observe` paces the twin in real time and
 //! reports each physical robot as tracked or lost; `command` sends the safe
-//! commands; `finish` stops every robot.
+//! commands; `finish` stops every robot; `power` gives their batteries as
+//! their heartbeats and status messages report them.
 
-use twin_core::pipeline::{Fleet, FleetRobot, Lost, TrackedPose};
+use twin_core::battery::ChargerState;
+use twin_core::pipeline::{Fleet, FleetRobot, Lost, ReportedPower, TrackedPose};
 
 use crate::bridge::Bridge;
 use crate::events::Condition;
@@ -32,5 +34,24 @@ impl Fleet for Bridge {
 
     fn finish(&mut self) {
         Bridge::finish(self);
+    }
+
+    fn attach(&mut self, ids: &[u32]) -> Result<(), String> {
+        Bridge::attach(self, ids).map_err(|e| e.to_string())?;
+        self.wait_ready(None).map_err(|e| e.to_string())
+    }
+
+    fn power(&mut self, robots: &mut [Option<ReportedPower>]) {
+        let reported = Bridge::power(self);
+        for (slot, p) in robots
+            .iter_mut()
+            .zip(reported.iter().chain(std::iter::repeat(&None)))
+        {
+            *slot = p.map(|p| ReportedPower {
+                voltage_v: p.v_bat_volts,
+                current_a: p.i_bat_amps,
+                charger: ChargerState::from(p.charger),
+            });
+        }
     }
 }

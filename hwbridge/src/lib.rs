@@ -55,9 +55,10 @@ pub mod replay;
 pub mod report;
 mod state;
 
-pub use bridge::{Bridge, BridgeError, Observed};
+pub use bridge::{Bridge, BridgeError, Observed, RobotPower};
 pub use config::{BridgeConfig, ConfigError, DriveLimits, FailsafeLimits, PoseSettings};
 pub use events::{Condition, Event, EventKind};
+pub use link::{LinkHealth, LinkReport};
 pub use pose::{PoseKey, PoseObservation, PoseSource};
 pub use registry::{Registry, RegistryEntry, RegistryError};
 pub use report::{BridgeHandle, BridgeReport, RobotReport};

@@ -9,6 +9,7 @@
 use std::collections::VecDeque;
 use std::time::Instant;
 
+use firmware::hal::ChargerStatus;
 use firmware::protocol::Heartbeat;
 use serde::Serialize;
 
@@ -57,6 +58,12 @@ pub struct LinkHealth {
     pub rtt_max_s: f64,
     /// Battery voltage from the newest heartbeat or probe reply (V).
     pub battery_volts: Option<f64>,
+    /// The newest charger status word ("charging", "charged", "charging
+    /// failed"), whatever came since.
+    pub last_charger_word: Option<ChargerStatus>,
+    /// What its charger does, from its newest heartbeat or status message
+    /// (see [`LinkHealth::charger`]); `None` before either.
+    pub charger: Option<ChargerStatus>,
     probes: VecDeque<Probe>,
 }
 
@@ -81,6 +88,42 @@ impl LinkHealth {
         self.heartbeats += 1;
         self.battery_volts = Some(f64::from(h.v_bat_volts));
         self.last_heartbeat = Some(h);
+        self.charger = Some(self.charger_from(&h));
+    }
+
+    /// A status message (msgType 90) arrived with text `msg`: a charger word
+    /// sets the charger state at once (the firmware sends it when the state
+    /// changes, before the next heartbeat could tell).
+    pub fn status(&mut self, now: Instant, msg: &str) {
+        self.heard(now);
+        self.statuses += 1;
+        let word = match msg {
+            "charging" => ChargerStatus::Charging,
+            "charged" => ChargerStatus::Charged,
+            "charging failed" => ChargerStatus::Fault,
+            _ => return,
+        };
+        self.last_charger_word = Some(word);
+        self.charger = Some(word);
+    }
+
+    /// The charger state a heartbeat shows. Its `charging` flag says
+    /// "charging" alone; past that, the battery current tells whether power
+    /// comes in: the firmware's charger carries the robot's whole load once
+    /// the cell is full or faulted (`iBat` = 0), while a robot off its pad
+    /// draws its electronics' current at least (`iBat` > 0). On a pad and
+    /// not charging, the newest status word says which ("charged" unless it
+    /// said "charging failed").
+    fn charger_from(&self, h: &Heartbeat) -> ChargerStatus {
+        if h.charging {
+            ChargerStatus::Charging
+        } else if h.i_bat_amps > 0.0 {
+            ChargerStatus::Unplugged
+        } else if self.last_charger_word == Some(ChargerStatus::Fault) {
+            ChargerStatus::Fault
+        } else {
+            ChargerStatus::Charged
+        }
     }
 
     /// A probe went out.
@@ -143,6 +186,7 @@ impl LinkHealth {
                 .last_heartbeat
                 .map(|h| [f64::from(h.rps_l), f64::from(h.rps_r)]),
             charging: self.last_heartbeat.map(|h| h.charging),
+            charger: self.charger.map(charger_name),
             battery_volts: self.battery_volts,
             statuses: self.statuses,
             errors: self.errors,
@@ -173,6 +217,9 @@ pub struct LinkReport {
     pub wheel_rps: Option<[f64; 2]>,
     /// Whether it is charging (its newest heartbeat).
     pub charging: Option<bool>,
+    /// What its charger does: "unplugged", "charging", "charged" or
+    /// "fault" (its newest heartbeat or status message).
+    pub charger: Option<&'static str>,
     /// Battery voltage (V).
     pub battery_volts: Option<f64>,
     /// Status messages received.
@@ -195,6 +242,17 @@ pub struct LinkReport {
     pub rtt_last_s: Option<f64>,
     /// Largest round trip (s).
     pub rtt_max_s: f64,
+}
+
+/// A charger state's name in reports (the twin's names).
+#[must_use]
+pub fn charger_name(c: ChargerStatus) -> &'static str {
+    match c {
+        ChargerStatus::Unplugged => "unplugged",
+        ChargerStatus::Charging => "charging",
+        ChargerStatus::Charged => "charged",
+        ChargerStatus::Fault => "fault",
+    }
 }
 
 #[cfg(test)]
@@ -236,5 +294,45 @@ mod tests {
         assert_eq!(link.registrations, 2);
         assert_eq!(link.loss_rate(at(t0, 900)), None);
         assert_eq!(link.probe_answered(at(t0, 900), 4.0), None);
+    }
+
+    fn beat(charging: bool, i_bat_amps: f32) -> Heartbeat {
+        Heartbeat {
+            v_bat_volts: 3.9,
+            i_bat_amps,
+            charging,
+            ..Heartbeat::default()
+        }
+    }
+
+    #[test]
+    fn the_charger_state_follows_status_words_and_heartbeats() {
+        let t0 = Instant::now();
+        let mut link = LinkHealth::default();
+        assert_eq!(link.charger, None);
+        // Off the pad: the robot draws current.
+        link.heartbeat(t0, beat(false, 0.15));
+        assert_eq!(link.charger, Some(ChargerStatus::Unplugged));
+        // Docked: the status word comes first, the heartbeat agrees.
+        link.status(at(t0, 10), "charging");
+        assert_eq!(link.charger, Some(ChargerStatus::Charging));
+        link.heartbeat(at(t0, 900), beat(true, -0.3));
+        assert_eq!(link.charger, Some(ChargerStatus::Charging));
+        // Full: "charged", and the charger carries the load (iBat = 0).
+        link.status(at(t0, 1000), "charged");
+        link.heartbeat(at(t0, 1900), beat(false, 0.0));
+        assert_eq!(link.charger, Some(ChargerStatus::Charged));
+        assert_eq!(link.report(at(t0, 1900)).charger, Some("charged"));
+        // Driven off the pad: no word is sent, the current says it.
+        link.heartbeat(at(t0, 2900), beat(false, 0.4));
+        assert_eq!(link.charger, Some(ChargerStatus::Unplugged));
+        // A faulty pad: "charging failed" holds while power comes in.
+        link.status(at(t0, 3000), "charging failed");
+        link.heartbeat(at(t0, 3900), beat(false, 0.0));
+        assert_eq!(link.charger, Some(ChargerStatus::Fault));
+        // Other status texts leave the charger alone but are counted.
+        link.status(at(t0, 4000), "battery warning");
+        assert_eq!(link.charger, Some(ChargerStatus::Fault));
+        assert_eq!(link.statuses, 5);
     }
 }

@@ -172,8 +172,7 @@ impl State {
             }
             Report::Status(t) => {
                 let (msg, parameters) = texts(&t);
-                link.heard(now);
-                link.statuses += 1;
+                link.status(now, &msg);
                 self.event(now, Some(id), EventKind::Status { msg, parameters });
             }
             Report::Error(t) => {

@@ -34,6 +34,11 @@ struct Snapshot {
 struct Shared {
     stop: AtomicBool,
     snapshot: Mutex<Snapshot>,
+    /// Injected freezes, by robot id: the thread applies them before its
+    /// next step.
+    frozen: Vec<AtomicBool>,
+    /// Set when `frozen` changed.
+    faults_changed: AtomicBool,
 }
 
 /// A running emulator. Dropping it stops the thread.
@@ -61,6 +66,8 @@ impl Emulator {
         let truth_from = truth.as_ref().and_then(|(s, _)| s.local_addr().ok());
         let shared = Arc::new(Shared {
             stop: AtomicBool::new(false),
+            frozen: (0..robots.len()).map(|_| AtomicBool::new(false)).collect(),
+            faults_changed: AtomicBool::new(false),
             snapshot: Mutex::new(Snapshot {
                 truth: fleet.truth(),
                 counters: fleet.counters(),
@@ -109,6 +116,20 @@ impl Emulator {
     /// backlog in one long step (a sign the machine is overloaded).
     pub fn long_steps(&self) -> u64 {
         self.lock().long_steps
+    }
+
+    /// Freezes robot `id`'s software, as the testbed's robots sometimes froze:
+    /// it stops answering (no heartbeats, no replies) and stops driving (its
+    /// steppers get no pulses). `false` has an operator power-cycle it: it
+    /// reboots and registers again. Takes effect at the robots' next step.
+    /// Returns false for an unknown `id`.
+    pub fn set_frozen(&self, id: usize, frozen: bool) -> bool {
+        let Some(f) = self.shared.frozen.get(id) else {
+            return false;
+        };
+        f.store(frozen, Ordering::Relaxed);
+        self.shared.faults_changed.store(true, Ordering::Release);
+        true
     }
 
     /// Stops the robots' thread and waits for it.
@@ -227,8 +248,21 @@ impl Runner<'_> {
         }
     }
 
+    /// Applies freezes set through [`Emulator::set_frozen`].
+    fn apply_faults(&mut self) {
+        if self.shared.faults_changed.swap(false, Ordering::Acquire) {
+            for (id, f) in self.shared.frozen.iter().enumerate() {
+                let frozen = f.load(Ordering::Relaxed);
+                if self.fleet.is_frozen(id) != frozen {
+                    self.fleet.set_frozen(id, frozen);
+                }
+            }
+        }
+    }
+
     /// Steps the fleet up to step `due`, then publishes the truth and counters.
     fn tick(&mut self, due: u64) {
+        self.apply_faults();
         let dt = Duration::from_micros(self.tick_micros);
         let mut long_step = false;
         if due > self.steps + MAX_CATCH_UP_STEPS {

@@ -64,6 +64,9 @@ struct EmuRobot {
     firmware: Robot<EmuBoard>,
     plant: Plant,
     powered: bool,
+    /// Its software is frozen (an injected fault): the firmware does not run,
+    /// so it neither answers nor sends, and the steppers get no pulses.
+    frozen: bool,
     /// How far its body, power and clock have been simulated: the fleet's time,
     /// or later after [`Fleet::serve`].
     at: Instant,
@@ -76,7 +79,7 @@ impl EmuRobot {
         let dt = to.saturating_since(self.at);
         self.at = self.at.max(to);
         let io = self.firmware.peripherals_mut();
-        let running = if self.powered {
+        let running = if self.powered && !self.frozen {
             io.motors.running()
         } else {
             WheelRps::STOP
@@ -109,10 +112,10 @@ impl EmuRobot {
         }
     }
 
-    /// **firmware**: one poll of the state machine (a robot without power only
-    /// loses what its radio heard).
+    /// **firmware**: one poll of the state machine (a robot without power, or
+    /// frozen, only loses what its radio heard).
     fn poll_firmware(&mut self) {
-        if self.powered {
+        if self.powered && !self.frozen {
             self.firmware.poll();
         } else {
             self.firmware.peripherals_mut().radio.drain();
@@ -158,6 +161,7 @@ impl Fleet {
                 firmware: Robot::new(io, Config::default()),
                 plant: Plant::new(config.initial_pose(id), config.plant, rng),
                 powered: config.initial_soc > 0.0,
+                frozen: false,
                 at: Instant::ZERO,
             });
         }
@@ -240,6 +244,31 @@ impl Fleet {
         r.advance_to(now, &self.config.chargers);
         r.poll_firmware();
         !r.firmware.peripherals().radio.drained()
+    }
+
+    /// Freezes robot `id`'s software (`true`: from now on it neither answers
+    /// nor drives), or has an operator power-cycle a frozen robot (`false`:
+    /// its firmware reboots and registers again). False for an unknown `id`.
+    pub fn set_frozen(&mut self, id: usize, frozen: bool) -> bool {
+        let Some(r) = self.robots.get_mut(id) else {
+            return false;
+        };
+        if frozen {
+            // No more step pulses: the wheels stand, and stand after the reboot.
+            r.firmware
+                .peripherals_mut()
+                .motors
+                .set_wheel_rps(WheelRps::STOP);
+        } else if r.frozen {
+            r.firmware.reboot();
+        }
+        r.frozen = frozen;
+        true
+    }
+
+    /// Whether robot `id`'s software is frozen.
+    pub fn is_frozen(&self, id: usize) -> bool {
+        self.robots.get(id).is_some_and(|r| r.frozen)
     }
 
     /// Every robot's radio, by id (the emulator waits on their sockets).

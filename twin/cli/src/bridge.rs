@@ -24,7 +24,21 @@ pub fn attach(
     let Some(path) = config else {
         return Ok((twin, None));
     };
-    let config = BridgeConfig::load(path).map_err(Failure::input)?;
+    let mut config = BridgeConfig::load(path).map_err(Failure::input)?;
+    // The emulated arena is the scene's: its pads charge the emulated robots
+    // unless the config names pads of its own.
+    if let Some(e) = &mut config.emulator
+        && e.chargers.is_empty()
+    {
+        e.chargers = scene
+            .chargers
+            .iter()
+            .map(|c| hwbridge::config::EmulatedPad {
+                position: c.position,
+                radius_m: c.tolerance_m,
+            })
+            .collect();
+    }
     let physical: Vec<(u32, [f64; 3])> = scene
         .robots
         .iter()

@@ -50,8 +50,9 @@ pub enum ChargerState {
     Fault,
 }
 
-impl ChargerState {
-    fn of(s: ChargerStatus) -> Self {
+/// The firmware's charger status pins, as the twin names them.
+impl From<ChargerStatus> for ChargerState {
+    fn from(s: ChargerStatus) -> Self {
         match s {
             ChargerStatus::Unplugged => Self::Unplugged,
             ChargerStatus::Charging => Self::Charging,
@@ -59,7 +60,9 @@ impl ChargerState {
             ChargerStatus::Fault => Self::Fault,
         }
     }
+}
 
+impl ChargerState {
     /// The name in logs and reports.
     #[must_use]
     pub fn name(self) -> &'static str {
@@ -176,7 +179,7 @@ impl Cell {
     /// The charger's state.
     #[must_use]
     pub fn charger(&self) -> ChargerState {
-        ChargerState::of(self.model.charger())
+        ChargerState::from(self.model.charger())
     }
 }
 
@@ -359,7 +362,7 @@ impl Batteries {
             soc: f64::from(c.model.soc()),
             voltage_v: f64::from(c.model.terminal_volts()),
             current_a: f64::from(c.model.current_amps()),
-            charger: ChargerState::of(c.model.charger()),
+            charger: ChargerState::from(c.model.charger()),
             cut_off: c.cut_off,
             reported: false,
         }

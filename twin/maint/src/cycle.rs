@@ -13,9 +13,10 @@
 //! or whose battery goes flat drop out and wait for an operator.
 
 use serde::Serialize;
+use twin_core::battery::Cell;
 use twin_core::control::{Commands, Controller, Observation};
 use twin_core::pipeline::{Fleet as PhysicalFleet, StepOptions, StepRecord, Twin, TwinError};
-use twin_core::scene::Scene;
+use twin_core::scene::{RobotKind, Scene};
 
 use crate::dock::{DockSettings, DockStage, Docking};
 use crate::drive::{DriveIn, DriveSettings};
@@ -247,13 +248,16 @@ impl Run<'_> {
 /// Runs one cycle of `experiment` with the fleet's robots `chosen` (robot
 /// `chosen[j]` takes the experiment's robot slot `j`) and its `controller`
 /// (built for the experiment's robots), for `experiment_steps` steps of
-/// experiment; `physical` drives the fleet's physical robots (the robots
-/// of kind `physical`, in slot order). Updates the fleet (poses, cells,
-/// service, pads) and hands every step to `sink`. Returns the outcome and
-/// the physical fleet back.
+/// experiment: [`Cycle::begin`], [`Cycle::run_experiment`],
+/// [`Cycle::finish`]. `physical` drives the fleet's physical robots (the
+/// robots of kind `physical`, in slot order: it is attached to them first,
+/// and stops them at the end). Updates the fleet (poses, cells, service,
+/// pads; a physical robot's charge as it last reported it) and hands every
+/// step to `sink`. Returns the outcome and the physical fleet back.
 ///
 /// # Errors
-/// The cycle's scene does not make a twin (bad `[safety]` settings).
+/// The cycle's scene does not make a twin (bad `[safety]` settings), or
+/// the physical fleet cannot drive the chosen physical robots.
 #[allow(clippy::too_many_arguments)]
 pub fn run_cycle(
     fleet: &mut Fleet,
@@ -267,118 +271,238 @@ pub fn run_cycle(
     physical: Option<Box<dyn PhysicalFleet>>,
     sink: &mut dyn FnMut(&StepRecord),
 ) -> Result<(CycleOutcome, Option<Box<dyn PhysicalFleet>>), TwinError> {
-    let k = chosen.len();
-    let resting: Vec<usize> = (0..fleet.robots.len())
-        .filter(|i| !chosen.contains(i) && fleet.in_service(*i))
-        .collect();
-    let scene = cycle_scene(experiment, fleet, chosen, &resting);
-    let mut twin = Twin::with_controller(&scene, Box::new(Still), seed)?;
-    if let Some(p) = physical {
-        twin = twin.with_fleet(p);
-    }
-    for (j, &i) in chosen.iter().enumerate() {
-        twin.set_battery_cell(j, fleet.batteries.cell(i).clone());
-    }
-    let drive_in_s = steps_s(settings.drive_in_limit_s, scene.dt_s);
-    let freeze_at_s = (0..k)
-        .map(|j| {
-            faults
-                .freeze_after_s
-                .get(j)
-                .copied()
-                .flatten()
-                .map(|t| drive_in_s + t)
-        })
-        .collect();
-    let mut run = Run {
-        twin,
-        watch: Watch::new(freeze_at_s, settings.heartbeat_timeout_s),
-        chosen: chosen.to_vec(),
-        sink,
-        noticed: Vec::new(),
-        events: Vec::new(),
-        samples: Vec::new(),
-        next_sample_s: 0.0,
-        trace_every_s: settings.trace_every_s,
-        commands: Vec::new(),
-    };
+    let mut cycle = Cycle::begin(
+        fleet, experiment, chosen, faults, settings, seed, physical, sink,
+    )?;
+    cycle.run_experiment(controller.as_mut(), experiment_steps);
+    Ok(cycle.finish(fleet))
+}
 
-    // 1. Drive-in from the chargers to the initial conditions.
-    let goals = experiment.robots.iter().map(|r| Some(r.pose)).collect();
-    let mut drive = DriveIn::new(goals, settings.drive, seed ^ 0xD21E);
-    let (drive_in_steps, drive_in_done) = run.phase(&mut drive, settings.drive_in_limit_s);
-    // The experiment starts at the drive-in's time limit whatever happened
-    // (so injected freezes land in the experiment): robots that arrived early
-    // wait still.
-    let mut hold = Hold {
-        steps: ((drive_in_s / scene.dt_s).round() as u64).saturating_sub(drive_in_steps),
-    };
-    let _ = run.phase(&mut hold, f64::INFINITY);
+/// One maintenance cycle in its parts, for a caller that drives the
+/// experiment itself (a script): [`begin`](Self::begin) builds the cycle's
+/// twin and drives the robots from their pads to the experiment's initial
+/// conditions; the experiment's steps follow
+/// ([`experiment_step`](Self::experiment_step)); [`finish`](Self::finish)
+/// returns the robots to free pads and docks them.
+pub struct Cycle<'s> {
+    run: Run<'s>,
+    faults: CycleFaults,
+    settings: CycleSettings,
+    seed: u64,
+    drive_in_steps: u64,
+    drive_in_done: bool,
+    /// Step and time the experiment started at.
+    start: (u64, f64),
+    experiment_steps: u64,
+}
 
-    // 2. The experiment, its own controller, its clock from zero.
-    let (k0, t0) = (run.twin.steps_done(), run.now_s());
-    for _ in 0..experiment_steps {
-        let obs = run.twin.observe();
-        let shifted = Observation {
-            step: obs.step - k0,
-            time_s: obs.time_s - t0,
-            ..obs
+impl<'s> Cycle<'s> {
+    /// Builds the cycle's twin (the experiment's world with the fleet's
+    /// robots `chosen` at their pads, the others as obstacles), attaches
+    /// `physical` to the chosen physical robots, and runs the drive-in: the
+    /// robots drive to the experiment's initial conditions, and those there
+    /// early wait until the drive-in's time limit, when the experiment
+    /// starts. Every step goes to `sink`.
+    ///
+    /// # Errors
+    /// As [`run_cycle`].
+    #[allow(clippy::too_many_arguments)]
+    pub fn begin(
+        fleet: &Fleet,
+        experiment: &Scene,
+        chosen: &[usize],
+        faults: &CycleFaults,
+        settings: &CycleSettings,
+        seed: u64,
+        physical: Option<Box<dyn PhysicalFleet>>,
+        sink: &'s mut dyn FnMut(&StepRecord),
+    ) -> Result<Self, TwinError> {
+        let k = chosen.len();
+        // Every other robot stands where it is: on its pad, or wherever it
+        // stopped when it dropped out (a frozen robot stays in the arena
+        // until an operator takes it away).
+        let resting: Vec<usize> = (0..fleet.robots.len())
+            .filter(|i| !chosen.contains(i))
+            .collect();
+        let scene = cycle_scene(experiment, fleet, chosen, &resting);
+        let mut twin = Twin::with_controller(&scene, Box::new(Still), seed)?;
+        if let Some(mut p) = physical {
+            let ids: Vec<u32> = scene
+                .robots
+                .iter()
+                .filter(|r| r.kind == RobotKind::Physical)
+                .map(|r| r.id)
+                .collect();
+            p.attach(&ids).map_err(TwinError::Fleet)?;
+            twin = twin.with_fleet(p);
+        }
+        for (j, &i) in chosen.iter().enumerate() {
+            twin.set_battery_cell(j, fleet.batteries.cell(i).clone());
+        }
+        let drive_in_s = steps_s(settings.drive_in_limit_s, scene.dt_s);
+        let freeze_at_s = (0..k)
+            .map(|j| {
+                faults
+                    .freeze_after_s
+                    .get(j)
+                    .copied()
+                    .flatten()
+                    .map(|t| drive_in_s + t)
+            })
+            .collect();
+        let mut run = Run {
+            twin,
+            watch: Watch::new(freeze_at_s, settings.heartbeat_timeout_s),
+            chosen: chosen.to_vec(),
+            sink,
+            noticed: Vec::new(),
+            events: Vec::new(),
+            samples: Vec::new(),
+            next_sample_s: 0.0,
+            trace_every_s: settings.trace_every_s,
+            commands: Vec::new(),
         };
-        let mut commands = controller.command(&shifted);
+
+        // The drive-in from the chargers to the initial conditions.
+        let goals = experiment.robots.iter().map(|r| Some(r.pose)).collect();
+        let mut drive = DriveIn::new(goals, settings.drive, seed ^ 0xD21E);
+        let (drive_in_steps, drive_in_done) = run.phase(&mut drive, settings.drive_in_limit_s);
+        // The experiment starts at the drive-in's time limit whatever
+        // happened (so injected freezes land in the experiment): robots
+        // that arrived early wait still.
+        let mut hold = Hold {
+            steps: ((drive_in_s / scene.dt_s).round() as u64).saturating_sub(drive_in_steps),
+        };
+        let _ = run.phase(&mut hold, f64::INFINITY);
+        let start = (run.twin.steps_done(), run.now_s());
+        Ok(Self {
+            run,
+            faults: faults.clone(),
+            settings: *settings,
+            seed,
+            drive_in_steps,
+            drive_in_done,
+            start,
+            experiment_steps: 0,
+        })
+    }
+
+    /// The cycle's twin (its clock counts from the drive-in's start).
+    #[must_use]
+    pub fn twin(&self) -> &Twin {
+        &self.run.twin
+    }
+
+    /// The cycle's twin, to observe it (stepping it directly bypasses the
+    /// cycle's watch: use [`experiment_step`](Self::experiment_step)).
+    pub fn twin_mut(&mut self) -> &mut Twin {
+        &mut self.run.twin
+    }
+
+    /// Whether every robot reached its initial conditions.
+    #[must_use]
+    pub fn drive_in_done(&self) -> bool {
+        self.drive_in_done
+    }
+
+    /// Twin step and time (s) at which the experiment started.
+    #[must_use]
+    pub fn experiment_start(&self) -> (u64, f64) {
+        self.start
+    }
+
+    /// One step of the experiment with `commands` (checked as the
+    /// experiment's): robots that dropped out (frozen, flat) get none.
+    pub fn experiment_step(&mut self, mut commands: Commands) -> &StepRecord {
         for (j, u) in commands.values.iter_mut().enumerate() {
-            if run.watch.is_out(j) {
+            if self.run.watch.is_out(j) {
                 *u = [0.0, 0.0];
             }
         }
-        run.step(commands, true, None);
+        self.run.step(commands, true, None);
+        self.experiment_steps += 1;
+        self.run.twin.record()
     }
-    let experiment_end = run.twin.steps_done();
 
-    // 3. Back to free chargers.
-    let outcomes = return_to_pads(&mut run, fleet, faults, settings, seed);
-    let return_steps = run.twin.steps_done() - experiment_end;
-
-    // The fleet takes its robots back.
-    let summary = run.twin.summary();
-    let poses = run.twin.poses();
-    let mut robots = Vec::with_capacity(k);
-    for (j, &i) in chosen.iter().enumerate() {
-        if let Some(b) = run.twin.batteries() {
-            fleet.batteries.set_cell(i, b.cell(j).clone());
+    /// `steps` steps of the experiment with its `controller`, which sees
+    /// the experiment's clock (from zero at its start).
+    pub fn run_experiment(&mut self, controller: &mut dyn Controller, steps: u64) {
+        let (k0, t0) = self.start;
+        for _ in 0..steps {
+            let obs = self.run.twin.observe();
+            let shifted = Observation {
+                step: obs.step - k0,
+                time_s: obs.time_s - t0,
+                ..obs
+            };
+            let commands = controller.command(&shifted);
+            let _ = self.experiment_step(commands);
         }
-        fleet.robots[i].pose = poses[j];
-        let (outcome, rounds) = outcomes[j];
-        fleet.robots[i].service = match outcome {
-            RobotOutcome::Docked { pad } => Service::OnPad { pad },
-            RobotOutcome::Out { reason } => Service::Out {
-                reason,
-                since_s: run.now_s(),
-            },
-        };
-        robots.push(CycleRobot {
-            robot: i,
-            outcome,
-            dock_rounds: rounds,
-        });
     }
-    let duration_s = run.now_s();
-    let physical = run.twin.take_fleet();
-    Ok((
-        CycleOutcome {
-            robots,
-            drive_in_steps,
-            experiment_steps,
-            return_steps,
-            drive_in_done,
-            duration_s,
-            damage_j: summary.damage_j,
-            min_pair_distance_m: summary.min_pair_distance_m,
-            too_close_steps: summary.checks.too_close_steps,
-            events: run.events,
-            samples: run.samples,
-        },
-        physical,
-    ))
+
+    /// The return to free pads and the docking, then the fleet takes its
+    /// robots back: their poses, cells (a physical robot's as it last
+    /// reported it) and service. Stops the physical robots; returns the
+    /// outcome and the physical fleet.
+    pub fn finish(mut self, fleet: &mut Fleet) -> (CycleOutcome, Option<Box<dyn PhysicalFleet>>) {
+        let run = &mut self.run;
+        let experiment_end = run.twin.steps_done();
+        let outcomes = return_to_pads(run, fleet, &self.faults, &self.settings, self.seed);
+        let return_steps = run.twin.steps_done() - experiment_end;
+
+        let summary = run.twin.summary();
+        let poses = run.twin.poses();
+        let reported = run.twin.record().battery.clone();
+        let mut robots = Vec::with_capacity(run.chosen.len());
+        for (j, &i) in run.chosen.iter().enumerate() {
+            match (run.twin.batteries(), reported.get(j)) {
+                // A physical robot's battery is what it last reported.
+                (_, Some(b)) if fleet.robots[i].kind == RobotKind::Physical => {
+                    if b.reported {
+                        fleet.batteries.set_cell(i, Cell::new(b.soc));
+                    }
+                }
+                (Some(b), _) => fleet.batteries.set_cell(i, b.cell(j).clone()),
+                (None, _) => {}
+            }
+            fleet.robots[i].pose = poses[j];
+            let (outcome, rounds) = outcomes[j];
+            fleet.robots[i].service = match outcome {
+                RobotOutcome::Docked { pad } => Service::OnPad { pad },
+                RobotOutcome::Out { reason } => Service::Out {
+                    reason,
+                    since_s: run.now_s(),
+                },
+            };
+            robots.push(CycleRobot {
+                robot: i,
+                outcome,
+                dock_rounds: rounds,
+            });
+        }
+        let duration_s = run.now_s();
+        // The physical robots stop on their pads; the next cycle's twin
+        // numbers its steps from zero again.
+        run.twin.finish();
+        let physical = run.twin.take_fleet();
+        let run = self.run;
+        (
+            CycleOutcome {
+                robots,
+                drive_in_steps: self.drive_in_steps,
+                experiment_steps: self.experiment_steps,
+                return_steps,
+                drive_in_done: self.drive_in_done,
+                duration_s,
+                damage_j: summary.damage_j,
+                min_pair_distance_m: summary.min_pair_distance_m,
+                too_close_steps: summary.checks.too_close_steps,
+                events: run.events,
+                samples: run.samples,
+            },
+            physical,
+        )
+    }
 }
 
 /// `limit_s` rounded up to whole steps of `dt_s` (s).

@@ -164,8 +164,9 @@ impl Fleet {
 /// The scene of one cycle: `experiment`'s world, controller, safety and
 /// noise with the fleet's robots `chosen` in the experiment's robot slots
 /// (robot `chosen[j]` is the experiment's robot `j`), at their current
-/// poses, the fleet's pads, and every other robot in the arena (`resting`)
-/// as a static post of the robot's radius. No initial-pose noise: the
+/// poses, the fleet's pads, and every other robot in the arena (`resting`:
+/// on its pad or wherever it dropped out) as a static post of the robot's
+/// radius. No initial-pose noise: the
 /// robots are where they are.
 #[must_use]
 pub fn cycle_scene(

@@ -55,6 +55,20 @@ pub trait Fleet: Send {
     /// The run ends: stop every robot.
     fn finish(&mut self) {}
 
+    /// From now on the fleet drives the physical robots `ids` (their scene
+    /// ids, in the order of the next twin's physical robots), once each is
+    /// ready to be followed: for a maintenance cycle, whose robots change
+    /// from one experiment to the next. A fleet whose robots are fixed
+    /// refuses (the default).
+    ///
+    /// # Errors
+    /// The robots cannot be driven: unknown, or not ready in time.
+    fn attach(&mut self, ids: &[u32]) -> Result<(), String> {
+        Err(format!(
+            "this fleet drives a fixed set of robots; cannot attach {ids:?}"
+        ))
+    }
+
     /// The physical robots' batteries as they last reported them (their
     /// heartbeats and status messages), same order; `None` where nothing
     /// was reported. The default reports nothing.

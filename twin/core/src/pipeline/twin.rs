@@ -36,6 +36,9 @@ pub enum TwinError {
     /// The controller returned the wrong number of commands.
     #[error("{0}")]
     Controller(String),
+    /// The physical robots cannot be driven (a fleet refused them).
+    #[error("physical robots: {0}")]
+    Fleet(String),
 }
 
 /// One run of a scene: the contact world, the controller, the filter and
