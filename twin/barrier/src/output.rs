@@ -178,6 +178,10 @@ pub struct FilterStats {
     pub active_set_pivots: usize,
     /// Sparse factorisations those took, all together.
     pub active_set_factorizations: usize,
+    /// Rows that joined or left the active set between the warm start
+    /// (last call's multipliers) and the answer, all together: the fewest
+    /// pivots a one-row-per-pivot method could have taken.
+    pub active_set_changes: usize,
     /// Clusters the active-set method gave up on (degenerate, inconsistent
     /// or infeasible), solved by clarabel instead.
     pub active_set_fallbacks: usize,

@@ -141,10 +141,12 @@ fn solve_active(cfg: &BarrierConfig, ws: &mut Workspace, c: usize) -> bool {
         Outcome::Solved {
             solves,
             factorizations,
+            changes,
         } => {
             ws.stats.active_set_solves += 1;
             ws.stats.active_set_pivots += solves;
             ws.stats.active_set_factorizations += factorizations;
+            ws.stats.active_set_changes += changes;
             if relaxed {
                 ws.stats.relaxed_problems += 1;
                 ws.status = ws.status.worst(FilterStatus::Relaxed);

@@ -124,6 +124,7 @@ struct Timing {
     step_ms: Vec<f64>,
     commands: Vec<Vec<[f64; 2]>>,
     pivots: f64,
+    changes: f64,
     factorizations: f64,
     fallbacks: u64,
     clarabel_calls: f64,
@@ -138,6 +139,7 @@ fn time(cfg: &BarrierConfig, rec: &Recording, repeats: usize) -> Timing {
         step_ms: vec![f64::INFINITY; steps],
         commands: Vec::with_capacity(steps),
         pivots: 0.0,
+        changes: 0.0,
         factorizations: 0.0,
         fallbacks: 0,
         clarabel_calls: 0.0,
@@ -160,6 +162,7 @@ fn time(cfg: &BarrierConfig, rec: &Recording, repeats: usize) -> Timing {
             if pass == 0 {
                 t.commands.push(out.commands.clone());
                 t.pivots += out.stats.active_set_pivots as f64;
+                t.changes += out.stats.active_set_changes as f64;
                 t.factorizations += out.stats.active_set_factorizations as f64;
                 t.clarabel_calls += out.stats.clarabel_solves as f64;
                 t.rows_kept += out.stats.rows_kept as f64;
@@ -174,6 +177,7 @@ fn time(cfg: &BarrierConfig, rec: &Recording, repeats: usize) -> Timing {
     }
     let s = steps.max(1) as f64;
     t.pivots /= s;
+    t.changes /= s;
     t.factorizations /= s;
     t.clarabel_calls /= s;
     t.rows_kept /= s;
@@ -209,10 +213,10 @@ pub fn run(only: &Only) {
             "\nCrossing crowd, {profile:?} profile, twin settings: {SPACING_M} m grid, goals mirrored; CPU ms per step over the whole run, one thread"
         );
         println!(
-            "| N   | steps | arrived | variant       | mean ms | p50 ms | p90 ms | p99 ms | worst ms | clarabel/this (mean) | kept rows | pivots/step | factorizations/step | fallbacks | clarabel calls/step | relaxed | braked | max abs d cmd (m/s) |"
+            "| N   | steps | arrived | variant       | mean ms | p50 ms | p90 ms | p99 ms | worst ms | clarabel/this (mean) | kept rows | pivots/step | set changes/step | factorizations/step | fallbacks | clarabel calls/step | relaxed | braked | max abs d cmd (m/s) |"
         );
         println!(
-            "|-----|-------|---------|---------------|---------|--------|--------|--------|----------|----------------------|-----------|-------------|---------------------|-----------|---------------------|---------|--------|---------------------|"
+            "|-----|-------|---------|---------------|---------|--------|--------|--------|----------|----------------------|-----------|-------------|------------------|---------------------|-----------|---------------------|---------|--------|---------------------|"
         );
         for n in [25usize, 100, 400] {
             if !only.n(n) {
@@ -264,7 +268,7 @@ pub fn run(only: &Only) {
                     )
                 };
                 println!(
-                    "| {n:3} | {:5} | {:3}/{n:<3} | {name:13} | {m:7.3} | {:6.3} | {:6.3} | {:6.3} | {:8.3} | {:19.1}x | {:9.1} | {:11.1} | {:19.2} | {:9} | {:19.2} | {:7} | {:6} | {diff:>19} |",
+                    "| {n:3} | {:5} | {:3}/{n:<3} | {name:13} | {m:7.3} | {:6.3} | {:6.3} | {:6.3} | {:8.3} | {:19.1}x | {:9.1} | {:11.1} | {:16.1} | {:19.2} | {:9} | {:19.2} | {:7} | {:6} | {diff:>19} |",
                     rec.poses.len(),
                     rec.arrived,
                     percentile(&sorted, 0.5),
@@ -274,6 +278,7 @@ pub fn run(only: &Only) {
                     base_mean / m,
                     t.rows_kept,
                     t.pivots,
+                    t.changes,
                     t.factorizations,
                     t.fallbacks,
                     t.clarabel_calls,

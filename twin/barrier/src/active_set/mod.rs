@@ -66,10 +66,13 @@ const NONE: usize = usize::MAX;
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum Outcome {
     /// The KKT conditions hold; it took `solves` linear solves and
-    /// `factorizations` of the base.
+    /// `factorizations` of the base. `changes` counts the rows whose
+    /// membership in `P` differs between the warm start and the answer:
+    /// a method that changes one row per solve needs at least that many.
     Solved {
         solves: usize,
         factorizations: usize,
+        changes: usize,
     },
     /// A Farkas certificate proves that no `u` satisfies every row.
     Infeasible,
@@ -114,6 +117,8 @@ pub(crate) struct ActiveSetQp {
     /// Elimination rank of each robot (empty: the row order).
     rank: Vec<usize>,
     state: Vec<State>,
+    /// Whether each row started in `P` (a positive warm multiplier).
+    warm_in: Vec<bool>,
     lambda: Vec<f64>,
     /// `a_r^T u_hat - b_r`: the right side of the solve.
     rhs: Vec<f64>,
@@ -172,6 +177,15 @@ impl ActiveSetQp {
             }
             Err(e) => Outcome::GaveUp(e),
         }
+    }
+
+    /// Rows in `P` at the start or at the end, not both.
+    fn changes(&self) -> usize {
+        self.warm_in
+            .iter()
+            .zip(&self.lambda)
+            .filter(|&(&w, &l)| w != (l > 0.0))
+            .count()
     }
 
     /// The multipliers of the last solve, one per row: the problem rows,
@@ -254,6 +268,7 @@ impl ActiveSetQp {
                     Ok(Outcome::Solved {
                         solves,
                         factorizations: self.factorizations,
+                        changes: self.changes(),
                     })
                 } else {
                     Err(GiveUp::Numerical)
@@ -378,8 +393,11 @@ impl ActiveSetQp {
         self.p_list.clear();
         self.p_pos.clear();
         self.p_pos.resize(m, NONE);
+        self.warm_in.clear();
         for r in 0..m {
-            if self.lambda[r] > 0.0 {
+            let warm = self.lambda[r] > 0.0;
+            self.warm_in.push(warm);
+            if warm {
                 self.state[r] = State::Added;
                 self.p_insert(r);
             }

@@ -320,3 +320,61 @@ fn crowded_instances_agree_with_clarabel() {
         tally.borrow()
     );
 }
+
+/// `changes` counts the rows whose membership in `P` differs between the
+/// warm start and the answer: from no warm start it is the size of the
+/// answer's support; re-solved from its own multipliers, the answer is
+/// found by the first solve with no change.
+#[test]
+fn changes_count_the_difference_from_the_warm_start() {
+    let cfg = crowd_config(Profile::Rps);
+    let deg = Degenerate {
+        duplicates: 0,
+        parallel: 0,
+        zero: 0,
+        zero_infeasible: false,
+        coincident: false,
+    };
+    let mut checked = 0;
+    for seed in 0..20 {
+        let c = crowd(&cfg, seed, 9, 0.9, deg);
+        let limits: Vec<LimitRows> = c
+            .headings_rad
+            .iter()
+            .map(|&t| LimitRows::new(&cfg, t))
+            .collect();
+        let bound = cfg.speed_set.max_norm_mps();
+        let mut qp = ActiveSetQp::default();
+        let mut out = Vec::new();
+        let Outcome::Solved { changes, .. } =
+            qp.solve(&c.u_hat, &c.rows, &limits, &[], &[], bound, &mut out)
+        else {
+            continue;
+        };
+        let lambda = qp.lambda().to_vec();
+        let support = lambda.iter().filter(|&&l| l > 0.0).count();
+        assert!(support > 0, "seed {seed}: nothing active");
+        assert_eq!(changes, support, "seed {seed}");
+        let mut again = Vec::new();
+        let outcome = qp.solve(&c.u_hat, &c.rows, &limits, &lambda, &[], bound, &mut again);
+        assert!(
+            matches!(
+                outcome,
+                Outcome::Solved {
+                    solves: 1,
+                    changes: 0,
+                    ..
+                }
+            ),
+            "seed {seed}: {outcome:?}"
+        );
+        let gap = out
+            .iter()
+            .zip(&again)
+            .map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1]))
+            .fold(0.0, f64::max);
+        assert!(gap < 1e-9, "seed {seed}: {gap:e}");
+        checked += 1;
+    }
+    assert!(checked >= 5, "only {checked} instances solved");
+}
