@@ -370,3 +370,81 @@ fn a_run_killed_midway_leaves_a_log_that_reads_up_to_its_last_chunk() {
     assert!(stdout.contains("cut short"), "{stdout}");
     rrd_verify(&out.join("killed.rrd"));
 }
+
+/// A short experiment for `--cycle`: 3 robots near the arena's middle.
+const CYCLE_SCENE: &str = r#"
+name = "cycle3"
+duration_s = 4.0
+seed = 3
+[safety]
+enabled = true
+safety_distance_m = 0.15
+[[robots]]
+id = 0
+pose = [-0.4, 0.0, 0.0]
+[[robots]]
+id = 1
+pose = [0.0, 0.3, 1.5708]
+[[robots]]
+id = 2
+pose = [0.4, 0.0, 3.1416]
+[controller.constant]
+commands = [[0.05, 0.2], [0.05, -0.2], [0.05, 0.2]]
+"#;
+
+#[test]
+fn run_as_a_maintenance_cycle_drives_from_the_pads_and_docks_again() {
+    let out = scratch("run-cycle");
+    let scene = out.join("cycle3.toml");
+    std::fs::write(&scene, CYCLE_SCENE).unwrap();
+    let stdout = twin_ok(&[
+        "run",
+        scene.to_str().unwrap(),
+        "--cycle",
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let summary: Value = serde_json::from_str(&stdout).unwrap();
+    let cycle: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("cycle.json")).unwrap()).unwrap();
+    // Every robot left its pad, reached its initial conditions, ran the
+    // experiment and docked (and charges) again.
+    assert_eq!(cycle["drive_in_done"], true, "{cycle}");
+    assert_eq!(cycle["experiment_steps"], 120, "{cycle}");
+    let robots = cycle["robots"].as_array().unwrap();
+    assert_eq!(robots.len(), 3);
+    for r in robots {
+        assert_eq!(r["outcome"]["outcome"], "docked", "{r}");
+    }
+    let pads = cycle["pads"].as_array().unwrap();
+    assert_eq!(pads.len(), 3, "the testbed's slots, one per robot");
+    // The summary and the log cover the whole cycle, safely.
+    let steps = ["drive_in_steps", "experiment_steps", "return_steps"]
+        .iter()
+        .map(|k| cycle[k].as_u64().unwrap())
+        .sum::<u64>();
+    assert_eq!(summary["steps"], steps, "{summary}");
+    assert_eq!(summary["damage_j"], 0.0);
+    assert!(summary["min_pair_distance_m"].as_f64().unwrap() >= 0.15 - 1e-3);
+    let v = mcap_check(&out.join("run.mcap"));
+    assert_eq!(v["problems"], serde_json::json!([]));
+    assert_eq!(v["channels"]["/twin/poses/true"]["count"], steps);
+    assert_eq!(v["robots"], 3);
+
+    // A robot too low for a whole cycle is not taken, and said so.
+    let low = out.join("low.toml");
+    std::fs::write(
+        &low,
+        CYCLE_SCENE.replace("id = 1\n", "id = 1\nsoc = 0.05\n"),
+    )
+    .unwrap();
+    let r = twin(&["run", low.to_str().unwrap(), "--cycle"]);
+    assert_eq!(r.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(err.contains("robot 1 (5 %)"), "{err}");
+    // Scripts are not run as cycles (yet): a clear refusal.
+    let r = twin(&["run", "tests/scripts/collide.py", "--cycle"]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("--cycle"));
+}

@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 
 use hwbridge::{Bridge, BridgeConfig, BridgeHandle};
 use twin_core::pipeline::Twin;
-use twin_core::scene::{RobotKind, Scene};
+use twin_core::scene::{Charger, RobotKind, RobotSpec, Scene};
 
 use crate::Failure;
 
@@ -24,39 +24,8 @@ pub fn attach(
     let Some(path) = config else {
         return Ok((twin, None));
     };
-    let mut config = BridgeConfig::load(path).map_err(Failure::input)?;
-    // The emulated arena is the scene's: its pads charge the emulated robots
-    // unless the config names pads of its own.
-    if let Some(e) = &mut config.emulator
-        && e.chargers.is_empty()
-    {
-        e.chargers = scene
-            .chargers
-            .iter()
-            .map(|c| hwbridge::config::EmulatedPad {
-                position: c.position,
-                radius_m: c.tolerance_m,
-            })
-            .collect();
-    }
-    let physical: Vec<(u32, [f64; 3])> = scene
-        .robots
-        .iter()
-        .filter(|r| r.kind == RobotKind::Physical)
-        .map(|r| (r.id, r.pose))
-        .collect();
-    if physical.is_empty() {
-        return Err(Failure::input(format!(
-            "{}: --bridge needs robots of kind \"physical\"; the scene has none",
-            scene.file.display()
-        )));
-    }
-    let bridge = if config.emulator.is_some() {
-        Bridge::start_emulated(&config, &physical)
-    } else {
-        Bridge::start(&config)
-    };
-    let mut bridge = bridge.map_err(Failure::run)?;
+    let physical = physical(scene, &|r| r.pose)?;
+    let mut bridge = start(path, &scene.chargers, &physical)?;
     let ids: Vec<u32> = physical.iter().map(|r| r.0).collect();
     bridge.attach(&ids).map_err(Failure::input)?;
     eprintln!(
@@ -67,6 +36,57 @@ pub fn attach(
     bridge.wait_ready(None).map_err(Failure::run)?;
     let handle = bridge.handle();
     Ok((twin.with_fleet(Box::new(bridge)), Some(handle)))
+}
+
+/// The scene's physical robots: `(id, where an emulated one boots)`; an
+/// error when there are none.
+pub fn physical(
+    scene: &Scene,
+    boot_at: &dyn Fn(&RobotSpec) -> [f64; 3],
+) -> Result<Vec<(u32, [f64; 3])>, Failure> {
+    let physical: Vec<(u32, [f64; 3])> = scene
+        .robots
+        .iter()
+        .filter(|r| r.kind == RobotKind::Physical)
+        .map(|r| (r.id, boot_at(r)))
+        .collect();
+    if physical.is_empty() {
+        return Err(Failure::input(format!(
+            "{}: --bridge needs robots of kind \"physical\"; the scene has none",
+            scene.file.display()
+        )));
+    }
+    Ok(physical)
+}
+
+/// Starts the bridge of config `path` for the `physical` robots (emulated
+/// ones boot where `physical` says, in an arena with the charging `pads`),
+/// attaching none yet.
+pub fn start(
+    path: &Path,
+    pads: &[Charger],
+    physical: &[(u32, [f64; 3])],
+) -> Result<Bridge, Failure> {
+    let mut config = BridgeConfig::load(path).map_err(Failure::input)?;
+    // The emulated arena is the twin's: its pads charge the emulated robots
+    // unless the config names pads of its own.
+    if let Some(e) = &mut config.emulator
+        && e.chargers.is_empty()
+    {
+        e.chargers = pads
+            .iter()
+            .map(|c| hwbridge::config::EmulatedPad {
+                position: c.position,
+                radius_m: c.tolerance_m,
+            })
+            .collect();
+    }
+    let bridge = if config.emulator.is_some() {
+        Bridge::start_emulated(&config, physical)
+    } else {
+        Bridge::start(&config)
+    };
+    bridge.map_err(Failure::run)
 }
 
 /// Writes `<out>/bridge.json` (report and events) for a bridged run.

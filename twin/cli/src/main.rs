@@ -5,6 +5,7 @@
 mod barrier;
 mod bridge;
 mod check;
+mod cycle;
 mod gap;
 mod operate;
 mod plot;

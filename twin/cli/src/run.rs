@@ -52,6 +52,13 @@ pub struct RunArgs {
     /// (1280x720, 30 fps, top view; `twin render` for other options).
     #[arg(long, value_name = "FILE")]
     pub video: Option<PathBuf>,
+    /// Run the experiment as one maintenance cycle, as the testbed does: the
+    /// robots start on charging pads, drive to the initial conditions, run,
+    /// return to free pads and dock, under the scene's barriers (the pads:
+    /// the scene's `[[chargers]]`, one per robot, or the testbed's charger
+    /// slots). Writes `<out>/cycle.json`. Scenes only.
+    #[arg(long)]
+    pub cycle: bool,
     #[command(flatten)]
     pub script: crate::script::ScriptOptions,
     #[command(flatten)]
@@ -68,6 +75,11 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         ));
     }
     if crate::script::is_script(&args.scene) {
+        if args.cycle {
+            return Err(Failure::input(
+                "--cycle runs a scene as a maintenance cycle; a script's robots start at its initial conditions (scripts in cycles are not supported yet)",
+            ));
+        }
         if args.bridge.is_some() {
             return Err(Failure::input(
                 "--bridge runs a scene's physical robots; scripts run virtual robots only (for now)",
@@ -80,6 +92,9 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         crate::verify::bypass_allowed(&scene, args.verification.as_deref())?;
     }
     let seed = args.seed.unwrap_or(scene.seed);
+    if args.cycle {
+        return crate::cycle::run(args, &scene, seed);
+    }
     let twin = Twin::new(&scene, &ControllerRegistry::builtin(), seed).map_err(Failure::input)?;
     let (mut twin, bridge) = crate::bridge::attach(twin, &scene, args.bridge.as_deref())?;
     let out = args

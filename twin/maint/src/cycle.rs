@@ -46,6 +46,11 @@ pub struct CycleSettings {
     pub miss_offset_m: f64,
     /// Battery samples every this much simulated time (s).
     pub trace_every_s: f64,
+    /// Start the experiment as soon as every robot reached its initial
+    /// conditions (one run); otherwise at the drive-in's time limit, the
+    /// same time every cycle (continuous operation: injected freezes land
+    /// in the experiment).
+    pub start_on_arrival: bool,
 }
 
 impl Default for CycleSettings {
@@ -60,6 +65,7 @@ impl Default for CycleSettings {
             settle_s: 1.0,
             miss_offset_m: 0.06,
             trace_every_s: 30.0,
+            start_on_arrival: false,
         }
     }
 }
@@ -369,11 +375,14 @@ impl<'s> Cycle<'s> {
         let (drive_in_steps, drive_in_done) = run.phase(&mut drive, settings.drive_in_limit_s);
         // The experiment starts at the drive-in's time limit whatever
         // happened (so injected freezes land in the experiment): robots
-        // that arrived early wait still.
-        let mut hold = Hold {
-            steps: ((drive_in_s / scene.dt_s).round() as u64).saturating_sub(drive_in_steps),
-        };
-        let _ = run.phase(&mut hold, f64::INFINITY);
+        // that arrived early wait still. A single run starts once all are
+        // there, if asked.
+        if !(settings.start_on_arrival && drive_in_done) {
+            let mut hold = Hold {
+                steps: ((drive_in_s / scene.dt_s).round() as u64).saturating_sub(drive_in_steps),
+            };
+            let _ = run.phase(&mut hold, f64::INFINITY);
+        }
         let start = (run.twin.steps_done(), run.now_s());
         Ok(Self {
             run,
@@ -444,7 +453,14 @@ impl<'s> Cycle<'s> {
     /// robots back: their poses, cells (a physical robot's as it last
     /// reported it) and service. Stops the physical robots; returns the
     /// outcome and the physical fleet.
-    pub fn finish(mut self, fleet: &mut Fleet) -> (CycleOutcome, Option<Box<dyn PhysicalFleet>>) {
+    pub fn finish(self, fleet: &mut Fleet) -> (CycleOutcome, Option<Box<dyn PhysicalFleet>>) {
+        let end = self.finish_with_twin(fleet);
+        (end.outcome, end.physical)
+    }
+
+    /// [`finish`](Self::finish), keeping the cycle's twin (its summary
+    /// covers the whole cycle).
+    pub fn finish_with_twin(mut self, fleet: &mut Fleet) -> CycleEnd {
         let run = &mut self.run;
         let experiment_end = run.twin.steps_done();
         let outcomes = return_to_pads(run, fleet, &self.faults, &self.settings, self.seed);
@@ -486,8 +502,8 @@ impl<'s> Cycle<'s> {
         run.twin.finish();
         let physical = run.twin.take_fleet();
         let run = self.run;
-        (
-            CycleOutcome {
+        CycleEnd {
+            outcome: CycleOutcome {
                 robots,
                 drive_in_steps: self.drive_in_steps,
                 experiment_steps: self.experiment_steps,
@@ -501,8 +517,16 @@ impl<'s> Cycle<'s> {
                 samples: run.samples,
             },
             physical,
-        )
+            twin: run.twin,
+        }
     }
+}
+
+/// How a cycle ended: its outcome, the physical fleet back, and its twin.
+pub struct CycleEnd {
+    pub outcome: CycleOutcome,
+    pub physical: Option<Box<dyn PhysicalFleet>>,
+    pub twin: Twin,
 }
 
 /// `limit_s` rounded up to whole steps of `dt_s` (s).

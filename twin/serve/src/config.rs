@@ -39,6 +39,11 @@ pub struct Config {
     pub video: bool,
     /// Write `run.rrd` with every run.
     pub rrd: bool,
+    /// Run scene experiments as maintenance cycles, as the testbed does
+    /// (`twin run --cycle`): the robots leave their charging pads, drive to
+    /// the initial conditions, run, and dock again; `result/cycle.json`
+    /// tells how each docked. Scripts run from their initial conditions.
+    pub cycle: bool,
     /// Wall-clock limit of one run or verification process (s).
     pub process_wall_s: u64,
     pub limits: Limits,
@@ -213,6 +218,7 @@ struct RawConfig {
     max_attempts: Option<u32>,
     video: Option<bool>,
     rrd: Option<bool>,
+    cycle: Option<bool>,
     process_wall_s: Option<u64>,
     #[serde(default)]
     limits: Limits,
@@ -283,6 +289,7 @@ impl Config {
             max_attempts: raw.max_attempts.unwrap_or(3),
             video: raw.video.unwrap_or(true),
             rrd: raw.rrd.unwrap_or(true),
+            cycle: raw.cycle.unwrap_or(false),
             process_wall_s: raw.process_wall_s.unwrap_or(3600),
             limits: raw.limits,
             testbed: raw.testbed,

@@ -168,6 +168,8 @@ fn verify(svc: &Service, e: &Experiment) -> Result<(), ServeError> {
         .args(svc.config.executor.args(true));
     if s.kind == Kind::Script {
         cmd.args(["--max-wall-s", &svc.config.process_wall_s.to_string()]);
+    } else if svc.config.cycle {
+        cmd.arg("--cycle");
     }
     let log = attempt.join("verify.log");
     let mut child =
@@ -270,6 +272,8 @@ fn run(svc: &Service, e: &Experiment) -> Result<(), ServeError> {
     }
     if s.kind == Kind::Script {
         cmd.args(["--max-wall-s", &svc.config.process_wall_s.to_string()]);
+    } else if svc.config.cycle {
+        cmd.arg("--cycle");
     }
     if s.mixed
         && let Some(bridge) = &svc.config.bridge
