@@ -102,10 +102,17 @@ struct Run {
     full: usize,
     wrong: usize,
     cpu_s: Vec<f64>,
+    /// The worst heading's error (rad), frame and robot.
+    worst_heading: (f64, u64, u32),
+    /// The worst CPU time's frame.
+    worst_cpu_frame: u64,
 }
 
 impl Run {
     fn score(&mut self, tracked: &TrackedFrame, truth: &[Truth], cpu_s: f64) {
+        if self.cpu_s.iter().all(|c| *c < cpu_s) {
+            self.worst_cpu_frame = tracked.index;
+        }
         self.frame_s.push(tracked.stage_time_s.total_s());
         self.stages.push(tracked.stage_time_s);
         self.cpu_s.push(cpu_s);
@@ -115,8 +122,11 @@ impl Run {
             if let Some(p) = tracked.pose(r.id) {
                 found += 1;
                 self.position_m.push((p.x_m - r.x_m).hypot(p.y_m - r.y_m));
-                self.heading_rad
-                    .push(wrap_angle(p.theta_rad - r.theta_rad).abs());
+                let e = wrap_angle(p.theta_rad - r.theta_rad).abs();
+                if e > self.worst_heading.0 {
+                    self.worst_heading = (e, tracked.index, r.id);
+                }
+                self.heading_rad.push(e);
             }
         }
         self.wrong += tracked
@@ -242,11 +252,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         );
         println!();
         println!(
-            "| ms per frame | frames | found of {ROBOTS} (mean, min) | wrong ids | position mean / max mm | heading mean / max deg | mean | median | p95 | max | CPU mean | CPU max |"
+            "| ms per frame | frames | found of {ROBOTS} (mean, min) | wrong ids | position mean / max mm | heading mean / max deg | mean | median | p95 | max | CPU mean | CPU max | worst heading at (frame, robot) | CPU max at frame |"
         );
-        println!("|---|---:|---|---|---|---|---:|---:|---:|---:|---:|---:|");
+        println!("|---|---:|---|---|---|---|---:|---:|---:|---:|---:|---:|---|---:|");
         println!(
-            "| baseline `detect_markers` (default parameters) | {} | {:.1} | | | | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |",
+            "| baseline `detect_markers` (default parameters) | {} | {:.1} | | | | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | | |",
             (FRAMES as usize) * REPEATS,
             baseline_found as f64 / n,
             b[0],
@@ -263,7 +273,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let max = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
             let found: Vec<f64> = run.found.iter().map(|&f| f as f64).collect();
             println!(
-                "| {name}{} | {} | {:.2}, {} | {} | {:.2} / {:.2} | {:.2} / {:.2} | {:.2} ({:.2}x) | {:.2} | {:.2} | {:.2} | {:.2} ({:.2}x) | {:.2} |",
+                "| {name}{} | {} | {:.2}, {} | {} | {:.2} / {:.2} | {:.2} / {:.2} | {:.2} ({:.2}x) | {:.2} | {:.2} | {:.2} | {:.2} ({:.2}x) | {:.2} | {}, {} | {} |",
                 if run.full > 0 && run.full < run.frame_s.len() {
                     format!(", {} searched in full", run.full)
                 } else {
@@ -285,6 +295,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 c[0],
                 c[0] / bc[0],
                 c[3],
+                run.worst_heading.1,
+                run.worst_heading.2,
+                run.worst_cpu_frame,
             );
         }
         println!();

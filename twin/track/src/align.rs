@@ -28,6 +28,10 @@ pub struct Fit {
     pub to_cells: Affine,
     /// Blur, cells.
     pub blur_cells: f64,
+    /// The fitted levels `[a, c, e]` (black, white - black, outside - black).
+    pub levels: [f64; 3],
+    /// The weighted residual sum of squares (grey levels squared) at the last evaluation.
+    pub cost: f64,
 }
 
 /// The parameters: `[L00, L01, L10, L11, u0, u1, s, a, c, e]`.
@@ -123,6 +127,8 @@ pub fn align(
     sane.then_some(Fit {
         to_cells,
         blur_cells: p[6],
+        levels: [p[7], p[8], p[9]],
+        cost,
     })
 }
 

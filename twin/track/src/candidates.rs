@@ -1,7 +1,7 @@
 //! From candidate outlines to markers: which outlines are read, and how.
 //!
 //! OpenCV's markers keep OpenCV's id, on sub-pixel corners from the marker's edges
-//! (`refine`). Every outline OpenCV rejected is read quickly if its cells are clear
+//! (`refine`; one whose edges do not fit is read as a rejected outline). Every outline OpenCV rejected is read quickly if its cells are clear
 //! (`Codes::read_sharp`, on sub-pixel corners), else by the model of the blurred marker
 //! (`decode`, which also fits the outline), as the marker's own outline or as its quiet
 //! zone's (a cell wider each side: under blur the white margin is often the only closed
@@ -52,20 +52,14 @@ pub fn read_candidates(
         if taken(out, &quad) {
             continue;
         }
-        let marker = match opencv_id {
-            Some(id) => Some(match refine_corners(view, &quad) {
-                Some(corners_px) => (RawMarker { id, corners_px }, true, None),
-                None => (
-                    RawMarker {
-                        id,
-                        corners_px: quad,
-                    },
-                    false,
-                    None,
-                ),
-            }),
-            None => {
-                let cells = detector.codes(pass).cells() as f64;
+        let cells = detector.codes(pass).cells() as f64;
+        let marker = match opencv_id.map(|id| (id, refine_corners(view, &quad))) {
+            Some((id, Some(corners_px))) => Some((RawMarker { id, corners_px }, true, None)),
+            // An outline OpenCV read whose edges do not fit is not taken on OpenCV's word:
+            // on blurred frames these are quiet zones read in the negative (a quarter turn
+            // off, 87 degrees wrong, seen on the independent frames). It is read as a
+            // rejected one is.
+            Some((_, None)) | None => {
                 read_outline(view, detector, pass, &quad, &[1.0, cells / (cells + 2.0)])
             }
         };

@@ -52,8 +52,12 @@ const SHARP_MIN_CONTRAST: f32 = 0.15;
 /// Least distance of every cell of a sharp reading from the split, as a fraction of the
 /// contrast: grey cells (blur, noise) are left to the model.
 pub const SHARP_MIN_SEPARATION: f32 = 0.2;
-/// How far into the quiet zone pixels are used, cells.
-pub const SAMPLE_MARGIN_CELLS: f64 = 0.5;
+/// How far into the quiet zone pixels are used, cells: nearly all of it, so that its
+/// outer edge (the white margin against whatever is around it, longer than the marker's
+/// own) pulls on the outline too. From half a cell to 0.9 the heading's RMS error on the
+/// independent frames (blur 1 px, noise 4) fell from 0.28 to 0.25 degrees, the worst of
+/// 480 from 1.27 to 0.89 (`benches/independent.rs`).
+pub const SAMPLE_MARGIN_CELLS: f64 = 0.9;
 
 /// A dictionary's codes, each in its four rotations as masks of the outline's data cells.
 pub struct Codes {
@@ -71,8 +75,9 @@ pub struct Reading {
     pub corners_px: [[f64; 2]; 4],
     /// Weighted RMS residual over the contrast.
     pub relative_rms: f64,
-    /// Runner-up's over the winner's residual (regularised).
-    pub margin: f64,
+    /// Runner-up's over the winner's residual (regularised); `None` for a follow that was
+    /// not ranked ([`Codes::follow`] with `verify` false).
+    pub margin: Option<f64>,
     /// The fitted blur, pixels.
     pub blur_px: f64,
     /// What the model fitted, to follow the marker in the next frame ([`Codes::follow`]).
@@ -86,7 +91,19 @@ pub struct Hint {
     pub domain: Domain,
     pub blur_px: f64,
     pub levels: [f64; 2],
+    /// The relative RMS residual of the last reading ranked against every code (a
+    /// [`Codes::read`], or a [`Codes::follow`] with `verify`): an unranked follow must
+    /// fit about as well ([`MAX_RMS_JUMP`]).
+    pub ranked_relative_rms: f64,
 }
+
+/// An unranked follow ([`Codes::follow`] without `verify`) is accepted only if its relative
+/// RMS residual is at most this many times the last ranked reading's (each taken no lower
+/// than [`FLOOR_RELATIVE_RMS`]); otherwise it is ranked as a verified one is. A marker
+/// hidden, swapped or misfitted changes the residual by far more: a wrong code under
+/// the model leaves whole cells unexplained (relative RMS of 0.2 and more, against 0.03
+/// for a right one on the independent frames).
+pub const MAX_RMS_JUMP: f64 = 1.5;
 
 impl Codes {
     pub fn of(dict: &Ptr<aruco::Dictionary>) -> Result<Codes> {
@@ -254,15 +271,20 @@ impl Codes {
     /// `corners_px`, the predicted outline, is the marker's top-left) fitted to the pixels
     /// from there, outline and blur, starting from `hint` (the last frame's model, when
     /// there was one), with none of the ranking before the fit that [`Codes::read`]
-    /// needs. The fit is then ranked against every code in every rotation and accepted
-    /// as `read` accepts (explains the pixels, clearly better than the rest), and only
-    /// as `id` the right way up: about a third of a reading's cost, and no OpenCV search.
+    /// needs. With `verify` (or with no hint), the fit is then ranked against every code
+    /// in every rotation and accepted as `read` accepts (explains the pixels, clearly
+    /// better than the rest), and only as `id` the right way up: about a third of a
+    /// reading's cost, and no OpenCV search. Without, the id is taken as followed if the
+    /// fit explains the pixels (contrast, [`MAX_RELATIVE_RMS`]) about as well as the
+    /// last ranked reading did ([`MAX_RMS_JUMP`]); one that does not is ranked after all.
+    /// The ranking is about half of a follow's cost.
     pub fn follow(
         &self,
         img: &GrayView<'_>,
         id: u32,
         corners_px: &[[f64; 2]; 4],
         hint: Option<Hint>,
+        verify: bool,
     ) -> Option<Reading> {
         let n = self.side_bits;
         let cells = n + 2;
@@ -283,12 +305,55 @@ impl Codes {
             }
         };
         let fit = align(&samples, &start, n, mask, s, levels)?;
+        if let Some(h) = hint.filter(|_| !verify)
+            && let Some(reading) = self.accept_unranked(&samples, &fit, id, &h, cells as f64)
+        {
+            return Some(reading);
+        }
         stats.accumulate(&samples, &fit.to_cells, n, fit.blur_cells);
         let rank = self.rank(&stats);
         if rank.best.id != id || rank.best.k != 0 {
             return None;
         }
         self.accept(&samples, &fit, &rank, cells as f64)
+    }
+
+    /// An unranked follow's reading: the fit's own residual and levels, accepted if it
+    /// explains the pixels and fits about as well as the last ranked reading (`hint`).
+    fn accept_unranked(
+        &self,
+        samples: &Samples,
+        fit: &Fit,
+        id: u32,
+        hint: &Hint,
+        cells: f64,
+    ) -> Option<Reading> {
+        let [black, c, _] = fit.levels;
+        let d = samples.domain;
+        let contrast = d.to_code(black + c) - d.to_code(black);
+        let count = samples.values.len() as f64;
+        if !(contrast >= MIN_CONTRAST && fit.cost.is_finite()) {
+            return None;
+        }
+        let relative_rms = (fit.cost / count).sqrt() / contrast;
+        let floor = |r: f64| r.max(FLOOR_RELATIVE_RMS);
+        let ok = relative_rms <= MAX_RELATIVE_RMS
+            && floor(relative_rms) <= MAX_RMS_JUMP * floor(hint.ranked_relative_rms);
+        let corners_px = fit.to_cells.corners(cells, 0.0)?;
+        let blur_px = fit.blur_cells / fit.to_cells.scale();
+        ok.then_some(Reading {
+            id,
+            corners_px,
+            relative_rms,
+            margin: None,
+            blur_px,
+            hint: Hint {
+                domain: d,
+                blur_px,
+                levels: [black, c],
+                ranked_relative_rms: hint.ranked_relative_rms,
+            },
+        })
     }
 
     fn accept(&self, samples: &Samples, fit: &Fit, rank: &Ranking, cells: f64) -> Option<Reading> {
@@ -304,12 +369,13 @@ impl Codes {
             id: best.id,
             corners_px: std::array::from_fn(|i| outline[(i + best.k) % 4]),
             relative_rms,
-            margin,
+            margin: Some(margin),
             blur_px: fit.blur_cells / fit.to_cells.scale(),
             hint: Hint {
                 domain: samples.domain,
                 blur_px: fit.blur_cells / fit.to_cells.scale(),
                 levels: best.levels,
+                ranked_relative_rms: relative_rms,
             },
         })
     }

@@ -89,7 +89,15 @@ pub struct Tracker {
     next_band: u32,
     /// The last frame's missing robots.
     last_missing: Vec<u32>,
+    /// Frames tracked so far (which followed markers are ranked in this one).
+    frames: u64,
 }
+
+/// A followed marker's id is ranked against every code (`Codes::follow` with `verify`)
+/// once every this many frames, the followed markers taking turns (a quarter of them a
+/// frame), and whenever its fit's residual jumps (`decode::MAX_RMS_JUMP`); in between the
+/// fit of its own pattern alone keeps it.
+const VERIFY_EVERY: u64 = 4;
 
 impl Tracker {
     /// Checks the config and prepares the detector.
@@ -107,6 +115,7 @@ impl Tracker {
             noisy: false,
             next_band: 0,
             last_missing: Vec::new(),
+            frames: 0,
         })
     }
 
@@ -164,6 +173,7 @@ impl Tracker {
             Search::Full
         };
         let mut out = self.track_gray(frame, gray, search, &mut times)?;
+        self.frames += 1;
         self.last_missing.clone_from(&out.missing);
         out.stage_time_s = times;
         Ok(out)
@@ -190,8 +200,9 @@ impl Tracker {
         let size = [view.width as i32, view.height as i32];
         let mut refined: Vec<Read> = Vec::new();
         let mut lost: Vec<(u32, Rect)> = Vec::new();
-        for f in &self.followed {
+        for (i, f) in self.followed.iter().enumerate() {
             let predicted = f.predicted_px();
+            let verify = (self.frames + i as u64) % VERIFY_EVERY == 0;
             let codes = self
                 .detector
                 .codes(self.detector.pass_of(self.is_reference(f.id)));
@@ -208,7 +219,7 @@ impl Tracker {
                 refined.push((RawMarker { id, corners_px }, true, None));
                 continue;
             }
-            match codes.follow(&view, f.id, &predicted, f.hint) {
+            match codes.follow(&view, f.id, &predicted, f.hint, verify) {
                 Some(r) => refined.push((
                     RawMarker {
                         id: r.id,
