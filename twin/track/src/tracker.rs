@@ -13,7 +13,7 @@ use opencv::core::{self, Mat, Point2d, Rect, TermCriteria};
 use opencv::prelude::*;
 
 use crate::calib::CameraCalibration;
-use crate::candidates::{Read, mean_side, read_candidates};
+use crate::candidates::{Read, mean_side, mean4, read_candidates};
 use crate::config::TrackerConfig;
 use crate::decode::Hint;
 use crate::detect::{Detector, RawMarker};
@@ -49,13 +49,118 @@ struct Marker {
 }
 
 /// A marker of the last frame, followed into the next one (`Codes::follow`).
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 struct Followed {
     id: u32,
     corners_px: [[f64; 2]; 4],
     /// Its corners the frame before, for the velocity.
     before_px: Option<[[f64; 2]; 4]>,
     hint: Option<Hint>,
+    /// Its pixels in the last frame.
+    patch: Option<Patch>,
+}
+
+/// A marker's pixels in the frame it was read in (its outline's bounding box grown by
+/// [`PATCH_GROW_PX`]), matched in the next frame to put the predicted outline where the
+/// marker moved before the fit: from the second frame on, before any velocity is known,
+/// a robot at 0.2 m/s is 2 px (a cell) from where it was, and the fit from there takes
+/// twice the evaluations and can settle a cell off.
+#[derive(Debug, Clone)]
+struct Patch {
+    x0: i32,
+    y0: i32,
+    w: i32,
+    h: i32,
+    data: Vec<u8>,
+}
+
+/// How far the patch's box reaches beyond the outline, pixels (into the quiet zone).
+const PATCH_GROW_PX: f64 = 2.0;
+/// Farthest the patch is searched from where the marker is predicted, pixels each way (a
+/// robot at 0.2 m/s moves 2 px a frame at 30 Hz).
+const MATCH_REACH_PX: i32 = 3;
+
+impl Patch {
+    fn cut(view: &GrayView<'_>, c: &[[f64; 2]; 4]) -> Option<Patch> {
+        let lo = |k: usize| c.iter().map(|p| p[k]).fold(f64::INFINITY, f64::min) - PATCH_GROW_PX;
+        let hi =
+            |k: usize| c.iter().map(|p| p[k]).fold(f64::NEG_INFINITY, f64::max) + PATCH_GROW_PX;
+        let (x0, y0) = (lo(0).floor() as i32, lo(1).floor() as i32);
+        let (x1, y1) = (hi(0).ceil() as i32, hi(1).ceil() as i32);
+        let inside = x0 >= 0 && y0 >= 0 && x1 < view.width as i32 && y1 < view.height as i32;
+        if !inside || x1 <= x0 || y1 <= y0 {
+            return None;
+        }
+        let (w, h) = (x1 - x0, y1 - y0);
+        let mut data = Vec::with_capacity((w * h) as usize);
+        for y in y0..y1 {
+            let row = y as usize * view.step + x0 as usize;
+            data.extend_from_slice(&view.data[row..row + w as usize]);
+        }
+        Some(Patch { x0, y0, w, h, data })
+    }
+
+    /// The shift (pixels) that matches the patch to `view` best (least sum of squared
+    /// differences) within [`MATCH_REACH_PX`] of `guess` (rounded), sub-pixel by a
+    /// parabola through the least and its neighbours on each axis; `None` near the
+    /// image's edge.
+    fn best_shift(&self, view: &GrayView<'_>, guess: [f64; 2]) -> Option<[f64; 2]> {
+        let r = MATCH_REACH_PX;
+        let (gx, gy) = (guess[0].round() as i32, guess[1].round() as i32);
+        let (x0, y0) = (self.x0 + gx - r, self.y0 + gy - r);
+        let fits = x0 >= 0
+            && y0 >= 0
+            && x0 + self.w + 2 * r <= view.width as i32
+            && y0 + self.h + 2 * r <= view.height as i32;
+        if !fits {
+            return None;
+        }
+        let side = (2 * r + 1) as usize;
+        let mut ssd = vec![0u64; side * side];
+        let w = self.w as usize;
+        for (j, row) in self.data.chunks_exact(w).enumerate() {
+            for sy in 0..side {
+                let at = (y0 as usize + j + sy) * view.step + x0 as usize;
+                let line = &view.data[at..at + w + side - 1];
+                for sx in 0..side {
+                    let d: u32 = row
+                        .iter()
+                        .zip(&line[sx..sx + w])
+                        .map(|(&a, &b)| {
+                            let e = u32::from(a.abs_diff(b));
+                            e * e
+                        })
+                        .sum();
+                    ssd[sy * side + sx] += u64::from(d);
+                }
+            }
+        }
+        let best = (0..ssd.len()).min_by_key(|&i| ssd[i])?;
+        let (bx, by) = (best % side, best / side);
+        let at = |x: usize, y: usize| ssd[y * side + x] as f64;
+        let vertex = |lo: f64, mid: f64, hi: f64| {
+            let curve = lo - 2.0 * mid + hi;
+            if curve > 0.0 {
+                (0.5 * (lo - hi) / curve).clamp(-0.5, 0.5)
+            } else {
+                0.0
+            }
+        };
+        let fx = if bx > 0 && bx + 1 < side {
+            vertex(at(bx - 1, by), at(bx, by), at(bx + 1, by))
+        } else {
+            0.0
+        };
+        let fy = if by > 0 && by + 1 < side {
+            vertex(at(bx, by - 1), at(bx, by), at(bx, by + 1))
+        } else {
+            0.0
+        };
+        Some([
+            f64::from(gx - r) + bx as f64 + fx,
+            f64::from(gy - r) + by as f64 + fy,
+        ])
+    }
 }
 
 impl Followed {
@@ -201,7 +306,13 @@ impl Tracker {
         let mut refined: Vec<Read> = Vec::new();
         let mut lost: Vec<(u32, Rect)> = Vec::new();
         for (i, f) in self.followed.iter().enumerate() {
-            let predicted = f.predicted_px();
+            let mut predicted = f.predicted_px();
+            // The predicted outline moved to where the last frame's pixels match best.
+            let guess = sub2(mean4(&predicted), mean4(&f.corners_px));
+            if let Some(shift) = f.patch.as_ref().and_then(|p| p.best_shift(&view, guess)) {
+                let d = sub2(shift, guess);
+                predicted = predicted.map(|c| [c[0] + d[0], c[1] + d[1]]);
+            }
             let verify = (self.frames + i as u64) % VERIFY_EVERY == 0;
             let codes = self
                 .detector
@@ -290,7 +401,7 @@ impl Tracker {
             Search::Full => None,
             Search::Band(b) => Some([b.y as u32, (b.y + b.height) as u32]),
         };
-        self.followed = self.next_prior(&refined);
+        self.followed = self.next_prior(&view, &refined);
         lap(&mut times.poses_s);
         Ok(out)
     }
@@ -308,7 +419,7 @@ impl Tracker {
     }
 
     /// The markers read this frame (ids read once), with their corners the frame before.
-    fn next_prior(&self, read: &[Read]) -> Vec<Followed> {
+    fn next_prior(&self, view: &GrayView<'_>, read: &[Read]) -> Vec<Followed> {
         let mut count: BTreeMap<u32, usize> = BTreeMap::new();
         for (m, _, _) in read {
             *count.entry(m.id).or_default() += 1;
@@ -324,6 +435,7 @@ impl Tracker {
                     .find(|f| f.id == m.id)
                     .map(|f| f.corners_px),
                 hint: *hint,
+                patch: Patch::cut(view, &m.corners_px),
             })
             .collect()
     }
@@ -620,6 +732,10 @@ fn quad_centre(c: &[[f64; 2]; 4]) -> Option<[f64; 2]> {
     let w = [c[1][0] - c[0][0], c[1][1] - c[0][1]];
     let t = (w[0] * d2[1] - w[1] * d2[0]) / det;
     Some([c[0][0] + t * d1[0], c[0][1] + t * d1[1]])
+}
+
+fn sub2(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
+    [a[0] - b[0], a[1] - b[1]]
 }
 
 /// Borrows an 8-bit grey Mat's pixels.
