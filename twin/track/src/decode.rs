@@ -52,12 +52,16 @@ const SHARP_MIN_CONTRAST: f32 = 0.15;
 /// Least distance of every cell of a sharp reading from the split, as a fraction of the
 /// contrast: grey cells (blur, noise) are left to the model.
 pub const SHARP_MIN_SEPARATION: f32 = 0.2;
-/// How far into the quiet zone pixels are used, cells: nearly all of it, so that its
-/// outer edge (the white margin against whatever is around it, longer than the marker's
-/// own) pulls on the outline too. From half a cell to 0.9 the heading's RMS error on the
-/// independent frames (blur 1 px, noise 4) fell from 0.28 to 0.25 degrees, the worst of
-/// 480 from 1.27 to 0.89 (`benches/independent.rs`).
-pub const SAMPLE_MARGIN_CELLS: f64 = 0.9;
+/// How far into the quiet zone pixels are used by a reading ([`Codes::read`]), cells.
+pub const SAMPLE_MARGIN_CELLS: f64 = 0.5;
+/// How far into the quiet zone pixels are used by a follow ([`Codes::follow`]), cells:
+/// nearly all of it, so that its outer edge (the white margin against whatever is around
+/// it, longer than the marker's own) pulls on the outline too. From half a cell to 0.9 the
+/// heading's RMS error of the tracked independent frames (blur 1 px, noise 4) fell from
+/// 0.28 to 0.25 degrees, the worst of 480 from 1.27 to 0.89. A reading, from an outline
+/// OpenCV found, keeps half a cell: with 0.9 one marker of 80 in the independent frames
+/// test was not read.
+pub const FOLLOW_MARGIN_CELLS: f64 = 0.9;
 
 /// A dictionary's codes, each in its four rotations as masks of the outline's data cells.
 pub struct Codes {
@@ -290,7 +294,7 @@ impl Codes {
         let cells = n + 2;
         let mask = self.rotated.get(id as usize)?[0];
         let start = Affine::from_corners(corners_px, cells as f64)?;
-        let gathered = Samples::gather(img, &start, cells as f64, SAMPLE_MARGIN_CELLS)?;
+        let gathered = Samples::gather(img, &start, cells as f64, FOLLOW_MARGIN_CELLS)?;
         let samples = match hint {
             Some(h) if h.domain != Domain::Linear => gathered.in_domain(h.domain),
             _ => gathered,

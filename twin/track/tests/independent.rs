@@ -147,7 +147,9 @@ fn blurred_independent_frames_fifteen_of_sixteen() {
     case.report("blur 0.8 px + noise 2");
     assert!(case.found.iter().all(|n| *n >= 15), "{:?}", case.found);
     assert!(Case::mean(&case.position_m) <= 2e-3);
+    assert!(Case::max(&case.position_m) <= 2e-3);
     assert!(Case::mean(&case.heading_rad).to_degrees() <= 1.0);
+    assert!(Case::max(&case.heading_rad).to_degrees() <= 1.0);
 }
 
 #[test]
@@ -157,7 +159,9 @@ fn noisier_independent_frames_twelve_of_sixteen() {
     case.report("blur 1.0 px + noise 4");
     assert!(case.found.iter().all(|n| *n >= 12), "{:?}", case.found);
     assert!(Case::mean(&case.position_m) <= 2e-3);
+    assert!(Case::max(&case.position_m) <= 2e-3);
     assert!(Case::mean(&case.heading_rad).to_degrees() <= 1.0);
+    assert!(Case::max(&case.heading_rad).to_degrees() <= 1.0);
 }
 
 /// A sequence tracked by one tracker with its defaults (the previous frame's markers as
@@ -227,7 +231,7 @@ fn a_tracked_sequence_of_blurred_and_noisier_independent_frames() {
         assert!(Case::mean(&case.position_m) <= 2e-3);
         assert!(Case::max(&case.position_m) <= 2e-3);
         assert!(Case::mean(&case.heading_rad).to_degrees() <= 1.0);
-        assert!(Case::max(&case.heading_rad).to_degrees() <= 2.0);
+        assert!(Case::max(&case.heading_rad).to_degrees() <= 1.0);
     }
 }
 
@@ -337,5 +341,63 @@ fn robots_coming_into_view_are_found_within_full_search_every_frames() {
             rows_searched.iter().all(|r| *r),
             "every row is in some band"
         );
+    }
+}
+
+#[test]
+fn a_followed_marker_replaced_by_another_is_not_kept_under_its_old_id() {
+    // A followed marker's id is ranked against every code only one frame in four (or when
+    // its fit's residual jumps); in between its own pattern's fit keeps it. Here robot A's
+    // marker is swapped for an id no robot has, in place, at every phase of the four: the
+    // old id must not be reported from that frame on, and the new one must be found.
+    let cam = Camera::off_centre();
+    let calib = CameraCalibration::robotarium_1280x720().unwrap();
+    let config = TrackerConfig::robotarium(cvf::MARKER_HEIGHT_M);
+    let start = cvf::random_robots(ROBOTS, 700);
+    let spare = (0..47)
+        .find(|id| start.iter().all(|r| r.id != *id))
+        .unwrap();
+    for swap_at in 3..7u64 {
+        let mut tracker = Tracker::new(calib.clone(), config.clone()).unwrap();
+        let old = start[5].id;
+        let mut new_found = None;
+        for k in 0..swap_at + 4 {
+            let t = k as f64 / 30.0;
+            let robots: Vec<cvf::Placed> = start
+                .iter()
+                .enumerate()
+                .map(|(i, r)| cvf::Placed {
+                    id: if i == 5 && k >= swap_at { spare } else { r.id },
+                    centre_m: [r.centre_m[0] + 0.2 * t, r.centre_m[1]],
+                    right_rad: r.right_rad + t,
+                    ..*r
+                })
+                .collect();
+            let g = cvf::frame(&cam, &robots, 0.8, BlurIn::Light, 2.0, 700 + k);
+            let frame = Frame {
+                index: k,
+                t_s: t,
+                image: g.image,
+            };
+            let tracked = tracker.track(&frame).unwrap();
+            for p in &tracked.poses {
+                assert!(
+                    robots.iter().any(|r| r.id == p.id),
+                    "swapped at {swap_at}: frame {k}: robot {} reported but not in the frame",
+                    p.id
+                );
+            }
+            if k < swap_at {
+                assert!(
+                    tracked.pose(old).is_some(),
+                    "swapped at {swap_at}: frame {k}"
+                );
+            }
+            if tracked.pose(spare).is_some() && new_found.is_none() {
+                new_found = Some(k);
+            }
+        }
+        println!("swapped at {swap_at}: the new id found at frame {new_found:?}");
+        assert_eq!(new_found, Some(swap_at), "swapped at {swap_at}");
     }
 }
