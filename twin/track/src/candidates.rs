@@ -126,15 +126,21 @@ fn read_outline(
 ) -> Option<Read> {
     let codes = detector.codes(pass);
     let centre = mean4(quad);
-    if scales.first() == Some(&1.0)
-        && let Some(corners_px) = refine_corners(view, quad)
+    // The outline as it is, on sub-pixel edges (once: the quick reading and the model's
+    // start share them).
+    let edges = if scales.first() == Some(&1.0) {
+        refine_corners(view, quad)
+    } else {
+        None
+    };
+    if let Some(corners_px) = edges
         && let Some((id, corners_px)) = codes.read_sharp(view, &corners_px)
     {
         return Some((RawMarker { id, corners_px }, true, None));
     }
     let r = scales.iter().find_map(|&k| {
         let start = if k == 1.0 {
-            refine_corners(view, quad).unwrap_or(*quad)
+            edges.unwrap_or(*quad)
         } else {
             quad.map(|p| {
                 [

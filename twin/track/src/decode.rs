@@ -476,6 +476,108 @@ struct Stats {
     bx: [Vec<f64>; 2],
     by: [f64; 2],
     x: Vec<f64>,
+    /// The projected sums over the data cells grouped four bits at a time, for
+    /// [`Stats::fit`] in a few table lookups (codes of at most [`NIBBLE_BITS`] bits).
+    nibbles: Option<Nibbles>,
+}
+
+/// Codes of at most this many bits are ranked by [`Nibbles`].
+const NIBBLE_BITS: usize = 16;
+const NIBBLES: usize = NIBBLE_BITS / 4;
+
+/// For each group `g` of four data bits and each value `v` of those bits, the sums of
+/// [`Stats`]'s projected terms over the set bits: with `W = X b`, `b = [1, bits]`,
+/// `b^T P b`, `X^T P y . b` and `bx[0] . b` are sums of a few entries.
+struct Nibbles {
+    groups: usize,
+    /// `sum_{i in v} pxx[0][i]`, `sum_{i in v} pxy[i]`, `sum_{i in v} bx[0][i]`.
+    w0: [[f64; 16]; NIBBLES],
+    xy: [[f64; 16]; NIBBLES],
+    bx: [[f64; 16]; NIBBLES],
+    /// `pair[g][h][v][u] = sum_{i in (g, v), j in (h, u)} pxx[i][j]`, `g <= h`.
+    pair: Vec<[[f64; 16]; 16]>,
+}
+
+impl Nibbles {
+    fn pair_index(g: usize, h: usize) -> usize {
+        g * NIBBLES + h
+    }
+
+    /// The tables of the projected sums of a code of `bits` bits.
+    fn of(bits: usize, pxx: &[f64], pxy: &[f64], bx0: &[f64]) -> Nibbles {
+        let cols = 1 + bits;
+        let groups = bits.div_ceil(4);
+        // Column of bit `t` of group `g`, if the code has it.
+        let col = |g: usize, t: usize| (4 * g + t < bits).then_some(1 + 4 * g + t);
+        let sums = |f: &dyn Fn(usize) -> f64| {
+            let mut out = [[0.0; 16]; NIBBLES];
+            for (g, row) in out.iter_mut().enumerate().take(groups) {
+                for v in 1..16usize {
+                    let t = v.trailing_zeros() as usize;
+                    row[v] = row[v & (v - 1)] + col(g, t).map_or(0.0, f);
+                }
+            }
+            out
+        };
+        let w0 = sums(&|i| pxx[i]);
+        let xy = sums(&|i| pxy[i]);
+        let bx = sums(&|i| bx0[i]);
+        // Row sums first: rows[i][h][u] = sum_{j in (h, u)} pxx[i][j].
+        let mut rows = vec![[[0.0; 16]; NIBBLES]; cols];
+        for (i, r) in rows.iter_mut().enumerate().skip(1) {
+            for (h, rh) in r.iter_mut().enumerate().take(groups) {
+                for u in 1..16usize {
+                    let t = u.trailing_zeros() as usize;
+                    rh[u] = rh[u & (u - 1)] + col(h, t).map_or(0.0, |j| pxx[i * cols + j]);
+                }
+            }
+        }
+        let mut pair = vec![[[0.0; 16]; 16]; NIBBLES * NIBBLES];
+        for g in 0..groups {
+            for h in g..groups {
+                let table = &mut pair[Nibbles::pair_index(g, h)];
+                for v in 1..16usize {
+                    let t = v.trailing_zeros() as usize;
+                    let prev = table[v & (v - 1)];
+                    match col(g, t) {
+                        Some(i) => {
+                            for u in 0..16 {
+                                table[v][u] = prev[u] + rows[i][h][u];
+                            }
+                        }
+                        None => table[v] = prev,
+                    }
+                }
+            }
+        }
+        Nibbles {
+            groups,
+            w0,
+            xy,
+            bx,
+            pair,
+        }
+    }
+
+    /// `(sum_{i, j in mask} pxx[i][j] + 2 sum_{i in mask} pxx[0][i], sum_{i in mask}
+    /// pxy[i], sum_{i in mask} bx[0][i])`, bit `d` of `mask` being column `1 + d`.
+    fn sums(&self, mask: u64) -> (f64, f64, f64) {
+        let mut v = [0usize; NIBBLES];
+        for (g, x) in v.iter_mut().enumerate().take(self.groups) {
+            *x = (mask >> (4 * g) & 15) as usize;
+        }
+        let (mut sxx, mut sxy, mut bw) = (0.0, 0.0, 0.0);
+        for g in 0..self.groups {
+            sxx += 2.0 * self.w0[g][v[g]];
+            sxy += self.xy[g][v[g]];
+            bw += self.bx[g][v[g]];
+            sxx += self.pair[Nibbles::pair_index(g, g)][v[g]][v[g]];
+            for h in g + 1..self.groups {
+                sxx += 2.0 * self.pair[Nibbles::pair_index(g, h)][v[g]][v[h]];
+            }
+        }
+        (sxx, sxy, bw)
+    }
 }
 
 impl Stats {
@@ -496,6 +598,7 @@ impl Stats {
             bx: [vec![0.0; cols], vec![0.0; cols]],
             by: [0.0; 2],
             x: vec![0.0; cols],
+            nibbles: None,
         }
     }
 
@@ -585,14 +688,34 @@ impl Stats {
                 self.pxx[j * cols + i] = p;
             }
         }
+        self.nibbles = (self.bits <= NIBBLE_BITS)
+            .then(|| Nibbles::of(self.bits, &self.pxx, &self.pxy, &self.bx[0]));
     }
 
     /// Weighted residual sum of squares (grey levels squared) and `[black, white -
     /// black]` (linear light) of the best `a + c W + e O` with the white data cells
     /// `mask`; `None` for a fit whose white is darker than its black.
     fn fit(&self, mask: u64) -> Option<(f64, [f64; 2])> {
-        let cols = 1 + self.bits;
         // W = X b with b = [1, bits of mask].
+        let (sxx, sxy, bw) = match &self.nibbles {
+            Some(t) => {
+                let (xx, xy, bw) = t.sums(mask);
+                (self.pxx[0] + xx, self.pxy[0] + xy, self.bx[0][0] + bw)
+            }
+            None => self.sums_bit_by_bit(mask),
+        };
+        if sxx <= 1e-12 || sxy <= 0.0 {
+            return None;
+        }
+        let c = sxy / sxx;
+        let rss = (self.pyy - sxy * sxy / sxx).max(0.0);
+        // The black level: a = by[0] - c (bx[0] . b).
+        Some((rss, [self.by[0] - c * bw, c]))
+    }
+
+    /// `b^T P_xx b`, `P_xy . b` and `bx[0] . b` for `b = [1, bits of mask]`, bit by bit.
+    fn sums_bit_by_bit(&self, mask: u64) -> (f64, f64, f64) {
+        let cols = 1 + self.bits;
         let (mut sxx, mut sxy) = (self.pxx[0], self.pxy[0]);
         let mut m = mask;
         while m != 0 {
@@ -608,12 +731,6 @@ impl Stats {
                 sxx += row[j];
             }
         }
-        if sxx <= 1e-12 || sxy <= 0.0 {
-            return None;
-        }
-        let c = sxy / sxx;
-        let rss = (self.pyy - sxy * sxy / sxx).max(0.0);
-        // The black level: a = by[0] - c (bx[0] . b).
         let mut bw = self.bx[0][0];
         let mut m = mask;
         while m != 0 {
@@ -621,7 +738,7 @@ impl Stats {
             m &= m - 1;
             bw += self.bx[0][i];
         }
-        Some((rss, [self.by[0] - c * bw, c]))
+        (sxx, sxy, bw)
     }
 }
 
@@ -633,5 +750,48 @@ fn rotate(n: usize, k: usize, r: usize, c: usize) -> (usize, usize) {
         1 => (c, n - 1 - r),
         2 => (n - 1 - r, n - 1 - c),
         _ => (n - 1 - c, r),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_nibble_tables_sum_as_bit_by_bit() {
+        // A 4 x 4 marker's sums over a noisy 40 x 40 image: every one of the 2^16 masks
+        // gives the same sums both ways (to rounding).
+        let (w, h) = (40usize, 40usize);
+        let mut state = 12_345u32;
+        let data: Vec<u8> = (0..w * h)
+            .map(|i| {
+                state = state.wrapping_mul(1_103_515_245).wrapping_add(12_345);
+                let (x, y) = (i % w, i / w);
+                let base: u32 = if (x / 3 + y / 4) % 2 == 0 { 40 } else { 200 };
+                (base + (state >> 16) % 30) as u8
+            })
+            .collect();
+        let img = GrayView {
+            data: &data,
+            width: w,
+            height: h,
+            step: w,
+        };
+        let corners = [[12.3, 11.8], [25.1, 12.6], [24.4, 25.2], [11.7, 24.5]];
+        let to_cells = Affine::from_corners(&corners, 6.0).unwrap();
+        let samples = Samples::gather(&img, &to_cells, 6.0, SAMPLE_MARGIN_CELLS).unwrap();
+        let mut stats = Stats::new(16);
+        stats.accumulate(&samples, &to_cells, 4, 0.4);
+        let tables = stats.nibbles.as_ref().unwrap();
+        for mask in 0..1u64 << 16 {
+            let (xx, xy, bw) = tables.sums(mask);
+            let (a, b, c) = (stats.pxx[0] + xx, stats.pxy[0] + xy, stats.bx[0][0] + bw);
+            let (ea, eb, ec) = stats.sums_bit_by_bit(mask);
+            let close = |p: f64, q: f64| (p - q).abs() <= 1e-9 * (1.0 + q.abs());
+            assert!(
+                close(a, ea) && close(b, eb) && close(c, ec),
+                "{mask:#x}: {a} {b} {c} against {ea} {eb} {ec}"
+            );
+        }
     }
 }
