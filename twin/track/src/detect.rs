@@ -134,7 +134,7 @@ impl Detector {
     /// into one small mosaic with white gaps, searched in one pass per dictionary, and the
     /// corners moved back. About a twentieth of the pixels of a 1280 x 720 frame for 24
     /// markers. `bright`: the mosaic of the windows' negatives (still with white gaps) is
-    /// searched instead, as [`Detector::detect_bright`] searches a frame. `noisy`: whether
+    /// searched instead, as [`Detector::detect_bright_searched`] searches a frame. `noisy`: whether
     /// the frame is (from a search of real rows: the mosaic's white gaps hide the noise
     /// from [`noise_level`]), which decides the smoothing.
     pub fn detect_near(
@@ -211,8 +211,8 @@ impl Detector {
     }
 
     /// The markers and outlines in the rows `band` of `gray` (the rolling search's band
-    /// of this frame): the band searched as [`Detector::detect`] searches a frame, and its
-    /// negative as [`Detector::detect_bright`] does (those outlines after the band's own,
+    /// of this frame): the band searched as [`Detector::detect_searched`] searches a frame, and its
+    /// negative as [`Detector::detect_bright_searched`] does (those outlines after the band's own,
     /// as rejected); corners in the frame's pixels. Also whether the band is noisy (see
     /// [`noise_level`]).
     pub fn detect_band(&self, gray: &Mat, band: Rect) -> Result<(Detections, bool)> {
@@ -246,26 +246,23 @@ impl Detector {
         Ok((found, noisy))
     }
 
-    /// Every marker found in `gray` (8-bit grey) and the rejected outlines, unsorted,
-    /// searched in `gray` smoothed by `smoothing_px` when `noisy` (see [`Detector::is_noisy`]).
-    pub fn detect(&self, gray: &Mat, noisy: bool) -> Result<Detections> {
-        let smoothed = self.smoothed(gray, noisy)?;
-        self.detect_in(smoothed.as_ref().unwrap_or(gray), frame_side(gray))
+    /// Every marker found in a frame (8-bit grey) and the rejected outlines, unsorted,
+    /// `searched` being the frame smoothed as it should be ([`Detector::smoothed`], by
+    /// `smoothing_px` when noisy, see [`Detector::is_noisy`]): a full search and its
+    /// negative ([`Detector::detect_bright_searched`]) smooth it once.
+    pub fn detect_searched(&self, searched: &Mat) -> Result<Detections> {
+        self.detect_in(searched, frame_side(searched))
     }
 
-    /// The outlines of bright squares in `gray`: the search run on the negative image.
+    /// The outlines of bright squares in a frame (`searched`, smoothed as for
+    /// [`Detector::detect_searched`]): the search run on the negative image.
     /// Under blur a small marker's thin black border rarely closes into an outline, while
     /// its white margin (paper on the robot or the floor) still does. Everything found
     /// here is returned as rejected (OpenCV's readings of the negative mean nothing).
-    pub fn detect_bright(&self, gray: &Mat, noisy: bool) -> Result<Detections> {
-        let smoothed = self.smoothed(gray, noisy)?;
+    pub fn detect_bright_searched(&self, searched: &Mat) -> Result<Detections> {
         let mut negative = Mat::default();
-        core::bitwise_not(
-            smoothed.as_ref().unwrap_or(gray),
-            &mut negative,
-            &core::no_array(),
-        )?;
-        let mut found = self.detect_in(&negative, frame_side(gray))?;
+        core::bitwise_not(searched, &mut negative, &core::no_array())?;
+        let mut found = self.detect_in(&negative, frame_side(searched))?;
         let read: Vec<(usize, [[f64; 2]; 4])> = found
             .accepted
             .drain(..)
@@ -281,8 +278,8 @@ impl Detector {
         Ok(self.smoothing_px > 0.0 && noise_level(gray)? >= NOISY_GREY_LEVELS)
     }
 
-    /// `gray` smoothed by `smoothing_px` if `noisy`.
-    fn smoothed(&self, gray: &Mat, noisy: bool) -> Result<Option<Mat>> {
+    /// `gray` smoothed by `smoothing_px` if `noisy` (`None`: search it as it is).
+    pub fn smoothed(&self, gray: &Mat, noisy: bool) -> Result<Option<Mat>> {
         if !noisy || self.smoothing_px <= 0.0 {
             return Ok(None);
         }

@@ -377,12 +377,15 @@ impl Tracker {
             // OpenCV's search of the whole frame, then of its negative when something
             // expected is still missing; outlines where a marker was read are skipped.
             self.noisy = self.detector.is_noisy(gray)?;
-            let found = self.detector.detect(gray, self.noisy)?;
+            // Smoothed once for both searches.
+            let smoothed = self.detector.smoothed(gray, self.noisy)?;
+            let searched = smoothed.as_ref().unwrap_or(gray);
+            let found = self.detector.detect_searched(searched)?;
             lap(&mut times.detect_s);
             read_candidates(&view, &self.detector, &self.config, found, &mut refined);
             lap(&mut times.refine_s);
             if self.needs_bright_search(&refined) {
-                let bright = self.detector.detect_bright(gray, self.noisy)?;
+                let bright = self.detector.detect_bright_searched(searched)?;
                 lap(&mut times.detect_s);
                 read_candidates(&view, &self.detector, &self.config, bright, &mut refined);
                 lap(&mut times.refine_s);
