@@ -234,8 +234,9 @@ impl Codes {
         let s = FIRST_BLUR_PX * start.scale();
         // The domain whose best first reading fits better.
         let mut first: Option<(Samples, Ranking, f64)> = None;
-        for domain in [Domain::Linear, Domain::Code] {
-            let samples = gathered.in_domain(domain);
+        // `gather` is in linear light: only the code values are a second copy.
+        let code = gathered.in_domain(Domain::Code);
+        for samples in [gathered, code] {
             stats.accumulate(&samples, &start, n, s);
             let rank = self.rank(&stats);
             let Some((_, relative_rms)) = relative_fit(&samples, &rank.best) else {
@@ -496,6 +497,8 @@ struct Nibbles {
     bx: [[f64; 16]; NIBBLES],
     /// `pair[g][h][v][u] = sum_{i in (g, v), j in (h, u)} pxx[i][j]`, `g <= h`.
     pair: Vec<[[f64; 16]; 16]>,
+    /// `rows[i][h][u] = sum_{j in (h, u)} pxx[i][j]`, to build `pair`.
+    rows: Vec<[[f64; 16]; NIBBLES]>,
 }
 
 impl Nibbles {
@@ -503,10 +506,21 @@ impl Nibbles {
         g * NIBBLES + h
     }
 
+    fn new(bits: usize) -> Nibbles {
+        Nibbles {
+            groups: bits.div_ceil(4),
+            w0: [[0.0; 16]; NIBBLES],
+            xy: [[0.0; 16]; NIBBLES],
+            bx: [[0.0; 16]; NIBBLES],
+            pair: vec![[[0.0; 16]; 16]; NIBBLES * NIBBLES],
+            rows: vec![[[0.0; 16]; NIBBLES]; 1 + bits],
+        }
+    }
+
     /// The tables of the projected sums of a code of `bits` bits.
-    fn of(bits: usize, pxx: &[f64], pxy: &[f64], bx0: &[f64]) -> Nibbles {
+    fn fill(&mut self, bits: usize, pxx: &[f64], pxy: &[f64], bx0: &[f64]) {
         let cols = 1 + bits;
-        let groups = bits.div_ceil(4);
+        let groups = self.groups;
         // Column of bit `t` of group `g`, if the code has it.
         let col = |g: usize, t: usize| (4 * g + t < bits).then_some(1 + 4 * g + t);
         let sums = |f: &dyn Fn(usize) -> f64| {
@@ -519,11 +533,11 @@ impl Nibbles {
             }
             out
         };
-        let w0 = sums(&|i| pxx[i]);
-        let xy = sums(&|i| pxy[i]);
-        let bx = sums(&|i| bx0[i]);
+        self.w0 = sums(&|i| pxx[i]);
+        self.xy = sums(&|i| pxy[i]);
+        self.bx = sums(&|i| bx0[i]);
         // Row sums first: rows[i][h][u] = sum_{j in (h, u)} pxx[i][j].
-        let mut rows = vec![[[0.0; 16]; NIBBLES]; cols];
+        let rows = &mut self.rows;
         for (i, r) in rows.iter_mut().enumerate().skip(1) {
             for (h, rh) in r.iter_mut().enumerate().take(groups) {
                 for u in 1..16usize {
@@ -532,10 +546,9 @@ impl Nibbles {
                 }
             }
         }
-        let mut pair = vec![[[0.0; 16]; 16]; NIBBLES * NIBBLES];
         for g in 0..groups {
             for h in g..groups {
-                let table = &mut pair[Nibbles::pair_index(g, h)];
+                let table = &mut self.pair[Nibbles::pair_index(g, h)];
                 for v in 1..16usize {
                     let t = v.trailing_zeros() as usize;
                     let prev = table[v & (v - 1)];
@@ -549,13 +562,6 @@ impl Nibbles {
                     }
                 }
             }
-        }
-        Nibbles {
-            groups,
-            w0,
-            xy,
-            bx,
-            pair,
         }
     }
 
@@ -598,7 +604,7 @@ impl Stats {
             bx: [vec![0.0; cols], vec![0.0; cols]],
             by: [0.0; 2],
             x: vec![0.0; cols],
-            nibbles: None,
+            nibbles: (bits <= NIBBLE_BITS).then(|| Nibbles::new(bits)),
         }
     }
 
@@ -688,8 +694,9 @@ impl Stats {
                 self.pxx[j * cols + i] = p;
             }
         }
-        self.nibbles = (self.bits <= NIBBLE_BITS)
-            .then(|| Nibbles::of(self.bits, &self.pxx, &self.pxy, &self.bx[0]));
+        if let Some(t) = &mut self.nibbles {
+            t.fill(self.bits, &self.pxx, &self.pxy, &self.bx[0]);
+        }
     }
 
     /// Weighted residual sum of squares (grey levels squared) and `[black, white -
@@ -781,6 +788,8 @@ mod tests {
         let to_cells = Affine::from_corners(&corners, 6.0).unwrap();
         let samples = Samples::gather(&img, &to_cells, 6.0, SAMPLE_MARGIN_CELLS).unwrap();
         let mut stats = Stats::new(16);
+        // The tables are refilled in place: a first accumulation leaves nothing behind.
+        stats.accumulate(&samples, &to_cells, 4, 0.9);
         stats.accumulate(&samples, &to_cells, 4, 0.4);
         let tables = stats.nibbles.as_ref().unwrap();
         for mask in 0..1u64 << 16 {
