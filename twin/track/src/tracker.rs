@@ -58,7 +58,23 @@ struct Followed {
     hint: Option<Hint>,
     /// Its pixels in the last frame.
     patch: Option<Patch>,
+    /// The mean squared difference (grey levels squared a pixel) of its patch's best
+    /// match the last time it was fitted: the two frames' noise, for [`CARRY_SSD_RATIO`].
+    fitted_match_ssd: Option<f64>,
 }
+
+/// A reference marker (fixed to the floor) is not fitted again outside its turn to be
+/// ranked ([`VERIFY_EVERY`]) when its last frame's pixels match this frame's where they
+/// were (the best shift within [`CARRY_SHIFT_PX`]) and as closely as the frames' noise
+/// allows (mean squared difference at most this many times that of its last fit's
+/// match, plus [`CARRY_SSD_FLOOR`]): its corners are carried. Anything that moves it or
+/// covers part of it (a hand, a robot's edge, the camera knocked) changes the match, and
+/// it is fitted as every other marker is.
+const CARRY_SSD_RATIO: f64 = 1.5;
+/// See [`CARRY_SSD_RATIO`], grey levels squared.
+const CARRY_SSD_FLOOR: f64 = 2.0;
+/// See [`CARRY_SSD_RATIO`], pixels.
+const CARRY_SHIFT_PX: f64 = 0.25;
 
 /// A marker's pixels in the frame it was read in (its outline's bounding box grown by
 /// [`PATCH_GROW_PX`]), matched in the next frame to put the predicted outline where the
@@ -103,8 +119,9 @@ impl Patch {
     /// The shift (pixels) that matches the patch to `view` best (least sum of squared
     /// differences) within [`MATCH_REACH_PX`] of `guess` (rounded), sub-pixel by a
     /// parabola through the least and its neighbours on each axis; `None` near the
-    /// image's edge.
-    fn best_shift(&self, view: &GrayView<'_>, guess: [f64; 2]) -> Option<[f64; 2]> {
+    /// image's edge. With it, the least mean squared difference (grey levels squared a
+    /// pixel).
+    fn best_shift(&self, view: &GrayView<'_>, guess: [f64; 2]) -> Option<([f64; 2], f64)> {
         let r = MATCH_REACH_PX;
         let (gx, gy) = (guess[0].round() as i32, guess[1].round() as i32);
         let (x0, y0) = (self.x0 + gx - r, self.y0 + gy - r);
@@ -156,10 +173,11 @@ impl Patch {
         } else {
             0.0
         };
-        Some([
+        let shift = [
             f64::from(gx - r) + bx as f64 + fx,
             f64::from(gy - r) + by as f64 + fy,
-        ])
+        ];
+        Some((shift, at(bx, by) / self.data.len() as f64))
     }
 }
 
@@ -305,15 +323,37 @@ impl Tracker {
         let size = [view.width as i32, view.height as i32];
         let mut refined: Vec<Read> = Vec::new();
         let mut lost: Vec<(u32, Rect)> = Vec::new();
+        // Per followed marker, its fit's patch match (`Followed::fitted_match_ssd`).
+        let mut match_ssd: Vec<(u32, Option<f64>)> = Vec::new();
         for (i, f) in self.followed.iter().enumerate() {
             let mut predicted = f.predicted_px();
+            let verify = (self.frames + i as u64) % VERIFY_EVERY == 0;
             // The predicted outline moved to where the last frame's pixels match best.
             let guess = sub2(mean4(&predicted), mean4(&f.corners_px));
-            if let Some(shift) = f.patch.as_ref().and_then(|p| p.best_shift(&view, guess)) {
+            let matched = f.patch.as_ref().and_then(|p| p.best_shift(&view, guess));
+            if let Some((shift, ssd)) = matched {
+                let still = shift[0].hypot(shift[1]) <= CARRY_SHIFT_PX;
+                let carried = !verify
+                    && still
+                    && self.is_reference(f.id)
+                    && f.fitted_match_ssd
+                        .is_some_and(|b| ssd <= CARRY_SSD_RATIO * b + CARRY_SSD_FLOOR);
+                if carried {
+                    refined.push((
+                        RawMarker {
+                            id: f.id,
+                            corners_px: f.corners_px,
+                        },
+                        true,
+                        f.hint,
+                    ));
+                    match_ssd.push((f.id, f.fitted_match_ssd));
+                    continue;
+                }
+                match_ssd.push((f.id, Some(ssd)));
                 let d = sub2(shift, guess);
                 predicted = predicted.map(|c| [c[0] + d[0], c[1] + d[1]]);
             }
-            let verify = (self.frames + i as u64) % VERIFY_EVERY == 0;
             let codes = self
                 .detector
                 .codes(self.detector.pass_of(self.is_reference(f.id)));
@@ -404,7 +444,7 @@ impl Tracker {
             Search::Full => None,
             Search::Band(b) => Some([b.y as u32, (b.y + b.height) as u32]),
         };
-        self.followed = self.next_prior(&view, &refined);
+        self.followed = self.next_prior(&view, &refined, &match_ssd);
         lap(&mut times.poses_s);
         Ok(out)
     }
@@ -422,7 +462,12 @@ impl Tracker {
     }
 
     /// The markers read this frame (ids read once), with their corners the frame before.
-    fn next_prior(&self, view: &GrayView<'_>, read: &[Read]) -> Vec<Followed> {
+    fn next_prior(
+        &self,
+        view: &GrayView<'_>,
+        read: &[Read],
+        match_ssd: &[(u32, Option<f64>)],
+    ) -> Vec<Followed> {
         let mut count: BTreeMap<u32, usize> = BTreeMap::new();
         for (m, _, _) in read {
             *count.entry(m.id).or_default() += 1;
@@ -439,6 +484,10 @@ impl Tracker {
                     .map(|f| f.corners_px),
                 hint: *hint,
                 patch: Patch::cut(view, &m.corners_px),
+                fitted_match_ssd: match_ssd
+                    .iter()
+                    .find(|(id, _)| *id == m.id)
+                    .and_then(|(_, s)| *s),
             })
             .collect()
     }

@@ -401,3 +401,62 @@ fn a_followed_marker_replaced_by_another_is_not_kept_under_its_old_id() {
         assert_eq!(new_found, Some(swap_at), "swapped at {swap_at}");
     }
 }
+
+#[test]
+fn a_reference_marker_covered_is_not_carried() {
+    // The reference markers do not move, so outside their turn to be ranked their corners
+    // are carried while their pixels match the last frame's; one half covered (a patch
+    // of grey painted over its right half and its quiet zone in frames 6-11: the left half
+    // still matches where it was) must drop out of the arena fit at once, whatever its
+    // turn, and come back when uncovered.
+    let cam = Camera::off_centre();
+    let calib = CameraCalibration::robotarium_1280x720().unwrap();
+    let config = TrackerConfig::robotarium(cvf::MARKER_HEIGHT_M);
+    let robots = cvf::random_robots(ROBOTS, 800);
+    let covered = cvf::reference_markers()[1].clone();
+    let px = cam.project(&covered.corners_m());
+    let lo = |k: usize| px.iter().map(|p| p[k]).fold(f64::INFINITY, f64::min) - 4.0;
+    let hi = |k: usize| px.iter().map(|p| p[k]).fold(f64::NEG_INFINITY, f64::max) + 4.0;
+    let mid = 0.5 * (lo(0) + hi(0));
+    let rect = opencv::core::Rect::new(
+        mid as i32,
+        lo(1) as i32,
+        (hi(0) - mid) as i32,
+        (hi(1) - lo(1)) as i32,
+    );
+    let back_by = 12 + u64::from(config.full_search_every);
+    let mut tracker = Tracker::new(calib, config).unwrap();
+    for k in 0..=back_by {
+        let mut g = cvf::frame(&cam, &robots, 0.8, BlurIn::Light, 2.0, 800 + k);
+        let hidden = (6..12).contains(&k);
+        if hidden {
+            opencv::imgproc::rectangle(
+                &mut g.image,
+                rect,
+                opencv::core::Scalar::all(150.0),
+                -1,
+                opencv::imgproc::LINE_8,
+                0,
+            )
+            .unwrap();
+        }
+        let frame = Frame {
+            index: k,
+            t_s: k as f64 / 30.0,
+            image: g.image,
+        };
+        let tracked = tracker.track(&frame).unwrap();
+        let seen = tracked.references_seen.contains(&covered.id);
+        println!(
+            "frame {k}: covered {hidden}, reference {} seen {seen}, arena {:?}",
+            covered.id, tracked.arena
+        );
+        // Back in view it is found by the rolling search, within `full_search_every`.
+        if k < 6 || hidden {
+            assert_eq!(seen, !hidden, "frame {k}");
+        }
+        if k >= back_by {
+            assert!(seen, "frame {k}");
+        }
+    }
+}
