@@ -19,8 +19,10 @@
 //! the row, every repeat. Times are the tracker's own per frame (wall clock, all stages)
 //! and the process's CPU time per frame (`CLOCK_PROCESS_CPUTIME_ID` around each call:
 //! every thread; on a machine shared with other work the wall clock includes waiting for a
-//! core, the CPU time does not), mean and max. Prints tables; `cargo bench -p twin-track
-//! --bench independent`.
+//! core, the CPU time does not), mean and max; each row also names the frame and robot of
+//! its worst heading and the frame of its largest CPU time (the same in every repeat: the
+//! tracker is deterministic). Prints tables; `cargo bench -p twin-track --bench
+//! independent`.
 
 #[allow(dead_code)]
 #[path = "../tests/common/opencv_frames.rs"]
