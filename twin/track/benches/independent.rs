@@ -20,8 +20,8 @@
 //! and the process's CPU time per frame (`CLOCK_PROCESS_CPUTIME_ID` around each call:
 //! every thread; on a machine shared with other work the wall clock includes waiting for a
 //! core, the CPU time does not), mean and max; each row also names the frame and robot of
-//! its worst heading and the frame of its largest CPU time (the same in every repeat: the
-//! tracker is deterministic). Prints tables; `cargo bench -p twin-track --bench
+//! its worst heading (the same in every repeat: the tracker is deterministic) and the
+//! frame of its largest CPU time over the repeats. Prints tables; `cargo bench -p twin-track --bench
 //! independent`.
 
 #[allow(dead_code)]
