@@ -103,10 +103,10 @@ pub struct Hint {
 
 /// An unranked follow ([`Codes::follow`] without `verify`) is accepted only if its relative
 /// RMS residual is at most this many times the last ranked reading's (each taken no lower
-/// than [`FLOOR_RELATIVE_RMS`]); otherwise it is ranked as a verified one is. A marker
-/// hidden, swapped or misfitted changes the residual by far more: a wrong code under
-/// the model leaves whole cells unexplained (relative RMS of 0.2 and more, against 0.03
-/// for a right one on the independent frames).
+/// than [`FLOOR_RELATIVE_RMS`]); otherwise it is ranked as a verified one is. Right
+/// follows of the independent frames stay at 0.03-0.035 from frame to frame; a marker
+/// hidden, swapped or misfitted leaves whole cells unexplained under the model of its
+/// old code (the swap test: rejected by [`MAX_RELATIVE_RMS`] already).
 pub const MAX_RMS_JUMP: f64 = 1.5;
 
 impl Codes {
