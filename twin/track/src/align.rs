@@ -11,12 +11,15 @@ use crate::model::{Affine, Axis, Samples};
 /// Most Levenberg-Marquardt evaluations.
 const MAX_EVALUATIONS: usize = 8;
 /// A step that moves no corner by more than this ends the fit, pixels (taken without
-/// evaluating it when the blur and levels hardly change either).
-const CONVERGED_PX: f64 = 5e-3;
+/// evaluating it when the blur and levels hardly change either): a tenth of the corners'
+/// noise on blurred 11 px markers. From 0.005 px (and 0.002 below) the independent frames'
+/// errors did not change (RMS heading and worst position to the thousandth, over 480
+/// poses a case) and the tracker took 3-5 % less CPU.
+const CONVERGED_PX: f64 = 1e-2;
 /// With [`CONVERGED_PX`], a step that changes the blur by less than this (cells) ...
-const CONVERGED_BLUR_CELLS: f64 = 2e-3;
+const CONVERGED_BLUR_CELLS: f64 = 4e-3;
 /// ... and each level by less than this fraction of the contrast ends the fit.
-const CONVERGED_LEVELS: f64 = 2e-3;
+const CONVERGED_LEVELS: f64 = 4e-3;
 /// Smallest blur, cells (a sharp frame still spreads an edge over its pixel).
 const MIN_BLUR_CELLS: f64 = 0.05;
 
