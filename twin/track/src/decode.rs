@@ -52,8 +52,16 @@ const SHARP_MIN_CONTRAST: f32 = 0.15;
 /// Least distance of every cell of a sharp reading from the split, as a fraction of the
 /// contrast: grey cells (blur, noise) are left to the model.
 pub const SHARP_MIN_SEPARATION: f32 = 0.2;
-/// How far into the quiet zone pixels are used, cells.
+/// How far into the quiet zone pixels are used by a reading ([`Codes::read`]), cells.
 pub const SAMPLE_MARGIN_CELLS: f64 = 0.5;
+/// How far into the quiet zone pixels are used by a follow ([`Codes::follow`]), cells:
+/// nearly all of it, so that its outer edge (the white margin against whatever is around
+/// it, longer than the marker's own) pulls on the outline too. From half a cell to 0.9 the
+/// heading's RMS error of the tracked independent frames (blur 1 px, noise 4) fell from
+/// 0.28 to 0.25 degrees, the worst of 480 from 1.27 to 0.89. A reading, from an outline
+/// OpenCV found, keeps half a cell: with 0.9 one marker of 80 in the independent frames
+/// test was not read.
+pub const FOLLOW_MARGIN_CELLS: f64 = 0.9;
 
 /// A dictionary's codes, each in its four rotations as masks of the outline's data cells.
 pub struct Codes {
@@ -71,8 +79,9 @@ pub struct Reading {
     pub corners_px: [[f64; 2]; 4],
     /// Weighted RMS residual over the contrast.
     pub relative_rms: f64,
-    /// Runner-up's over the winner's residual (regularised).
-    pub margin: f64,
+    /// Runner-up's over the winner's residual (regularised); `None` for a follow that was
+    /// not ranked ([`Codes::follow`] with `verify` false).
+    pub margin: Option<f64>,
     /// The fitted blur, pixels.
     pub blur_px: f64,
     /// What the model fitted, to follow the marker in the next frame ([`Codes::follow`]).
@@ -86,7 +95,19 @@ pub struct Hint {
     pub domain: Domain,
     pub blur_px: f64,
     pub levels: [f64; 2],
+    /// The relative RMS residual of the last reading ranked against every code (a
+    /// [`Codes::read`], or a [`Codes::follow`] with `verify`): an unranked follow must
+    /// fit about as well ([`MAX_RMS_JUMP`]).
+    pub ranked_relative_rms: f64,
 }
+
+/// An unranked follow ([`Codes::follow`] without `verify`) is accepted only if its relative
+/// RMS residual is at most this many times the last ranked reading's (each taken no lower
+/// than [`FLOOR_RELATIVE_RMS`]); otherwise it is ranked as a verified one is. Right
+/// follows of the independent frames stay at 0.03-0.035 from frame to frame; a marker
+/// hidden, swapped or misfitted leaves whole cells unexplained under the model of its
+/// old code (the swap test: rejected by [`MAX_RELATIVE_RMS`] already).
+pub const MAX_RMS_JUMP: f64 = 1.5;
 
 impl Codes {
     pub fn of(dict: &Ptr<aruco::Dictionary>) -> Result<Codes> {
@@ -213,8 +234,9 @@ impl Codes {
         let s = FIRST_BLUR_PX * start.scale();
         // The domain whose best first reading fits better.
         let mut first: Option<(Samples, Ranking, f64)> = None;
-        for domain in [Domain::Linear, Domain::Code] {
-            let samples = gathered.in_domain(domain);
+        // `gather` is in linear light: only the code values are a second copy.
+        let code = gathered.in_domain(Domain::Code);
+        for samples in [gathered, code] {
             stats.accumulate(&samples, &start, n, s);
             let rank = self.rank(&stats);
             let Some((_, relative_rms)) = relative_fit(&samples, &rank.best) else {
@@ -254,21 +276,26 @@ impl Codes {
     /// `corners_px`, the predicted outline, is the marker's top-left) fitted to the pixels
     /// from there, outline and blur, starting from `hint` (the last frame's model, when
     /// there was one), with none of the ranking before the fit that [`Codes::read`]
-    /// needs. The fit is then ranked against every code in every rotation and accepted
-    /// as `read` accepts (explains the pixels, clearly better than the rest), and only
-    /// as `id` the right way up: about a third of a reading's cost, and no OpenCV search.
+    /// needs. With `verify` (or with no hint), the fit is then ranked against every code
+    /// in every rotation and accepted as `read` accepts (explains the pixels, clearly
+    /// better than the rest), and only as `id` the right way up: about a third of a
+    /// reading's cost, and no OpenCV search. Without, the id is taken as followed if the
+    /// fit explains the pixels (contrast, [`MAX_RELATIVE_RMS`]) about as well as the
+    /// last ranked reading did ([`MAX_RMS_JUMP`]); one that does not is ranked after all.
+    /// The ranking is about half of a follow's cost.
     pub fn follow(
         &self,
         img: &GrayView<'_>,
         id: u32,
         corners_px: &[[f64; 2]; 4],
         hint: Option<Hint>,
+        verify: bool,
     ) -> Option<Reading> {
         let n = self.side_bits;
         let cells = n + 2;
         let mask = self.rotated.get(id as usize)?[0];
         let start = Affine::from_corners(corners_px, cells as f64)?;
-        let gathered = Samples::gather(img, &start, cells as f64, SAMPLE_MARGIN_CELLS)?;
+        let gathered = Samples::gather(img, &start, cells as f64, FOLLOW_MARGIN_CELLS)?;
         let samples = match hint {
             Some(h) if h.domain != Domain::Linear => gathered.in_domain(h.domain),
             _ => gathered,
@@ -283,12 +310,55 @@ impl Codes {
             }
         };
         let fit = align(&samples, &start, n, mask, s, levels)?;
+        if let Some(h) = hint.filter(|_| !verify)
+            && let Some(reading) = self.accept_unranked(&samples, &fit, id, &h, cells as f64)
+        {
+            return Some(reading);
+        }
         stats.accumulate(&samples, &fit.to_cells, n, fit.blur_cells);
         let rank = self.rank(&stats);
         if rank.best.id != id || rank.best.k != 0 {
             return None;
         }
         self.accept(&samples, &fit, &rank, cells as f64)
+    }
+
+    /// An unranked follow's reading: the fit's own residual and levels, accepted if it
+    /// explains the pixels and fits about as well as the last ranked reading (`hint`).
+    fn accept_unranked(
+        &self,
+        samples: &Samples,
+        fit: &Fit,
+        id: u32,
+        hint: &Hint,
+        cells: f64,
+    ) -> Option<Reading> {
+        let [black, c, _] = fit.levels;
+        let d = samples.domain;
+        let contrast = d.to_code(black + c) - d.to_code(black);
+        let count = samples.values.len() as f64;
+        if !(contrast >= MIN_CONTRAST && fit.cost.is_finite()) {
+            return None;
+        }
+        let relative_rms = (fit.cost / count).sqrt() / contrast;
+        let floor = |r: f64| r.max(FLOOR_RELATIVE_RMS);
+        let ok = relative_rms <= MAX_RELATIVE_RMS
+            && floor(relative_rms) <= MAX_RMS_JUMP * floor(hint.ranked_relative_rms);
+        let corners_px = fit.to_cells.corners(cells, 0.0)?;
+        let blur_px = fit.blur_cells / fit.to_cells.scale();
+        ok.then_some(Reading {
+            id,
+            corners_px,
+            relative_rms,
+            margin: None,
+            blur_px,
+            hint: Hint {
+                domain: d,
+                blur_px,
+                levels: [black, c],
+                ranked_relative_rms: hint.ranked_relative_rms,
+            },
+        })
     }
 
     fn accept(&self, samples: &Samples, fit: &Fit, rank: &Ranking, cells: f64) -> Option<Reading> {
@@ -304,12 +374,13 @@ impl Codes {
             id: best.id,
             corners_px: std::array::from_fn(|i| outline[(i + best.k) % 4]),
             relative_rms,
-            margin,
+            margin: Some(margin),
             blur_px: fit.blur_cells / fit.to_cells.scale(),
             hint: Hint {
                 domain: samples.domain,
                 blur_px: fit.blur_cells / fit.to_cells.scale(),
                 levels: best.levels,
+                ranked_relative_rms: relative_rms,
             },
         })
     }
@@ -406,6 +477,113 @@ struct Stats {
     bx: [Vec<f64>; 2],
     by: [f64; 2],
     x: Vec<f64>,
+    /// The projected sums over the data cells grouped four bits at a time, for
+    /// [`Stats::fit`] in a few table lookups (codes of at most [`NIBBLE_BITS`] bits).
+    nibbles: Option<Nibbles>,
+}
+
+/// Codes of at most this many bits are ranked by [`Nibbles`].
+const NIBBLE_BITS: usize = 16;
+const NIBBLES: usize = NIBBLE_BITS / 4;
+
+/// For each group `g` of four data bits and each value `v` of those bits, the sums of
+/// [`Stats`]'s projected terms over the set bits: with `W = X b`, `b = [1, bits]`,
+/// `b^T P b`, `X^T P y . b` and `bx[0] . b` are sums of a few entries.
+struct Nibbles {
+    groups: usize,
+    /// `sum_{i in v} pxx[0][i]`, `sum_{i in v} pxy[i]`, `sum_{i in v} bx[0][i]`.
+    w0: [[f64; 16]; NIBBLES],
+    xy: [[f64; 16]; NIBBLES],
+    bx: [[f64; 16]; NIBBLES],
+    /// `pair[g][h][v][u] = sum_{i in (g, v), j in (h, u)} pxx[i][j]`, `g <= h`.
+    pair: Vec<[[f64; 16]; 16]>,
+    /// `rows[i][h][u] = sum_{j in (h, u)} pxx[i][j]`, to build `pair`.
+    rows: Vec<[[f64; 16]; NIBBLES]>,
+}
+
+impl Nibbles {
+    fn pair_index(g: usize, h: usize) -> usize {
+        g * NIBBLES + h
+    }
+
+    fn new(bits: usize) -> Nibbles {
+        Nibbles {
+            groups: bits.div_ceil(4),
+            w0: [[0.0; 16]; NIBBLES],
+            xy: [[0.0; 16]; NIBBLES],
+            bx: [[0.0; 16]; NIBBLES],
+            pair: vec![[[0.0; 16]; 16]; NIBBLES * NIBBLES],
+            rows: vec![[[0.0; 16]; NIBBLES]; 1 + bits],
+        }
+    }
+
+    /// The tables of the projected sums of a code of `bits` bits.
+    fn fill(&mut self, bits: usize, pxx: &[f64], pxy: &[f64], bx0: &[f64]) {
+        let cols = 1 + bits;
+        let groups = self.groups;
+        // Column of bit `t` of group `g`, if the code has it.
+        let col = |g: usize, t: usize| (4 * g + t < bits).then_some(1 + 4 * g + t);
+        let sums = |f: &dyn Fn(usize) -> f64| {
+            let mut out = [[0.0; 16]; NIBBLES];
+            for (g, row) in out.iter_mut().enumerate().take(groups) {
+                for v in 1..16usize {
+                    let t = v.trailing_zeros() as usize;
+                    row[v] = row[v & (v - 1)] + col(g, t).map_or(0.0, f);
+                }
+            }
+            out
+        };
+        self.w0 = sums(&|i| pxx[i]);
+        self.xy = sums(&|i| pxy[i]);
+        self.bx = sums(&|i| bx0[i]);
+        // Row sums first: rows[i][h][u] = sum_{j in (h, u)} pxx[i][j].
+        let rows = &mut self.rows;
+        for (i, r) in rows.iter_mut().enumerate().skip(1) {
+            for (h, rh) in r.iter_mut().enumerate().take(groups) {
+                for u in 1..16usize {
+                    let t = u.trailing_zeros() as usize;
+                    rh[u] = rh[u & (u - 1)] + col(h, t).map_or(0.0, |j| pxx[i * cols + j]);
+                }
+            }
+        }
+        for g in 0..groups {
+            for h in g..groups {
+                let table = &mut self.pair[Nibbles::pair_index(g, h)];
+                for v in 1..16usize {
+                    let t = v.trailing_zeros() as usize;
+                    let prev = table[v & (v - 1)];
+                    match col(g, t) {
+                        Some(i) => {
+                            for u in 0..16 {
+                                table[v][u] = prev[u] + rows[i][h][u];
+                            }
+                        }
+                        None => table[v] = prev,
+                    }
+                }
+            }
+        }
+    }
+
+    /// `(sum_{i, j in mask} pxx[i][j] + 2 sum_{i in mask} pxx[0][i], sum_{i in mask}
+    /// pxy[i], sum_{i in mask} bx[0][i])`, bit `d` of `mask` being column `1 + d`.
+    fn sums(&self, mask: u64) -> (f64, f64, f64) {
+        let mut v = [0usize; NIBBLES];
+        for (g, x) in v.iter_mut().enumerate().take(self.groups) {
+            *x = (mask >> (4 * g) & 15) as usize;
+        }
+        let (mut sxx, mut sxy, mut bw) = (0.0, 0.0, 0.0);
+        for g in 0..self.groups {
+            sxx += 2.0 * self.w0[g][v[g]];
+            sxy += self.xy[g][v[g]];
+            bw += self.bx[g][v[g]];
+            sxx += self.pair[Nibbles::pair_index(g, g)][v[g]][v[g]];
+            for h in g + 1..self.groups {
+                sxx += 2.0 * self.pair[Nibbles::pair_index(g, h)][v[g]][v[h]];
+            }
+        }
+        (sxx, sxy, bw)
+    }
 }
 
 impl Stats {
@@ -426,6 +604,7 @@ impl Stats {
             bx: [vec![0.0; cols], vec![0.0; cols]],
             by: [0.0; 2],
             x: vec![0.0; cols],
+            nibbles: (bits <= NIBBLE_BITS).then(|| Nibbles::new(bits)),
         }
     }
 
@@ -515,14 +694,35 @@ impl Stats {
                 self.pxx[j * cols + i] = p;
             }
         }
+        if let Some(t) = &mut self.nibbles {
+            t.fill(self.bits, &self.pxx, &self.pxy, &self.bx[0]);
+        }
     }
 
     /// Weighted residual sum of squares (grey levels squared) and `[black, white -
     /// black]` (linear light) of the best `a + c W + e O` with the white data cells
     /// `mask`; `None` for a fit whose white is darker than its black.
     fn fit(&self, mask: u64) -> Option<(f64, [f64; 2])> {
-        let cols = 1 + self.bits;
         // W = X b with b = [1, bits of mask].
+        let (sxx, sxy, bw) = match &self.nibbles {
+            Some(t) => {
+                let (xx, xy, bw) = t.sums(mask);
+                (self.pxx[0] + xx, self.pxy[0] + xy, self.bx[0][0] + bw)
+            }
+            None => self.sums_bit_by_bit(mask),
+        };
+        if sxx <= 1e-12 || sxy <= 0.0 {
+            return None;
+        }
+        let c = sxy / sxx;
+        let rss = (self.pyy - sxy * sxy / sxx).max(0.0);
+        // The black level: a = by[0] - c (bx[0] . b).
+        Some((rss, [self.by[0] - c * bw, c]))
+    }
+
+    /// `b^T P_xx b`, `P_xy . b` and `bx[0] . b` for `b = [1, bits of mask]`, bit by bit.
+    fn sums_bit_by_bit(&self, mask: u64) -> (f64, f64, f64) {
+        let cols = 1 + self.bits;
         let (mut sxx, mut sxy) = (self.pxx[0], self.pxy[0]);
         let mut m = mask;
         while m != 0 {
@@ -538,12 +738,6 @@ impl Stats {
                 sxx += row[j];
             }
         }
-        if sxx <= 1e-12 || sxy <= 0.0 {
-            return None;
-        }
-        let c = sxy / sxx;
-        let rss = (self.pyy - sxy * sxy / sxx).max(0.0);
-        // The black level: a = by[0] - c (bx[0] . b).
         let mut bw = self.bx[0][0];
         let mut m = mask;
         while m != 0 {
@@ -551,7 +745,7 @@ impl Stats {
             m &= m - 1;
             bw += self.bx[0][i];
         }
-        Some((rss, [self.by[0] - c * bw, c]))
+        (sxx, sxy, bw)
     }
 }
 
@@ -563,5 +757,50 @@ fn rotate(n: usize, k: usize, r: usize, c: usize) -> (usize, usize) {
         1 => (c, n - 1 - r),
         2 => (n - 1 - r, n - 1 - c),
         _ => (n - 1 - c, r),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_nibble_tables_sum_as_bit_by_bit() {
+        // A 4 x 4 marker's sums over a noisy 40 x 40 image: every one of the 2^16 masks
+        // gives the same sums both ways (to rounding).
+        let (w, h) = (40usize, 40usize);
+        let mut state = 12_345u32;
+        let data: Vec<u8> = (0..w * h)
+            .map(|i| {
+                state = state.wrapping_mul(1_103_515_245).wrapping_add(12_345);
+                let (x, y) = (i % w, i / w);
+                let base: u32 = if (x / 3 + y / 4) % 2 == 0 { 40 } else { 200 };
+                (base + (state >> 16) % 30) as u8
+            })
+            .collect();
+        let img = GrayView {
+            data: &data,
+            width: w,
+            height: h,
+            step: w,
+        };
+        let corners = [[12.3, 11.8], [25.1, 12.6], [24.4, 25.2], [11.7, 24.5]];
+        let to_cells = Affine::from_corners(&corners, 6.0).unwrap();
+        let samples = Samples::gather(&img, &to_cells, 6.0, SAMPLE_MARGIN_CELLS).unwrap();
+        let mut stats = Stats::new(16);
+        // The tables are refilled in place: a first accumulation leaves nothing behind.
+        stats.accumulate(&samples, &to_cells, 4, 0.9);
+        stats.accumulate(&samples, &to_cells, 4, 0.4);
+        let tables = stats.nibbles.as_ref().unwrap();
+        for mask in 0..1u64 << 16 {
+            let (xx, xy, bw) = tables.sums(mask);
+            let (a, b, c) = (stats.pxx[0] + xx, stats.pxy[0] + xy, stats.bx[0][0] + bw);
+            let (ea, eb, ec) = stats.sums_bit_by_bit(mask);
+            let close = |p: f64, q: f64| (p - q).abs() <= 1e-9 * (1.0 + q.abs());
+            assert!(
+                close(a, ea) && close(b, eb) && close(c, ec),
+                "{mask:#x}: {a} {b} {c} against {ea} {eb} {ec}"
+            );
+        }
     }
 }

@@ -13,7 +13,7 @@ use opencv::core::{self, Mat, Point2d, Rect, TermCriteria};
 use opencv::prelude::*;
 
 use crate::calib::CameraCalibration;
-use crate::candidates::{Read, mean_side, read_candidates};
+use crate::candidates::{Read, mean_side, mean4, read_candidates};
 use crate::config::TrackerConfig;
 use crate::decode::Hint;
 use crate::detect::{Detector, RawMarker};
@@ -49,13 +49,136 @@ struct Marker {
 }
 
 /// A marker of the last frame, followed into the next one (`Codes::follow`).
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 struct Followed {
     id: u32,
     corners_px: [[f64; 2]; 4],
     /// Its corners the frame before, for the velocity.
     before_px: Option<[[f64; 2]; 4]>,
     hint: Option<Hint>,
+    /// Its pixels in the last frame.
+    patch: Option<Patch>,
+    /// The mean squared difference (grey levels squared a pixel) of its patch's best
+    /// match the last time it was fitted: the two frames' noise, for [`CARRY_SSD_RATIO`].
+    fitted_match_ssd: Option<f64>,
+}
+
+/// A reference marker (fixed to the floor) is not fitted again outside its turn to be
+/// ranked ([`VERIFY_EVERY`]) when its last frame's pixels match this frame's where they
+/// were (the best shift within [`CARRY_SHIFT_PX`]) and as closely as the frames' noise
+/// allows (mean squared difference at most this many times that of its last fit's
+/// match, plus [`CARRY_SSD_FLOOR`]): its corners are carried. Anything that moves it or
+/// covers part of it (a hand, a robot's edge, the camera knocked) changes the match, and
+/// it is fitted as every other marker is.
+const CARRY_SSD_RATIO: f64 = 1.5;
+/// See [`CARRY_SSD_RATIO`], grey levels squared.
+const CARRY_SSD_FLOOR: f64 = 2.0;
+/// See [`CARRY_SSD_RATIO`], pixels.
+const CARRY_SHIFT_PX: f64 = 0.25;
+
+/// A marker's pixels in the frame it was read in (its outline's bounding box grown by
+/// [`PATCH_GROW_PX`]), matched in the next frame to put the predicted outline where the
+/// marker moved before the fit: from the second frame on, before any velocity is known,
+/// a robot at 0.2 m/s is 2 px (a cell) from where it was, and the fit from there takes
+/// twice the evaluations and can settle a cell off.
+#[derive(Debug, Clone)]
+struct Patch {
+    x0: i32,
+    y0: i32,
+    w: i32,
+    h: i32,
+    data: Vec<u8>,
+}
+
+/// How far the patch's box reaches beyond the outline, pixels (into the quiet zone).
+const PATCH_GROW_PX: f64 = 2.0;
+/// Farthest the patch is searched from where the marker is predicted, pixels each way (a
+/// robot at 0.2 m/s moves 2 px a frame at 30 Hz).
+const MATCH_REACH_PX: i32 = 3;
+
+impl Patch {
+    fn cut(view: &GrayView<'_>, c: &[[f64; 2]; 4]) -> Option<Patch> {
+        let lo = |k: usize| c.iter().map(|p| p[k]).fold(f64::INFINITY, f64::min) - PATCH_GROW_PX;
+        let hi =
+            |k: usize| c.iter().map(|p| p[k]).fold(f64::NEG_INFINITY, f64::max) + PATCH_GROW_PX;
+        let (x0, y0) = (lo(0).floor() as i32, lo(1).floor() as i32);
+        let (x1, y1) = (hi(0).ceil() as i32, hi(1).ceil() as i32);
+        let inside = x0 >= 0 && y0 >= 0 && x1 < view.width as i32 && y1 < view.height as i32;
+        if !inside || x1 <= x0 || y1 <= y0 {
+            return None;
+        }
+        let (w, h) = (x1 - x0, y1 - y0);
+        let mut data = Vec::with_capacity((w * h) as usize);
+        for y in y0..y1 {
+            let row = y as usize * view.step + x0 as usize;
+            data.extend_from_slice(&view.data[row..row + w as usize]);
+        }
+        Some(Patch { x0, y0, w, h, data })
+    }
+
+    /// The shift (pixels) that matches the patch to `view` best (least sum of squared
+    /// differences) within [`MATCH_REACH_PX`] of `guess` (rounded), sub-pixel by a
+    /// parabola through the least and its neighbours on each axis; `None` near the
+    /// image's edge. With it, the least mean squared difference (grey levels squared a
+    /// pixel).
+    fn best_shift(&self, view: &GrayView<'_>, guess: [f64; 2]) -> Option<([f64; 2], f64)> {
+        let r = MATCH_REACH_PX;
+        let (gx, gy) = (guess[0].round() as i32, guess[1].round() as i32);
+        let (x0, y0) = (self.x0 + gx - r, self.y0 + gy - r);
+        let fits = x0 >= 0
+            && y0 >= 0
+            && x0 + self.w + 2 * r <= view.width as i32
+            && y0 + self.h + 2 * r <= view.height as i32;
+        if !fits {
+            return None;
+        }
+        let side = (2 * r + 1) as usize;
+        let mut ssd = vec![0u64; side * side];
+        let w = self.w as usize;
+        for (j, row) in self.data.chunks_exact(w).enumerate() {
+            for sy in 0..side {
+                let at = (y0 as usize + j + sy) * view.step + x0 as usize;
+                let line = &view.data[at..at + w + side - 1];
+                for sx in 0..side {
+                    let d: u32 = row
+                        .iter()
+                        .zip(&line[sx..sx + w])
+                        .map(|(&a, &b)| {
+                            let e = u32::from(a.abs_diff(b));
+                            e * e
+                        })
+                        .sum();
+                    ssd[sy * side + sx] += u64::from(d);
+                }
+            }
+        }
+        let best = (0..ssd.len()).min_by_key(|&i| ssd[i])?;
+        let (bx, by) = (best % side, best / side);
+        let at = |x: usize, y: usize| ssd[y * side + x] as f64;
+        let vertex = |lo: f64, mid: f64, hi: f64| {
+            let curve = lo - 2.0 * mid + hi;
+            if curve > 0.0 {
+                (0.5 * (lo - hi) / curve).clamp(-0.5, 0.5)
+            } else {
+                0.0
+            }
+        };
+        let fx = if bx > 0 && bx + 1 < side {
+            vertex(at(bx - 1, by), at(bx, by), at(bx + 1, by))
+        } else {
+            0.0
+        };
+        let fy = if by > 0 && by + 1 < side {
+            vertex(at(bx, by - 1), at(bx, by), at(bx, by + 1))
+        } else {
+            0.0
+        };
+        let shift = [
+            f64::from(gx - r) + bx as f64 + fx,
+            f64::from(gy - r) + by as f64 + fy,
+        ];
+        Some((shift, at(bx, by) / self.data.len() as f64))
+    }
 }
 
 impl Followed {
@@ -89,7 +212,15 @@ pub struct Tracker {
     next_band: u32,
     /// The last frame's missing robots.
     last_missing: Vec<u32>,
+    /// Frames tracked so far (which followed markers are ranked in this one).
+    frames: u64,
 }
+
+/// A followed marker's id is ranked against every code (`Codes::follow` with `verify`)
+/// once every this many frames, the followed markers taking turns (a quarter of them a
+/// frame), and whenever its fit's residual jumps (`decode::MAX_RMS_JUMP`); in between the
+/// fit of its own pattern alone keeps it.
+const VERIFY_EVERY: u64 = 4;
 
 impl Tracker {
     /// Checks the config and prepares the detector.
@@ -107,6 +238,7 @@ impl Tracker {
             noisy: false,
             next_band: 0,
             last_missing: Vec::new(),
+            frames: 0,
         })
     }
 
@@ -164,6 +296,7 @@ impl Tracker {
             Search::Full
         };
         let mut out = self.track_gray(frame, gray, search, &mut times)?;
+        self.frames += 1;
         self.last_missing.clone_from(&out.missing);
         out.stage_time_s = times;
         Ok(out)
@@ -190,8 +323,37 @@ impl Tracker {
         let size = [view.width as i32, view.height as i32];
         let mut refined: Vec<Read> = Vec::new();
         let mut lost: Vec<(u32, Rect)> = Vec::new();
-        for f in &self.followed {
-            let predicted = f.predicted_px();
+        // Per followed marker, its fit's patch match (`Followed::fitted_match_ssd`).
+        let mut match_ssd: Vec<(u32, Option<f64>)> = Vec::new();
+        for (i, f) in self.followed.iter().enumerate() {
+            let mut predicted = f.predicted_px();
+            let verify = (self.frames + i as u64) % VERIFY_EVERY == 0;
+            // The predicted outline moved to where the last frame's pixels match best.
+            let guess = sub2(mean4(&predicted), mean4(&f.corners_px));
+            let matched = f.patch.as_ref().and_then(|p| p.best_shift(&view, guess));
+            if let Some((shift, ssd)) = matched {
+                let still = shift[0].hypot(shift[1]) <= CARRY_SHIFT_PX;
+                let carried = !verify
+                    && still
+                    && self.is_reference(f.id)
+                    && f.fitted_match_ssd
+                        .is_some_and(|b| ssd <= CARRY_SSD_RATIO * b + CARRY_SSD_FLOOR);
+                if carried {
+                    refined.push((
+                        RawMarker {
+                            id: f.id,
+                            corners_px: f.corners_px,
+                        },
+                        true,
+                        f.hint,
+                    ));
+                    match_ssd.push((f.id, f.fitted_match_ssd));
+                    continue;
+                }
+                match_ssd.push((f.id, Some(ssd)));
+                let d = sub2(shift, guess);
+                predicted = predicted.map(|c| [c[0] + d[0], c[1] + d[1]]);
+            }
             let codes = self
                 .detector
                 .codes(self.detector.pass_of(self.is_reference(f.id)));
@@ -208,7 +370,7 @@ impl Tracker {
                 refined.push((RawMarker { id, corners_px }, true, None));
                 continue;
             }
-            match codes.follow(&view, f.id, &predicted, f.hint) {
+            match codes.follow(&view, f.id, &predicted, f.hint, verify) {
                 Some(r) => refined.push((
                     RawMarker {
                         id: r.id,
@@ -255,12 +417,15 @@ impl Tracker {
             // OpenCV's search of the whole frame, then of its negative when something
             // expected is still missing; outlines where a marker was read are skipped.
             self.noisy = self.detector.is_noisy(gray)?;
-            let found = self.detector.detect(gray, self.noisy)?;
+            // Smoothed once for both searches.
+            let smoothed = self.detector.smoothed(gray, self.noisy)?;
+            let searched = smoothed.as_ref().unwrap_or(gray);
+            let found = self.detector.detect_searched(searched)?;
             lap(&mut times.detect_s);
             read_candidates(&view, &self.detector, &self.config, found, &mut refined);
             lap(&mut times.refine_s);
             if self.needs_bright_search(&refined) {
-                let bright = self.detector.detect_bright(gray, self.noisy)?;
+                let bright = self.detector.detect_bright_searched(searched)?;
                 lap(&mut times.detect_s);
                 read_candidates(&view, &self.detector, &self.config, bright, &mut refined);
                 lap(&mut times.refine_s);
@@ -279,7 +444,7 @@ impl Tracker {
             Search::Full => None,
             Search::Band(b) => Some([b.y as u32, (b.y + b.height) as u32]),
         };
-        self.followed = self.next_prior(&refined);
+        self.followed = self.next_prior(&view, &refined, &match_ssd);
         lap(&mut times.poses_s);
         Ok(out)
     }
@@ -297,7 +462,12 @@ impl Tracker {
     }
 
     /// The markers read this frame (ids read once), with their corners the frame before.
-    fn next_prior(&self, read: &[Read]) -> Vec<Followed> {
+    fn next_prior(
+        &self,
+        view: &GrayView<'_>,
+        read: &[Read],
+        match_ssd: &[(u32, Option<f64>)],
+    ) -> Vec<Followed> {
         let mut count: BTreeMap<u32, usize> = BTreeMap::new();
         for (m, _, _) in read {
             *count.entry(m.id).or_default() += 1;
@@ -313,6 +483,11 @@ impl Tracker {
                     .find(|f| f.id == m.id)
                     .map(|f| f.corners_px),
                 hint: *hint,
+                patch: Patch::cut(view, &m.corners_px),
+                fitted_match_ssd: match_ssd
+                    .iter()
+                    .find(|(id, _)| *id == m.id)
+                    .and_then(|(_, s)| *s),
             })
             .collect()
     }
@@ -609,6 +784,10 @@ fn quad_centre(c: &[[f64; 2]; 4]) -> Option<[f64; 2]> {
     let w = [c[1][0] - c[0][0], c[1][1] - c[0][1]];
     let t = (w[0] * d2[1] - w[1] * d2[0]) / det;
     Some([c[0][0] + t * d1[0], c[0][1] + t * d1[1]])
+}
+
+fn sub2(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
+    [a[0] - b[0], a[1] - b[1]]
 }
 
 /// Borrows an 8-bit grey Mat's pixels.
