@@ -168,8 +168,6 @@ fn verify(svc: &Service, e: &Experiment) -> Result<(), ServeError> {
         .args(svc.config.executor.args(true));
     if s.kind == Kind::Script {
         cmd.args(["--max-wall-s", &svc.config.process_wall_s.to_string()]);
-    } else if svc.config.cycle {
-        cmd.arg("--cycle");
     }
     let log = attempt.join("verify.log");
     let mut child =
