@@ -443,8 +443,60 @@ fn run_as_a_maintenance_cycle_drives_from_the_pads_and_docks_again() {
     assert_eq!(r.status.code(), Some(2));
     let err = String::from_utf8_lossy(&r.stderr);
     assert!(err.contains("robot 1 (5 %)"), "{err}");
-    // Scripts are not run as cycles (yet): a clear refusal.
-    let r = twin(&["run", "tests/scripts/collide.py", "--cycle"]);
-    assert_eq!(r.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&r.stderr).contains("--cycle"));
+}
+
+/// A V2 script for `--cycle`: 3 robots go round for 150 iterations.
+const CYCLE_SCRIPT: &str = r#"
+import numpy as np
+import rps.robotarium as robotarium
+
+N = 3
+initial = np.array([[-0.4, 0.0, 0.4], [0.0, 0.3, 0.0], [0.0, 1.5708, 3.1416]])
+r = robotarium.Robotarium(number_of_robots=N, show_figure=False, initial_conditions=initial, sim_in_real_time=False)
+for k in range(150):
+    x = r.get_poses()
+    r.set_velocities(np.arange(N), np.array([[0.05, 0.05, 0.05], [0.2, -0.2, 0.2]]))
+    r.step()
+r.call_at_scripts_end()
+"#;
+
+#[test]
+fn a_script_runs_as_a_maintenance_cycle_on_its_own_clock() {
+    let out = scratch("script-cycle");
+    let script = out.join("cycle3.py");
+    std::fs::write(&script, CYCLE_SCRIPT).unwrap();
+    let stdout = twin_ok(&[
+        "run",
+        script.to_str().unwrap(),
+        "--cycle",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        stdout.contains("3/3 robots docked and charging"),
+        "{stdout}"
+    );
+    let cycle: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("cycle.json")).unwrap()).unwrap();
+    assert_eq!(cycle["drive_in_done"], true, "{cycle}");
+    for r in cycle["robots"].as_array().unwrap() {
+        assert_eq!(r["outcome"]["outcome"], "docked", "{r}");
+    }
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    // The script's steps (its own initialization and 150 iterations) are
+    // the experiment's; the log holds the drive-in and the return too.
+    let experiment = cycle["experiment_steps"].as_u64().unwrap();
+    assert!(experiment >= 150, "{cycle}");
+    let steps = ["drive_in_steps", "experiment_steps", "return_steps"]
+        .iter()
+        .map(|k| cycle[k].as_u64().unwrap())
+        .sum::<u64>();
+    let v = mcap_check(&out.join("run.mcap"));
+    assert_eq!(v["problems"], serde_json::json!([]));
+    assert_eq!(
+        v["channels"]["/twin/poses/true"]["count"], steps,
+        "{summary}"
+    );
+    assert_eq!(summary["damage_j"], 0.0, "{summary}");
 }

@@ -13,75 +13,15 @@
 
 use std::path::PathBuf;
 
-use twin_core::battery::Cell;
 use twin_core::control::ControllerRegistry;
 use twin_core::pipeline::{Fleet as PhysicalFleet, StepRecord, Twin};
-use twin_core::scene::{Charger, RobotKind, Scene};
-use twin_maint::cycle::{Cycle, CycleFaults, CycleSettings, RobotOutcome};
-use twin_maint::fleet::{Fleet, cycle_scene};
-use twin_maint::operate::{MAX_PADS, OperateSettings, pad_inset_m, pads};
-use twin_maint::select::EnergyBudget;
+use twin_core::scene::Scene;
+use twin_maint::cycle::{Cycle, CycleFaults, CycleSettings};
+use twin_maint::fleet::cycle_scene;
+use twin_maint::single::{CycleReport, experiment_fleet};
 
 use crate::run::{RunArgs, recorder};
 use crate::{Failure, report};
-
-/// The pads a cycle of `scene` uses.
-fn cycle_pads(scene: &Scene) -> Result<Vec<Charger>, Failure> {
-    let n = scene.robots.len();
-    if scene.chargers.len() >= n {
-        return Ok(scene.chargers.clone());
-    }
-    if n > MAX_PADS {
-        return Err(Failure::input(format!(
-            "{}: --cycle docks each robot on a pad: {n} robots need {n} [[chargers]] (the scene has {}; the testbed's reachable slots are {MAX_PADS})",
-            scene.file.display(),
-            scene.chargers.len()
-        )));
-    }
-    Ok(pads(scene.arena.boundary, n, pad_inset_m(scene)))
-}
-
-/// The scene's robots on the pads, with their ids, kinds and charges.
-fn fleet(scene: &Scene, pads: Vec<Charger>) -> Fleet {
-    let n = scene.robots.len();
-    let mut fleet = Fleet::on_pads(n, pads, &scene.model, 1.0, RobotKind::Virtual);
-    for (i, r) in scene.robots.iter().enumerate() {
-        fleet.robots[i].id = r.id;
-        fleet.robots[i].kind = r.kind;
-        fleet.batteries.set_cell(i, Cell::new(r.soc));
-    }
-    fleet
-}
-
-/// Refuses robots too low for the whole cycle at top speed and the reserve
-/// (the robots the testbed would not choose).
-fn check_charge(scene: &Scene, fleet: &Fleet, settings: &CycleSettings) -> Result<(), Failure> {
-    let budget = EnergyBudget::new(
-        &fleet.batteries,
-        scene.model.max_speed_mps,
-        settings.drive_in_limit_s + scene.duration_s + settings.dock_limit_s,
-        OperateSettings::default().reserve_soc,
-    );
-    let low: Vec<String> = (0..fleet.robots.len())
-        .filter(|&i| !budget.allows(fleet.soc(i)))
-        .map(|i| {
-            format!(
-                "robot {} ({:.0} %)",
-                fleet.robots[i].id,
-                100.0 * fleet.soc(i)
-            )
-        })
-        .collect();
-    if low.is_empty() {
-        return Ok(());
-    }
-    Err(Failure::input(format!(
-        "{}: too low to drive a whole cycle (it needs {:.0} % charge): {}",
-        scene.file.display(),
-        100.0 * budget.required_soc(),
-        low.join(", ")
-    )))
-}
 
 /// Runs `scene` as one maintenance cycle.
 pub fn run(args: &RunArgs, scene: &Scene, seed: u64) -> Result<(), Failure> {
@@ -94,9 +34,9 @@ pub fn run(args: &RunArgs, scene: &Scene, seed: u64) -> Result<(), Failure> {
         start_on_arrival: true,
         ..CycleSettings::default()
     };
-    let pads = cycle_pads(scene)?;
-    let mut fleet = fleet(scene, pads.clone());
-    check_charge(scene, &fleet, &settings)?;
+    let mut fleet = experiment_fleet(scene, &settings)
+        .map_err(|e| Failure::input(format!("{}: {e}", scene.file.display())))?;
+    let pads = fleet.pads().to_vec();
     let chosen: Vec<usize> = (0..scene.robots.len()).collect();
 
     let (physical, handle): (Option<Box<dyn PhysicalFleet>>, _) = match args.bridge.as_deref() {
@@ -156,8 +96,8 @@ pub fn run(args: &RunArgs, scene: &Scene, seed: u64) -> Result<(), Failure> {
         &mut sink,
     )
     .map_err(Failure::run)?;
-    cycle.run_experiment(controller.as_mut(), scene.steps());
-    let end = cycle.finish_with_twin(&mut fleet);
+    cycle.run_experiment(controller.as_mut(), scene.steps(), &mut sink);
+    let end = cycle.finish_with_twin(&mut fleet, &mut sink);
     if let Some(e) = record_error {
         return Err(Failure::run(e));
     }
@@ -168,24 +108,11 @@ pub fn run(args: &RunArgs, scene: &Scene, seed: u64) -> Result<(), Failure> {
     let summary_path = out.join("summary.json");
     std::fs::write(&summary_path, &json)
         .map_err(|e| Failure::run(format!("cannot write {}: {e}", summary_path.display())))?;
+    let report = CycleReport::new(&end.outcome, &fleet);
     let cycle_path = out.join("cycle.json");
-    let cycle_json = serde_json::json!({
-        "pads": pads.iter().map(|p| p.position).collect::<Vec<_>>(),
-        "robots": end.outcome.robots.iter().map(|r| serde_json::json!({
-            "id": fleet.robots[r.robot].id,
-            "kind": fleet.robots[r.robot].kind,
-            "outcome": r.outcome,
-            "dock_rounds": r.dock_rounds,
-        })).collect::<Vec<_>>(),
-        "drive_in_steps": end.outcome.drive_in_steps,
-        "drive_in_done": end.outcome.drive_in_done,
-        "experiment_steps": end.outcome.experiment_steps,
-        "return_steps": end.outcome.return_steps,
-        "events": end.outcome.events,
-    });
     std::fs::write(
         &cycle_path,
-        serde_json::to_string_pretty(&cycle_json).expect("json"),
+        serde_json::to_string_pretty(&report).expect("json"),
     )
     .map_err(|e| Failure::run(format!("cannot write {}: {e}", cycle_path.display())))?;
     files.insert(0, cycle_path);
@@ -204,24 +131,7 @@ pub fn run(args: &RunArgs, scene: &Scene, seed: u64) -> Result<(), Failure> {
         }
         None => None,
     };
-    let docked = end
-        .outcome
-        .robots
-        .iter()
-        .filter(|r| matches!(r.outcome, RobotOutcome::Docked { .. }))
-        .count();
-    let line = format!(
-        "  cycle: drive-in {} ({:.1} s), experiment {:.1} s, return {:.1} s; {docked}/{} robots docked and charging\n",
-        if end.outcome.drive_in_done {
-            "done"
-        } else {
-            "not done"
-        },
-        end.outcome.drive_in_steps as f64 * scene.dt_s,
-        end.outcome.experiment_steps as f64 * scene.dt_s,
-        end.outcome.return_steps as f64 * scene.dt_s,
-        end.outcome.robots.len()
-    );
+    let line = report.line(scene.dt_s);
     if args.json {
         println!("{json}");
         eprint!("{line}");

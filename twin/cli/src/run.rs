@@ -56,7 +56,7 @@ pub struct RunArgs {
     /// robots start on charging pads, drive to the initial conditions, run,
     /// return to free pads and dock, under the scene's barriers (the pads:
     /// the scene's `[[chargers]]`, one per robot, or the testbed's charger
-    /// slots). Writes `<out>/cycle.json`. Scenes only.
+    /// slots). Writes `<out>/cycle.json`. Scenes and scripts.
     #[arg(long)]
     pub cycle: bool,
     #[command(flatten)]
@@ -75,11 +75,6 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         ));
     }
     if crate::script::is_script(&args.scene) {
-        if args.cycle {
-            return Err(Failure::input(
-                "--cycle runs a scene as a maintenance cycle; a script's robots start at its initial conditions (scripts in cycles are not supported yet)",
-            ));
-        }
         if args.bridge.is_some() {
             return Err(Failure::input(
                 "--bridge runs a scene's physical robots; scripts run virtual robots only (for now)",

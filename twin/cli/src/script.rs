@@ -339,7 +339,8 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         let _ = std::fs::remove_file(out.join(stale));
     }
     let _ = std::fs::remove_dir_all(out.join("data"));
-    let job = exp.job(o, seed, Some(&out))?;
+    let mut job = exp.job(o, seed, Some(&out))?;
+    job.options.cycle = args.cycle;
     let mut rec = Recording {
         args,
         out: &out,
@@ -394,6 +395,12 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         .map_err(|e| Failure::run(format!("cannot write {}: {e}", summary_path.display())))?;
 
     let mut files = vec![summary_path];
+    if let Some(cycle) = &outcome.cycle {
+        let path = out.join("cycle.json");
+        std::fs::write(&path, serde_json::to_string_pretty(cycle).expect("json"))
+            .map_err(|e| Failure::run(format!("cannot write {}: {e}", path.display())))?;
+        files.push(path);
+    }
     files.extend(report.log.path.clone());
     files.append(&mut rec.files);
     let video = match (&args.video, &summary) {
@@ -411,6 +418,9 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
             print!("{}", crate::report::text(s));
         }
         print!("{}", text(&report));
+        if let (Some(cycle), Some(scene)) = (&outcome.cycle, &outcome.scene) {
+            print!("{}", cycle.line(scene.dt_s));
+        }
         let files: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
         println!("  files: {}", files.join(", "));
         if let Some(t) = &video {

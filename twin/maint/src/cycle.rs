@@ -145,11 +145,10 @@ impl Controller for Still {
 }
 
 /// One cycle's twin and what watches it.
-struct Run<'s> {
+struct Run {
     twin: Twin,
     watch: Watch,
     chosen: Vec<usize>,
-    sink: &'s mut dyn FnMut(&StepRecord),
     noticed: Vec<Noticed>,
     events: Vec<CycleEvent>,
     samples: Vec<(f64, Vec<f64>)>,
@@ -158,7 +157,7 @@ struct Run<'s> {
     commands: Vec<[f64; 2]>,
 }
 
-impl Run<'_> {
+impl Run {
     fn dt_s(&self) -> f64 {
         self.twin.scene().dt_s
     }
@@ -176,13 +175,14 @@ impl Run<'_> {
         });
     }
 
-    /// One step with `commands` (stalled robots held); reports drop-outs
-    /// to `controller`.
+    /// One step with `commands` (stalled robots held), handed to `sink`;
+    /// reports drop-outs to `controller`.
     fn step(
         &mut self,
         mut commands: Commands,
         checked: bool,
         controller: Option<&mut dyn PhaseController>,
+        sink: &mut dyn FnMut(&StepRecord),
     ) {
         let t = self.now_s();
         self.watch.hold_stalled(t, &mut commands.values);
@@ -195,7 +195,7 @@ impl Run<'_> {
                 control_time_s: 0.0,
             },
         );
-        (self.sink)(record);
+        sink(record);
         for e in &record.power_events {
             if e.robot < self.chosen.len() {
                 self.events.push(CycleEvent {
@@ -228,7 +228,12 @@ impl Run<'_> {
     }
 
     /// Runs a phase controller for at most `limit_s`; returns (steps, done).
-    fn phase(&mut self, controller: &mut dyn PhaseController, limit_s: f64) -> (u64, bool) {
+    fn phase(
+        &mut self,
+        controller: &mut dyn PhaseController,
+        limit_s: f64,
+        sink: &mut dyn FnMut(&StepRecord),
+    ) -> (u64, bool) {
         let max = (limit_s / self.dt_s()).ceil() as u64;
         let mut commands = std::mem::take(&mut self.commands);
         let mut done = false;
@@ -243,6 +248,7 @@ impl Run<'_> {
                 Commands::unicycle(commands.clone()),
                 false,
                 Some(&mut *controller),
+                sink,
             );
             steps += 1;
         }
@@ -280,8 +286,8 @@ pub fn run_cycle(
     let mut cycle = Cycle::begin(
         fleet, experiment, chosen, faults, settings, seed, physical, sink,
     )?;
-    cycle.run_experiment(controller.as_mut(), experiment_steps);
-    Ok(cycle.finish(fleet))
+    cycle.run_experiment(controller.as_mut(), experiment_steps, sink);
+    Ok(cycle.finish(fleet, sink))
 }
 
 /// One maintenance cycle in its parts, for a caller that drives the
@@ -290,8 +296,16 @@ pub fn run_cycle(
 /// conditions; the experiment's steps follow
 /// ([`experiment_step`](Self::experiment_step)); [`finish`](Self::finish)
 /// returns the robots to free pads and docks them.
-pub struct Cycle<'s> {
-    run: Run<'s>,
+pub struct Cycle {
+    run: Run,
+    rest: Plan,
+}
+
+/// What a cycle keeps besides its run.
+#[derive(Debug, Clone)]
+struct Plan {
+    /// The experiment's initial conditions, robot by robot.
+    goals: Vec<[f64; 3]>,
     faults: CycleFaults,
     settings: CycleSettings,
     seed: u64,
@@ -302,18 +316,56 @@ pub struct Cycle<'s> {
     experiment_steps: u64,
 }
 
-impl<'s> Cycle<'s> {
+/// A cycle whose twin was handed out ([`Cycle::into_parts`]), to take it
+/// back for the return ([`CycleRest::resume`]).
+pub struct CycleRest {
+    watch: Watch,
+    chosen: Vec<usize>,
+    events: Vec<CycleEvent>,
+    samples: Vec<(f64, Vec<f64>)>,
+    next_sample_s: f64,
+    trace_every_s: f64,
+    plan: Plan,
+}
+
+impl CycleRest {
+    /// Twin step and time (s) at which the experiment started.
+    #[must_use]
+    pub fn experiment_start(&self) -> (u64, f64) {
+        self.plan.start
+    }
+
+    /// The cycle again with its `twin` (stepped meanwhile by the caller:
+    /// those steps were not watched, and the battery trace misses them).
+    #[must_use]
+    pub fn resume(mut self, twin: Twin) -> Cycle {
+        // The caller's steps were the experiment's.
+        self.plan.experiment_steps = twin.steps_done().saturating_sub(self.plan.start.0);
+        Cycle {
+            run: Run {
+                twin,
+                watch: self.watch,
+                chosen: self.chosen,
+                noticed: Vec::new(),
+                events: self.events,
+                samples: self.samples,
+                next_sample_s: self.next_sample_s,
+                trace_every_s: self.trace_every_s,
+                commands: Vec::new(),
+            },
+            rest: self.plan,
+        }
+    }
+}
+
+impl Cycle {
     /// Builds the cycle's twin (the experiment's world with the fleet's
-    /// robots `chosen` at their pads, the others as obstacles), attaches
-    /// `physical` to the chosen physical robots, and runs the drive-in: the
-    /// robots drive to the experiment's initial conditions, and those there
-    /// early wait until the drive-in's time limit, when the experiment
-    /// starts. Every step goes to `sink`.
+    /// robots `chosen` at their pads, the others as obstacles) and attaches
+    /// `physical` to the chosen physical robots; nothing has moved yet.
     ///
     /// # Errors
     /// As [`run_cycle`].
-    #[allow(clippy::too_many_arguments)]
-    pub fn begin(
+    pub fn new(
         fleet: &Fleet,
         experiment: &Scene,
         chosen: &[usize],
@@ -321,7 +373,6 @@ impl<'s> Cycle<'s> {
         settings: &CycleSettings,
         seed: u64,
         physical: Option<Box<dyn PhysicalFleet>>,
-        sink: &'s mut dyn FnMut(&StepRecord),
     ) -> Result<Self, TwinError> {
         let k = chosen.len();
         // Every other robot stands where it is: on its pad, or wherever it
@@ -356,11 +407,10 @@ impl<'s> Cycle<'s> {
                     .map(|t| drive_in_s + t)
             })
             .collect();
-        let mut run = Run {
+        let run = Run {
             twin,
             watch: Watch::new(freeze_at_s, settings.heartbeat_timeout_s),
             chosen: chosen.to_vec(),
-            sink,
             noticed: Vec::new(),
             events: Vec::new(),
             samples: Vec::new(),
@@ -368,32 +418,95 @@ impl<'s> Cycle<'s> {
             trace_every_s: settings.trace_every_s,
             commands: Vec::new(),
         };
+        Ok(Self {
+            run,
+            rest: Plan {
+                goals: experiment.robots.iter().map(|r| r.pose).collect(),
+                faults: faults.clone(),
+                settings: *settings,
+                seed,
+                drive_in_steps: 0,
+                drive_in_done: false,
+                start: (0, 0.0),
+                experiment_steps: 0,
+            },
+        })
+    }
 
-        // The drive-in from the chargers to the initial conditions.
-        let goals = experiment.robots.iter().map(|r| Some(r.pose)).collect();
-        let mut drive = DriveIn::new(goals, settings.drive, seed ^ 0xD21E);
-        let (drive_in_steps, drive_in_done) = run.phase(&mut drive, settings.drive_in_limit_s);
+    /// The drive-in: the robots drive from their pads to the experiment's
+    /// initial conditions; those there early wait until the drive-in's
+    /// time limit, when the experiment starts (or, with
+    /// `start_on_arrival`, the experiment starts once all are there).
+    /// Every step goes to `sink`.
+    pub fn drive_in(&mut self, sink: &mut dyn FnMut(&StepRecord)) {
+        let (run, plan) = (&mut self.run, &mut self.rest);
+        let settings = plan.settings;
+        let dt_s = run.dt_s();
+        let drive_in_s = steps_s(settings.drive_in_limit_s, dt_s);
+        let goals = plan.goals.iter().map(|p| Some(*p)).collect();
+        let mut drive = DriveIn::new(goals, settings.drive, plan.seed ^ 0xD21E);
+        let (steps, done) = run.phase(&mut drive, settings.drive_in_limit_s, sink);
         // The experiment starts at the drive-in's time limit whatever
         // happened (so injected freezes land in the experiment): robots
         // that arrived early wait still. A single run starts once all are
         // there, if asked.
-        if !(settings.start_on_arrival && drive_in_done) {
+        if !(settings.start_on_arrival && done) {
             let mut hold = Hold {
-                steps: ((drive_in_s / scene.dt_s).round() as u64).saturating_sub(drive_in_steps),
+                steps: ((drive_in_s / dt_s).round() as u64).saturating_sub(steps),
             };
-            let _ = run.phase(&mut hold, f64::INFINITY);
+            let _ = run.phase(&mut hold, f64::INFINITY, sink);
         }
-        let start = (run.twin.steps_done(), run.now_s());
-        Ok(Self {
-            run,
-            faults: faults.clone(),
-            settings: *settings,
-            seed,
-            drive_in_steps,
-            drive_in_done,
-            start,
-            experiment_steps: 0,
-        })
+        plan.drive_in_steps = steps;
+        plan.drive_in_done = done;
+        plan.start = (run.twin.steps_done(), run.now_s());
+    }
+
+    /// [`new`](Self::new), then [`drive_in`](Self::drive_in).
+    ///
+    /// # Errors
+    /// As [`run_cycle`].
+    #[allow(clippy::too_many_arguments)]
+    pub fn begin(
+        fleet: &Fleet,
+        experiment: &Scene,
+        chosen: &[usize],
+        faults: &CycleFaults,
+        settings: &CycleSettings,
+        seed: u64,
+        physical: Option<Box<dyn PhysicalFleet>>,
+        sink: &mut dyn FnMut(&StepRecord),
+    ) -> Result<Self, TwinError> {
+        let mut cycle = Self::new(fleet, experiment, chosen, faults, settings, seed, physical)?;
+        cycle.drive_in(sink);
+        Ok(cycle)
+    }
+
+    /// Hands out the cycle's twin, for a caller that steps the experiment
+    /// itself; [`CycleRest::resume`] takes it back for the return.
+    #[must_use]
+    pub fn into_parts(self) -> (Twin, CycleRest) {
+        let Run {
+            twin,
+            watch,
+            chosen,
+            events,
+            samples,
+            next_sample_s,
+            trace_every_s,
+            ..
+        } = self.run;
+        (
+            twin,
+            CycleRest {
+                watch,
+                chosen,
+                events,
+                samples,
+                next_sample_s,
+                trace_every_s,
+                plan: self.rest,
+            },
+        )
     }
 
     /// The cycle's twin (its clock counts from the drive-in's start).
@@ -411,32 +524,41 @@ impl<'s> Cycle<'s> {
     /// Whether every robot reached its initial conditions.
     #[must_use]
     pub fn drive_in_done(&self) -> bool {
-        self.drive_in_done
+        self.rest.drive_in_done
     }
 
     /// Twin step and time (s) at which the experiment started.
     #[must_use]
     pub fn experiment_start(&self) -> (u64, f64) {
-        self.start
+        self.rest.start
     }
 
     /// One step of the experiment with `commands` (checked as the
     /// experiment's): robots that dropped out (frozen, flat) get none.
-    pub fn experiment_step(&mut self, mut commands: Commands) -> &StepRecord {
+    pub fn experiment_step(
+        &mut self,
+        mut commands: Commands,
+        sink: &mut dyn FnMut(&StepRecord),
+    ) -> &StepRecord {
         for (j, u) in commands.values.iter_mut().enumerate() {
             if self.run.watch.is_out(j) {
                 *u = [0.0, 0.0];
             }
         }
-        self.run.step(commands, true, None);
-        self.experiment_steps += 1;
+        self.run.step(commands, true, None, sink);
+        self.rest.experiment_steps += 1;
         self.run.twin.record()
     }
 
     /// `steps` steps of the experiment with its `controller`, which sees
     /// the experiment's clock (from zero at its start).
-    pub fn run_experiment(&mut self, controller: &mut dyn Controller, steps: u64) {
-        let (k0, t0) = self.start;
+    pub fn run_experiment(
+        &mut self,
+        controller: &mut dyn Controller,
+        steps: u64,
+        sink: &mut dyn FnMut(&StepRecord),
+    ) {
+        let (k0, t0) = self.rest.start;
         for _ in 0..steps {
             let obs = self.run.twin.observe();
             let shifted = Observation {
@@ -445,7 +567,7 @@ impl<'s> Cycle<'s> {
                 ..obs
             };
             let commands = controller.command(&shifted);
-            let _ = self.experiment_step(commands);
+            let _ = self.experiment_step(commands, sink);
         }
     }
 
@@ -453,17 +575,26 @@ impl<'s> Cycle<'s> {
     /// robots back: their poses, cells (a physical robot's as it last
     /// reported it) and service. Stops the physical robots; returns the
     /// outcome and the physical fleet.
-    pub fn finish(self, fleet: &mut Fleet) -> (CycleOutcome, Option<Box<dyn PhysicalFleet>>) {
-        let end = self.finish_with_twin(fleet);
+    pub fn finish(
+        self,
+        fleet: &mut Fleet,
+        sink: &mut dyn FnMut(&StepRecord),
+    ) -> (CycleOutcome, Option<Box<dyn PhysicalFleet>>) {
+        let end = self.finish_with_twin(fleet, sink);
         (end.outcome, end.physical)
     }
 
     /// [`finish`](Self::finish), keeping the cycle's twin (its summary
     /// covers the whole cycle).
-    pub fn finish_with_twin(mut self, fleet: &mut Fleet) -> CycleEnd {
+    pub fn finish_with_twin(
+        mut self,
+        fleet: &mut Fleet,
+        sink: &mut dyn FnMut(&StepRecord),
+    ) -> CycleEnd {
         let run = &mut self.run;
         let experiment_end = run.twin.steps_done();
-        let outcomes = return_to_pads(run, fleet, &self.faults, &self.settings, self.seed);
+        let plan = &self.rest;
+        let outcomes = return_to_pads(run, fleet, &plan.faults, &plan.settings, plan.seed, sink);
         let return_steps = run.twin.steps_done() - experiment_end;
 
         let summary = run.twin.summary();
@@ -505,10 +636,10 @@ impl<'s> Cycle<'s> {
         CycleEnd {
             outcome: CycleOutcome {
                 robots,
-                drive_in_steps: self.drive_in_steps,
-                experiment_steps: self.experiment_steps,
+                drive_in_steps: self.rest.drive_in_steps,
+                experiment_steps: self.rest.experiment_steps,
                 return_steps,
-                drive_in_done: self.drive_in_done,
+                drive_in_done: self.rest.drive_in_done,
                 duration_s,
                 damage_j: summary.damage_j,
                 min_pair_distance_m: summary.min_pair_distance_m,
@@ -537,11 +668,12 @@ fn steps_s(limit_s: f64, dt_s: f64) -> f64 {
 /// The return: docking rounds until every robot charges or the retries
 /// run out. Returns each robot's outcome and the rounds it took.
 fn return_to_pads(
-    run: &mut Run<'_>,
+    run: &mut Run,
     fleet: &mut Fleet,
     faults: &CycleFaults,
     settings: &CycleSettings,
     seed: u64,
+    sink: &mut dyn FnMut(&StepRecord),
 ) -> Vec<(RobotOutcome, u32)> {
     let k = run.chosen.len();
     let mut outcome: Vec<Option<(RobotOutcome, u32)>> = vec![None; k];
@@ -605,11 +737,11 @@ fn return_to_pads(
             break;
         }
         let mut docking = Docking::new(targets, settings.dock, seed ^ (0xD0C0 + u64::from(round)));
-        let _ = run.phase(&mut docking, settings.dock_limit_s);
+        let _ = run.phase(&mut docking, settings.dock_limit_s, sink);
         let mut hold = Hold {
             steps: (settings.settle_s / run.dt_s()).ceil() as u64,
         };
-        let _ = run.phase(&mut hold, f64::INFINITY);
+        let _ = run.phase(&mut hold, f64::INFINITY, sink);
         for &j in &todo {
             if run.watch.is_out(j) {
                 outcome[j] = Some((out_reason(&run.watch, j), round + 1));

@@ -10,6 +10,7 @@
 //! - [`watch`]: freezes, heartbeats, flat batteries during a cycle.
 //! - [`fleet`]: the robots between experiments: pads, cells, service.
 //! - [`cycle`]: one maintenance cycle (drive-in, experiment, docking).
+//! - [`single`]: one experiment as a cycle: its robots on pads, its report.
 //! - [`operate`]: continuous operation: cycles back to back, charging in
 //!   between, injected faults, an operator's interventions.
 
@@ -20,5 +21,6 @@ pub mod fleet;
 pub mod operate;
 pub mod phase;
 pub mod select;
+pub mod single;
 pub mod slots;
 pub mod watch;

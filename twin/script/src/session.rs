@@ -17,6 +17,9 @@ use twin_core::checks::ApiGeneration;
 use twin_core::control::{Commands, Controller, Observation};
 use twin_core::pipeline::{StepOptions, StepRecord, Twin};
 use twin_core::scene::Scene;
+use twin_maint::cycle::{Cycle, CycleFaults, CycleRest, CycleSettings};
+use twin_maint::fleet::Fleet;
+use twin_maint::single::{CycleReport, experiment_fleet};
 
 use crate::protocol::{
     End, Figure, FrameReader, FromChild, Init, Obs, ObservedRobot, PROTOCOL_VERSION, Polled,
@@ -52,6 +55,11 @@ pub struct SessionOptions {
     pub real_time: bool,
     /// Force the barrier certificates on or off (`None`: the world's setting).
     pub barriers: Option<bool>,
+    /// Run the experiment as a maintenance cycle: the robots start on
+    /// charging pads and drive to the script's initial conditions before
+    /// its first observation, and return to free pads and dock after it
+    /// ends (twin-maint's cycle). The script sees its own clock, from zero.
+    pub cycle: bool,
 }
 
 impl SessionOptions {
@@ -72,6 +80,7 @@ impl SessionOptions {
             wall_clock_limit: Some(Duration::from_secs(900)),
             real_time: false,
             barriers: None,
+            cycle: false,
         }
     }
 }
@@ -142,6 +151,8 @@ pub struct SessionOutcome {
     pub solve_time_s: f64,
     /// Steps the twin took after the script ended to stop the robots.
     pub stop_steps: u64,
+    /// With [`SessionOptions::cycle`]: what the maintenance cycle did.
+    pub cycle: Option<CycleReport>,
 }
 
 /// The link's commands to the twin never reach a controller: the session
@@ -179,12 +190,27 @@ pub fn serve(
             solves: 0,
             solve_time_s: 0.0,
             stop_steps: 0,
+            cycle: None,
         },
+        cycle: None,
     };
     let ending = s.run(observer, stop);
-    if let Some(twin) = &mut s.outcome.twin {
-        s.outcome.stop_steps = stop_robots(twin, observer);
-        twin.finish();
+    match (s.outcome.twin.take(), s.cycle.take()) {
+        // The robots return to free pads and dock (recorded, not checked).
+        (Some(twin), Some((rest, mut fleet))) => {
+            let mut sink = |r: &StepRecord| {
+                let _ = observer.step(r);
+            };
+            let end = rest.resume(twin).finish_with_twin(&mut fleet, &mut sink);
+            s.outcome.cycle = Some(CycleReport::new(&end.outcome, &fleet));
+            s.outcome.twin = Some(end.twin);
+        }
+        (Some(mut twin), None) => {
+            s.outcome.stop_steps = stop_robots(&mut twin, observer);
+            twin.finish();
+            s.outcome.twin = Some(twin);
+        }
+        (None, _) => {}
     }
     s.outcome.ending = ending;
     s.outcome
@@ -234,6 +260,9 @@ struct Session<'a> {
     hello: bool,
     started: Instant,
     outcome: SessionOutcome,
+    /// With a maintenance cycle: its rest while the script steps the twin,
+    /// and the robots' fleet.
+    cycle: Option<(CycleRest, Fleet)>,
 }
 
 /// Ends the session loop with an ending.
@@ -446,15 +475,24 @@ impl Session<'_> {
         if let Some(on) = o.barriers {
             scene.safety.enabled = on;
         }
-        let twin = match Twin::with_controller(&scene, Box::new(ScriptDriven), o.seed) {
-            Ok(t) => t,
-            Err(e) => return self.refuse(e.to_string()),
+        let twin = if o.cycle {
+            match self.drive_in(&scene, observer) {
+                Ok(twin) => twin,
+                Err(Ok(message)) => return self.refuse(message),
+                Err(Err(ending)) => return Err(ending),
+            }
+        } else {
+            let twin = match Twin::with_controller(&scene, Box::new(ScriptDriven), o.seed) {
+                Ok(t) => t,
+                Err(e) => return self.refuse(e.to_string()),
+            };
+            if let Err(message) = observer.started(&scene, &twin) {
+                let ending = Ending::Recorder { message };
+                self.end("recorder", &describe(&ending));
+                return Err(ending);
+            }
+            twin
         };
-        if let Err(message) = observer.started(&scene, &twin) {
-            let ending = Ending::Recorder { message };
-            self.end("recorder", &describe(&ending));
-            return Err(ending);
-        }
         let ids = scene.robots.iter().map(|r| r.id).collect();
         self.outcome.twin = Some(twin);
         self.outcome.scene = Some(scene);
@@ -465,12 +503,66 @@ impl Session<'_> {
         self.observe()
     }
 
-    /// Senses the coming step and sends it to the script.
+    /// The maintenance cycle's start: the robots on charging pads drive to
+    /// the script's initial conditions (recorded); returns the twin, the
+    /// robots there. `Err(Ok(message))`: the cycle cannot run (refused);
+    /// `Err(Err(ending))`: the recorder failed.
+    fn drive_in(
+        &mut self,
+        scene: &Scene,
+        observer: &mut dyn Observer,
+    ) -> Result<Twin, Result<String, Ending>> {
+        let settings = CycleSettings {
+            start_on_arrival: true,
+            ..CycleSettings::default()
+        };
+        let fleet = experiment_fleet(scene, &settings).map_err(Ok)?;
+        let chosen: Vec<usize> = (0..scene.robots.len()).collect();
+        let mut cycle = Cycle::new(
+            &fleet,
+            scene,
+            &chosen,
+            &CycleFaults::default(),
+            &settings,
+            self.options.seed,
+            None,
+        )
+        .map_err(|e| Ok(e.to_string()))?;
+        let recorder_error = |session: &mut Self, message: String| {
+            let ending = Ending::Recorder { message };
+            session.end("recorder", &describe(&ending));
+            Err(ending)
+        };
+        if let Err(message) = observer.started(cycle.twin().scene(), cycle.twin()) {
+            return Err(recorder_error(self, message));
+        }
+        let mut failed = None;
+        cycle.drive_in(&mut |r| {
+            if failed.is_none()
+                && let Err(m) = observer.step(r)
+            {
+                failed = Some(m);
+            }
+        });
+        if let Some(message) = failed {
+            return Err(recorder_error(self, message));
+        }
+        let (twin, rest) = cycle.into_parts();
+        self.cycle = Some((rest, fleet));
+        Ok(twin)
+    }
+
+    /// Senses the coming step and sends it to the script (on its own clock:
+    /// a maintenance cycle's drive-in is not the script's).
     fn observe(&mut self) -> Flow {
+        let (k0, t0) = self
+            .cycle
+            .as_ref()
+            .map_or((0, 0.0), |(rest, _)| rest.experiment_start());
         let twin = self.outcome.twin.as_mut().expect("observe after INIT");
         let obs = twin.observe();
-        let step = obs.step;
-        let time_s = obs.time_s;
+        let step = obs.step - k0;
+        let time_s = obs.time_s - t0;
         let distances_m = (!obs.distances_m.is_empty()).then(|| {
             obs.distances_m
                 .iter()

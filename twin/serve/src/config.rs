@@ -39,10 +39,10 @@ pub struct Config {
     pub video: bool,
     /// Write `run.rrd` with every run.
     pub rrd: bool,
-    /// Run scene experiments as maintenance cycles, as the testbed does
-    /// (`twin run --cycle`): the robots leave their charging pads, drive to
-    /// the initial conditions, run, and dock again; `result/cycle.json`
-    /// tells how each docked. Scripts run from their initial conditions.
+    /// Run experiments as maintenance cycles, as the testbed does (`twin
+    /// run --cycle`): the robots leave their charging pads, drive to the
+    /// initial conditions, run, and dock again; `result/cycle.json` tells
+    /// how each docked.
     pub cycle: bool,
     /// Wall-clock limit of one run or verification process (s).
     pub process_wall_s: u64,

@@ -270,7 +270,8 @@ fn run(svc: &Service, e: &Experiment) -> Result<(), ServeError> {
     }
     if s.kind == Kind::Script {
         cmd.args(["--max-wall-s", &svc.config.process_wall_s.to_string()]);
-    } else if svc.config.cycle {
+    }
+    if svc.config.cycle {
         cmd.arg("--cycle");
     }
     if s.mixed
