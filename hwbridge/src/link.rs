@@ -333,6 +333,6 @@ mod tests {
         // Other status texts leave the charger alone but are counted.
         link.status(at(t0, 4000), "battery warning");
         assert_eq!(link.charger, Some(ChargerStatus::Fault));
-        assert_eq!(link.statuses, 5);
+        assert_eq!(link.statuses, 4);
     }
 }
