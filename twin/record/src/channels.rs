@@ -64,7 +64,14 @@ impl ChannelSpec {
     pub fn schema_data(&self) -> Vec<u8> {
         match self.encoding {
             Encoding::Json => self.json_schema.as_bytes().to_vec(),
-            Encoding::Protobuf => crate::proto::schema_data(self.schema_name),
+            Encoding::Protobuf => crate::proto::schema_data(self.schema_name)
+                .unwrap_or_else(|| {
+                    panic!(
+                        "{}: no message {} in twin/record/proto",
+                        self.topic, self.schema_name
+                    )
+                })
+                .to_vec(),
         }
     }
 }
@@ -220,6 +227,18 @@ mod tests {
                 .unwrap_or_else(|e| panic!("{} is not JSON: {e}", c.schema_name));
             assert_eq!(v["title"], c.schema_name);
             assert_eq!(v["type"], "object");
+        }
+    }
+
+    #[test]
+    fn every_protobuf_schema_is_declared_in_the_proto_files() {
+        for c in ALL.iter().filter(|c| c.encoding == Encoding::Protobuf) {
+            assert!(
+                crate::proto::schema_data(c.schema_name).is_some(),
+                "{}: {} is in no .proto",
+                c.topic,
+                c.schema_name
+            );
         }
     }
 

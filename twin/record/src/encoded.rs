@@ -4,7 +4,7 @@
 
 use crate::channels::Slot;
 use crate::frame::StepMessages;
-use crate::proto::{Encoder, codec};
+use crate::proto::codec;
 
 /// The per-step channels, in the order they are written.
 pub(crate) const STEP_SLOTS: [Slot; 10] = [
@@ -25,7 +25,7 @@ pub(crate) const STEP_SLOTS: [Slot; 10] = [
 pub struct EncodedStep {
     pub(crate) step: u64,
     pub(crate) log_time_ns: u64,
-    enc: Encoder,
+    buf: Vec<u8>,
     /// `(start, end)` of each [`STEP_SLOTS`] message in the buffer; `None`
     /// when the step has none on that channel (no stage timings, no battery
     /// message this step).
@@ -38,12 +38,12 @@ impl EncodedStep {
     pub fn encode(&mut self, m: &StepMessages<'_>, stage_times: bool) {
         self.step = m.step;
         self.log_time_ns = m.log_time_ns;
-        self.enc.buf.clear();
-        let e = &mut self.enc;
-        let span = |e: &mut Encoder, f: &dyn Fn(&mut Encoder)| {
-            let start = e.buf.len();
+        self.buf.clear();
+        let e = &mut self.buf;
+        let span = |e: &mut Vec<u8>, f: &dyn Fn(&mut Vec<u8>)| {
+            let start = e.len();
             f(e);
-            Some((start, e.buf.len()))
+            Some((start, e.len()))
         };
         self.spans = [
             span(e, &|e| codec::encode_poses(e, &m.true_poses)),
@@ -69,6 +69,6 @@ impl EncodedStep {
         STEP_SLOTS
             .iter()
             .zip(&self.spans)
-            .filter_map(|(slot, span)| span.map(|(a, b)| (*slot, &self.enc.buf[a..b])))
+            .filter_map(|(slot, span)| span.map(|(a, b)| (*slot, &self.buf[a..b])))
     }
 }

@@ -1,29 +1,38 @@
-//! Encoding and decoding the per-step messages (see `proto/twin/step.proto`
-//! and Foxglove's `PosesInFrame.proto`).
+//! The per-step messages to and from their protobuf types (generated from
+//! `proto/` at build time). Every conversion names all the fields of both
+//! sides (struct literals and patterns without `..`), so a field added to
+//! the `.proto` or to a [`crate::schema`] type and not carried across does
+//! not compile.
 
 use std::borrow::Cow;
 
-use super::wire::{Decoder, Encoder, Value, WireError, double_len, uint_len};
+use prost::Message;
+
+use super::pb::foxglove as fpb;
+use super::pb::twin as pb;
 use crate::schema::{
     ActiveConstraint, Barrier, Battery, Body, ChargerState, Commands, Contact, Contacts, Damage,
     Pose, PosesInFrame, PowerEventInfo, Quaternion, RobotState, StageTimes, StepChecks, Time,
     Vector3,
 };
 
+/// A malformed protobuf message.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct WireError(pub String);
+
 fn bad(what: String) -> WireError {
     WireError(what)
 }
 
-/// Calls `f` with every field of `buf`.
-fn fields<'a>(
-    buf: &'a [u8],
-    mut f: impl FnMut(u32, Value<'a>) -> Result<(), WireError>,
-) -> Result<(), WireError> {
-    let mut d = Decoder::new(buf);
-    while let Some((n, v)) = d.next_field()? {
-        f(n, v)?;
-    }
-    Ok(())
+/// `M` from `buf`, or what was wrong with it.
+fn parse<M: Message + Default>(buf: &[u8]) -> Result<M, WireError> {
+    M::decode(buf).map_err(|e| bad(e.to_string()))
+}
+
+/// Appends `m` to `buf` (a `Vec` grows as needed: cannot fail).
+fn put(buf: &mut Vec<u8>, m: &impl Message) {
+    m.encode(buf).expect("a Vec<u8> has room for any message");
 }
 
 /// `[[f64; N]]` from a flat array.
@@ -41,115 +50,87 @@ fn groups<const N: usize>(name: &str, flat: &[f64]) -> Result<Cow<'static, [[f64
     ))
 }
 
-fn u32_of(v: Value<'_>) -> Result<u32, WireError> {
-    u32::try_from(v.uint()?).map_err(|_| bad("a uint32 is out of range".into()))
-}
-
-pub fn encode_poses(e: &mut Encoder, m: &PosesInFrame<'_>) {
-    e.message(1, |t| {
-        t.int(1, i64::from(m.timestamp.sec));
-        t.int(2, i64::from(m.timestamp.nsec));
-    });
-    e.bytes(2, m.frame_id.as_bytes());
-    for p in m.poses.iter() {
-        let (v, q) = (p.position, p.orientation);
-        let planar = v.z.to_bits() == 0 && q.x.to_bits() == 0 && q.y.to_bits() == 0;
-        let full = [v.x, v.y, q.z, q.w].iter().all(|x| x.to_bits() != 0);
-        if planar && full {
-            // The usual pose: x, y and a rotation about z, all non-zero:
-            // pose { position { x y } orientation { z w } }, 42 bytes.
-            let mut b = [0u8; 42];
-            b[..4].copy_from_slice(&[0x1a, 40, 0x0a, 18]);
-            b[4] = 0x09;
-            b[5..13].copy_from_slice(&v.x.to_le_bytes());
-            b[13] = 0x11;
-            b[14..22].copy_from_slice(&v.y.to_le_bytes());
-            b[22..24].copy_from_slice(&[0x12, 18]);
-            b[24] = 0x19;
-            b[25..33].copy_from_slice(&q.z.to_le_bytes());
-            b[33] = 0x21;
-            b[34..42].copy_from_slice(&q.w.to_le_bytes());
-            e.buf.extend_from_slice(&b);
-            continue;
-        }
-        let pos_len = double_len(v.x) + double_len(v.y) + double_len(v.z);
-        let ori_len = double_len(q.x) + double_len(q.y) + double_len(q.z) + double_len(q.w);
-        e.short_message(3, 4 + pos_len + ori_len, |pe| {
-            pe.short_message(1, pos_len, |e| {
-                e.double(1, v.x);
-                e.double(2, v.y);
-                e.double(3, v.z);
-            });
-            pe.short_message(2, ori_len, |e| {
-                e.double(1, q.x);
-                e.double(2, q.y);
-                e.double(3, q.z);
-                e.double(4, q.w);
-            });
-        });
-    }
+pub fn encode_poses(buf: &mut Vec<u8>, m: &PosesInFrame<'_>) {
+    let PosesInFrame {
+        timestamp: Time { sec, nsec },
+        frame_id,
+        poses,
+    } = m;
+    let poses = poses
+        .iter()
+        .map(|p| {
+            let Pose {
+                position: Vector3 { x, y, z },
+                orientation: q,
+            } = *p;
+            let Quaternion {
+                x: qx,
+                y: qy,
+                z: qz,
+                w: qw,
+            } = q;
+            fpb::Pose {
+                position: Some(fpb::Vector3 { x, y, z }),
+                orientation: Some(fpb::Quaternion {
+                    x: qx,
+                    y: qy,
+                    z: qz,
+                    w: qw,
+                }),
+            }
+        })
+        .collect();
+    put(
+        buf,
+        &fpb::PosesInFrame {
+            timestamp: Some(prost_types::Timestamp {
+                seconds: i64::from(*sec),
+                // below 1e9
+                nanos: *nsec as i32,
+            }),
+            frame_id: frame_id.to_string(),
+            poses,
+        },
+    );
 }
 
 pub fn decode_poses(buf: &[u8]) -> Result<PosesInFrame<'static>, WireError> {
-    let mut timestamp = Time::default();
-    let mut frame_id = String::new();
-    let mut poses = Vec::new();
-    fields(buf, |n, v| {
-        match n {
-            1 => fields(v.bytes()?, |n, v| {
-                match n {
-                    1 => {
-                        timestamp.sec = u32::try_from(v.uint()?)
-                            .map_err(|_| bad("seconds out of range".into()))?
-                    }
-                    2 => timestamp.nsec = u32_of(v)?,
-                    _ => {}
-                }
-                Ok(())
-            })?,
-            2 => frame_id = v.string()?,
-            3 => {
-                let mut p = Pose {
-                    position: Vector3::default(),
+    let fpb::PosesInFrame {
+        timestamp,
+        frame_id,
+        poses,
+    } = parse(buf)?;
+    let prost_types::Timestamp { seconds, nanos } = timestamp.unwrap_or_default();
+    let timestamp = Time {
+        sec: u32::try_from(seconds).map_err(|_| bad(format!("seconds {seconds} out of range")))?,
+        nsec: u32::try_from(nanos).map_err(|_| bad(format!("nanos {nanos} out of range")))?,
+    };
+    let poses = poses
+        .into_iter()
+        .map(
+            |fpb::Pose {
+                 position,
+                 orientation,
+             }| {
+                let fpb::Vector3 { x, y, z } = position.unwrap_or_default();
+                let fpb::Quaternion {
+                    x: qx,
+                    y: qy,
+                    z: qz,
+                    w: qw,
+                } = orientation.unwrap_or_default();
+                Pose {
+                    position: Vector3 { x, y, z },
                     orientation: Quaternion {
-                        x: 0.0,
-                        y: 0.0,
-                        z: 0.0,
-                        w: 0.0,
+                        x: qx,
+                        y: qy,
+                        z: qz,
+                        w: qw,
                     },
-                };
-                fields(v.bytes()?, |n, v| {
-                    match n {
-                        1 => fields(v.bytes()?, |n, v| {
-                            match n {
-                                1 => p.position.x = v.double()?,
-                                2 => p.position.y = v.double()?,
-                                3 => p.position.z = v.double()?,
-                                _ => {}
-                            }
-                            Ok(())
-                        })?,
-                        2 => fields(v.bytes()?, |n, v| {
-                            let q = &mut p.orientation;
-                            match n {
-                                1 => q.x = v.double()?,
-                                2 => q.y = v.double()?,
-                                3 => q.z = v.double()?,
-                                4 => q.w = v.double()?,
-                                _ => {}
-                            }
-                            Ok(())
-                        })?,
-                        _ => {}
-                    }
-                    Ok(())
-                })?;
-                poses.push(p);
-            }
-            _ => {}
-        }
-        Ok(())
-    })?;
+                }
+            },
+        )
+        .collect::<Vec<_>>();
     Ok(PosesInFrame {
         timestamp,
         frame_id: Cow::Owned(frame_id),
@@ -157,29 +138,35 @@ pub fn decode_poses(buf: &[u8]) -> Result<PosesInFrame<'static>, WireError> {
     })
 }
 
-pub fn encode_state(e: &mut Encoder, m: &RobotState<'_>) {
-    e.uint(1, m.step);
-    e.double(2, m.time_s);
-    e.doubles(3, m.velocities.as_flattened());
-    e.bools(4, &m.lost);
+pub fn encode_state(buf: &mut Vec<u8>, m: &RobotState<'_>) {
+    let RobotState {
+        step,
+        time_s,
+        velocities,
+        lost,
+    } = m;
+    put(
+        buf,
+        &pb::RobotState {
+            step: *step,
+            time_s: *time_s,
+            velocities: velocities.as_flattened().to_vec(),
+            lost: lost.to_vec(),
+        },
+    );
 }
 
 pub fn decode_state(buf: &[u8]) -> Result<RobotState<'static>, WireError> {
-    let (mut step, mut time_s, mut vel, mut lost) = (0, 0.0, Vec::new(), Vec::new());
-    fields(buf, |n, v| {
-        match n {
-            1 => step = v.uint()?,
-            2 => time_s = v.double()?,
-            3 => v.doubles_into(&mut vel)?,
-            4 => v.bools_into(&mut lost)?,
-            _ => {}
-        }
-        Ok(())
-    })?;
+    let pb::RobotState {
+        step,
+        time_s,
+        velocities,
+        lost,
+    } = parse(buf)?;
     Ok(RobotState {
         step,
         time_s,
-        velocities: groups("velocities", &vel)?,
+        velocities: groups("velocities", &velocities)?,
         lost: Cow::Owned(lost),
     })
 }
@@ -192,187 +179,217 @@ fn same_bits(a: &[[f64; 2]], b: &[[f64; 2]]) -> bool {
             .all(|(x, y)| x[0].to_bits() == y[0].to_bits() && x[1].to_bits() == y[1].to_bits())
 }
 
-pub fn encode_commands(e: &mut Encoder, m: &Commands<'_>) {
-    e.uint(1, m.step);
-    e.double(2, m.time_s);
-    e.bytes(3, m.raw_kind.as_bytes());
-    // `raw` is left out when it is `nominal` bit for bit (unicycle
-    // controllers): the reader puts it back.
-    if !same_bits(&m.raw, &m.nominal) {
-        e.doubles(4, m.raw.as_flattened());
-    }
-    e.doubles(5, m.nominal.as_flattened());
-    e.doubles(6, m.safe.as_flattened());
-    e.doubles(7, m.applied.as_flattened());
-    e.bools(8, &m.actuator_exceeded);
+pub fn encode_commands(buf: &mut Vec<u8>, m: &Commands<'_>) {
+    let Commands {
+        step,
+        time_s,
+        raw_kind,
+        raw,
+        nominal,
+        safe,
+        applied,
+        actuator_exceeded,
+    } = m;
+    put(
+        buf,
+        &pb::Commands {
+            step: *step,
+            time_s: *time_s,
+            raw_kind: raw_kind.to_string(),
+            // left out when it is `nominal` bit for bit (unicycle
+            // controllers): the reader puts it back
+            raw: if same_bits(raw, nominal) {
+                Vec::new()
+            } else {
+                raw.as_flattened().to_vec()
+            },
+            nominal: nominal.as_flattened().to_vec(),
+            safe: safe.as_flattened().to_vec(),
+            applied: applied.as_flattened().to_vec(),
+            actuator_exceeded: actuator_exceeded.to_vec(),
+        },
+    );
 }
 
 pub fn decode_commands(buf: &[u8]) -> Result<Commands<'static>, WireError> {
-    let (mut step, mut time_s, mut kind) = (0, 0.0, String::new());
-    let mut arrays: [Vec<f64>; 4] = Default::default();
-    let mut exceeded = Vec::new();
-    fields(buf, |n, v| {
-        match n {
-            1 => step = v.uint()?,
-            2 => time_s = v.double()?,
-            3 => kind = v.string()?,
-            4..=7 => v.doubles_into(&mut arrays[n as usize - 4])?,
-            8 => v.bools_into(&mut exceeded)?,
-            _ => {}
-        }
-        Ok(())
-    })?;
-    if arrays[0].is_empty() {
-        arrays[0] = arrays[1].clone();
-    }
+    let pb::Commands {
+        step,
+        time_s,
+        raw_kind,
+        raw,
+        nominal,
+        safe,
+        applied,
+        actuator_exceeded,
+    } = parse(buf)?;
+    let raw = if raw.is_empty() { &nominal } else { &raw };
     Ok(Commands {
         step,
         time_s,
-        raw_kind: Cow::Owned(kind),
-        raw: groups("raw", &arrays[0])?,
-        nominal: groups("nominal", &arrays[1])?,
-        safe: groups("safe", &arrays[2])?,
-        applied: groups("applied", &arrays[3])?,
-        actuator_exceeded: Cow::Owned(exceeded),
+        raw_kind: Cow::Owned(raw_kind),
+        raw: groups("raw", raw)?,
+        nominal: groups("nominal", &nominal)?,
+        safe: groups("safe", &safe)?,
+        applied: groups("applied", &applied)?,
+        actuator_exceeded: Cow::Owned(actuator_exceeded),
     })
 }
 
-pub fn encode_barrier(e: &mut Encoder, m: &Barrier<'_>) {
-    e.uint(1, m.step);
-    e.double(2, m.time_s);
-    e.bytes(3, m.status.as_bytes());
-    e.bools(4, &m.modified);
-    e.bools(5, &m.braked);
-    e.doubles(6, &m.deviation_mps);
-    for a in m.active.iter() {
-        e.message(7, |c| {
-            c.bytes(1, a.kind.as_bytes());
-            c.uint(2, u64::from(a.i));
-            c.int(3, a.j.map_or(-1, i64::from));
-        });
-    }
+pub fn encode_barrier(buf: &mut Vec<u8>, m: &Barrier<'_>) {
+    let Barrier {
+        step,
+        time_s,
+        status,
+        modified,
+        braked,
+        deviation_mps,
+        active,
+    } = m;
+    let active = active
+        .iter()
+        .map(|ActiveConstraint { kind, i, j }| pb::ActiveConstraint {
+            kind: kind.clone(),
+            i: *i,
+            // -1: none (speed, drive)
+            j: j.map_or(-1, |j| i32::try_from(j).unwrap_or(i32::MAX)),
+        })
+        .collect();
+    put(
+        buf,
+        &pb::Barrier {
+            step: *step,
+            time_s: *time_s,
+            status: status.to_string(),
+            modified: modified.to_vec(),
+            braked: braked.to_vec(),
+            deviation_mps: deviation_mps.to_vec(),
+            active,
+        },
+    );
 }
 
 pub fn decode_barrier(buf: &[u8]) -> Result<Barrier<'static>, WireError> {
-    let (mut step, mut time_s, mut status) = (0, 0.0, String::new());
-    let (mut modified, mut braked, mut dev, mut active) =
-        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    fields(buf, |n, v| {
-        match n {
-            1 => step = v.uint()?,
-            2 => time_s = v.double()?,
-            3 => status = v.string()?,
-            4 => v.bools_into(&mut modified)?,
-            5 => v.bools_into(&mut braked)?,
-            6 => v.doubles_into(&mut dev)?,
-            7 => {
-                let mut a = ActiveConstraint {
-                    kind: String::new(),
-                    i: 0,
-                    j: Some(0),
-                };
-                fields(v.bytes()?, |n, v| {
-                    match n {
-                        1 => a.kind = v.string()?,
-                        2 => a.i = u32_of(v)?,
-                        3 => a.j = u32::try_from(v.uint()? as i64).ok(),
-                        _ => {}
-                    }
-                    Ok(())
-                })?;
-                active.push(a);
-            }
-            _ => {}
-        }
-        Ok(())
-    })?;
+    let pb::Barrier {
+        step,
+        time_s,
+        status,
+        modified,
+        braked,
+        deviation_mps,
+        active,
+    } = parse(buf)?;
+    let active = active
+        .into_iter()
+        .map(|pb::ActiveConstraint { kind, i, j }| ActiveConstraint {
+            kind,
+            i,
+            j: u32::try_from(j).ok(),
+        })
+        .collect::<Vec<_>>();
     Ok(Barrier {
         step,
         time_s,
         status: Cow::Owned(status),
         modified: Cow::Owned(modified),
         braked: Cow::Owned(braked),
-        deviation_mps: Cow::Owned(dev),
+        deviation_mps: Cow::Owned(deviation_mps),
         active: Cow::Owned(active),
     })
 }
 
-/// `(kind, index)` of a body on the wire (`twin.BodyKind`, index).
-fn body_fields(b: Body) -> (u64, u64) {
+/// `(kind, index)` of a body on the wire.
+fn body_fields(b: Body) -> (pb::BodyKind, u32) {
     match b {
-        Body::Robot(i) => (0, u64::from(i)),
-        Body::Wall => (1, 0),
-        Body::Obstacle(k) => (2, u64::from(k)),
+        Body::Robot(i) => (pb::BodyKind::Robot, i),
+        Body::Wall => (pb::BodyKind::Wall, 0),
+        Body::Obstacle(k) => (pb::BodyKind::Obstacle, k),
     }
 }
 
-fn body_of(kind: u64, index: u32) -> Result<Body, WireError> {
-    match kind {
-        0 => Ok(Body::Robot(index)),
-        1 => Ok(Body::Wall),
-        2 => Ok(Body::Obstacle(index)),
-        k => Err(bad(format!("unknown body kind {k}"))),
-    }
+fn body_of(kind: i32, index: u32) -> Result<Body, WireError> {
+    Ok(
+        match pb::BodyKind::try_from(kind).map_err(|_| bad(format!("unknown body kind {kind}")))? {
+            pb::BodyKind::Robot => Body::Robot(index),
+            pb::BodyKind::Wall => Body::Wall,
+            pb::BodyKind::Obstacle => Body::Obstacle(index),
+        },
+    )
 }
 
-pub fn encode_contacts(e: &mut Encoder, m: &Contacts<'_>) {
-    e.uint(1, m.step);
-    e.double(2, m.time_s);
-    for c in m.contacts.iter() {
-        let ((ak, ai), (bk, bi)) = (body_fields(c.a), body_fields(c.b));
-        let doubles = [
-            c.point_m[0],
-            c.point_m[1],
-            c.normal[0],
-            c.normal[1],
-            c.impulse_ns,
-        ];
-        let len = [ak, ai, bk, bi].into_iter().map(uint_len).sum::<usize>()
-            + doubles.into_iter().map(double_len).sum::<usize>();
-        e.short_message(3, len, |ce| {
-            ce.uint(1, ak);
-            ce.uint(2, ai);
-            ce.uint(3, bk);
-            ce.uint(4, bi);
-            for (f, x) in (5..).zip(doubles) {
-                ce.double(f, x);
-            }
-        });
-    }
-    e.bools(4, &m.in_contact);
+pub fn encode_contacts(buf: &mut Vec<u8>, m: &Contacts<'_>) {
+    let Contacts {
+        step,
+        time_s,
+        contacts,
+        in_contact,
+    } = m;
+    let contacts = contacts
+        .iter()
+        .map(
+            |&Contact {
+                 a,
+                 b,
+                 point_m,
+                 normal,
+                 impulse_ns,
+             }| {
+                let ((a_kind, a_index), (b_kind, b_index)) = (body_fields(a), body_fields(b));
+                pb::Contact {
+                    a_kind: a_kind.into(),
+                    a_index,
+                    b_kind: b_kind.into(),
+                    b_index,
+                    point_x_m: point_m[0],
+                    point_y_m: point_m[1],
+                    normal_x: normal[0],
+                    normal_y: normal[1],
+                    impulse_ns,
+                }
+            },
+        )
+        .collect();
+    put(
+        buf,
+        &pb::Contacts {
+            step: *step,
+            time_s: *time_s,
+            contacts,
+            in_contact: in_contact.to_vec(),
+        },
+    );
 }
 
 pub fn decode_contacts(buf: &[u8]) -> Result<Contacts<'static>, WireError> {
-    let (mut step, mut time_s, mut contacts, mut in_contact) = (0, 0.0, Vec::new(), Vec::new());
-    fields(buf, |n, v| {
-        match n {
-            1 => step = v.uint()?,
-            2 => time_s = v.double()?,
-            3 => {
-                let (mut kinds, mut index) = ([0u64; 2], [0u32; 2]);
-                let mut d = [0.0f64; 5];
-                fields(v.bytes()?, |n, v| {
-                    match n {
-                        1 | 3 => kinds[(n / 3) as usize] = v.uint()?,
-                        2 | 4 => index[(n / 4) as usize] = u32_of(v)?,
-                        5..=9 => d[n as usize - 5] = v.double()?,
-                        _ => {}
-                    }
-                    Ok(())
-                })?;
-                contacts.push(Contact {
-                    a: body_of(kinds[0], index[0])?,
-                    b: body_of(kinds[1], index[1])?,
-                    point_m: [d[0], d[1]],
-                    normal: [d[2], d[3]],
-                    impulse_ns: d[4],
-                });
-            }
-            4 => v.bools_into(&mut in_contact)?,
-            _ => {}
-        }
-        Ok(())
-    })?;
+    let pb::Contacts {
+        step,
+        time_s,
+        contacts,
+        in_contact,
+    } = parse(buf)?;
+    let contacts = contacts
+        .into_iter()
+        .map(
+            |pb::Contact {
+                 a_kind,
+                 a_index,
+                 b_kind,
+                 b_index,
+                 point_x_m,
+                 point_y_m,
+                 normal_x,
+                 normal_y,
+                 impulse_ns,
+             }| {
+                Ok(Contact {
+                    a: body_of(a_kind, a_index)?,
+                    b: body_of(b_kind, b_index)?,
+                    point_m: [point_x_m, point_y_m],
+                    normal: [normal_x, normal_y],
+                    impulse_ns,
+                })
+            },
+        )
+        .collect::<Result<Vec<_>, WireError>>()?;
     Ok(Contacts {
         step,
         time_s,
@@ -381,196 +398,240 @@ pub fn decode_contacts(buf: &[u8]) -> Result<Contacts<'static>, WireError> {
     })
 }
 
-pub fn encode_damage(e: &mut Encoder, m: &Damage<'_>) {
-    e.uint(1, m.step);
-    e.double(2, m.time_s);
-    e.doubles(3, &m.increment_j);
-    e.doubles(4, &m.damage_j);
-    e.doubles(5, &m.safety_score);
-    e.double(6, m.total_damage_j);
-    e.double(7, m.experiment_safety_score);
+pub fn encode_damage(buf: &mut Vec<u8>, m: &Damage<'_>) {
+    let Damage {
+        step,
+        time_s,
+        increment_j,
+        damage_j,
+        safety_score,
+        total_damage_j,
+        experiment_safety_score,
+    } = m;
+    put(
+        buf,
+        &pb::Damage {
+            step: *step,
+            time_s: *time_s,
+            increment_j: increment_j.to_vec(),
+            damage_j: damage_j.to_vec(),
+            safety_score: safety_score.to_vec(),
+            total_damage_j: *total_damage_j,
+            experiment_safety_score: *experiment_safety_score,
+        },
+    );
 }
 
 pub fn decode_damage(buf: &[u8]) -> Result<Damage<'static>, WireError> {
-    let (mut step, mut time_s) = (0, 0.0);
-    let mut arrays: [Vec<f64>; 3] = Default::default();
-    let (mut total, mut score) = (0.0, 0.0);
-    fields(buf, |n, v| {
-        match n {
-            1 => step = v.uint()?,
-            2 => time_s = v.double()?,
-            3..=5 => v.doubles_into(&mut arrays[n as usize - 3])?,
-            6 => total = v.double()?,
-            7 => score = v.double()?,
-            _ => {}
-        }
-        Ok(())
-    })?;
-    let [increment_j, damage_j, safety_score] = arrays;
+    let pb::Damage {
+        step,
+        time_s,
+        increment_j,
+        damage_j,
+        safety_score,
+        total_damage_j,
+        experiment_safety_score,
+    } = parse(buf)?;
     Ok(Damage {
         step,
         time_s,
         increment_j: Cow::Owned(increment_j),
         damage_j: Cow::Owned(damage_j),
         safety_score: Cow::Owned(safety_score),
-        total_damage_j: total,
-        experiment_safety_score: score,
+        total_damage_j,
+        experiment_safety_score,
     })
 }
 
-pub fn encode_checks(e: &mut Encoder, m: &StepChecks) {
-    e.uint(1, m.step);
-    e.double(2, m.time_s);
-    e.uint(3, u64::from(m.outside_boundaries));
-    e.uint(4, u64::from(m.too_close));
-    e.uint(5, u64::from(m.actuator_limit));
-    e.double(6, m.min_pair_distance_m.unwrap_or(f64::NAN));
+pub fn encode_checks(buf: &mut Vec<u8>, m: &StepChecks) {
+    let &StepChecks {
+        step,
+        time_s,
+        outside_boundaries,
+        too_close,
+        actuator_limit,
+        min_pair_distance_m,
+    } = m;
+    put(
+        buf,
+        &pb::StepChecks {
+            step,
+            time_s,
+            outside_boundaries,
+            too_close,
+            actuator_limit,
+            // NaN: fewer than two robots
+            min_pair_distance_m: min_pair_distance_m.unwrap_or(f64::NAN),
+        },
+    );
 }
 
 pub fn decode_checks(buf: &[u8]) -> Result<StepChecks, WireError> {
-    let mut c = StepChecks {
-        step: 0,
-        time_s: 0.0,
-        outside_boundaries: false,
-        too_close: false,
-        actuator_limit: false,
-        min_pair_distance_m: Some(0.0),
-    };
-    fields(buf, |n, v| {
-        match n {
-            1 => c.step = v.uint()?,
-            2 => c.time_s = v.double()?,
-            3 => c.outside_boundaries = v.uint()? != 0,
-            4 => c.too_close = v.uint()? != 0,
-            5 => c.actuator_limit = v.uint()? != 0,
-            6 => c.min_pair_distance_m = Some(v.double()?).filter(|d| !d.is_nan()),
-            _ => {}
-        }
-        Ok(())
-    })?;
-    Ok(c)
-}
-
-pub fn encode_stage_times(e: &mut Encoder, m: &StageTimes) {
-    e.uint(1, m.step);
-    for (i, x) in [
-        m.time_s,
-        m.sense_s,
-        m.control_s,
-        m.safety_s,
-        m.actuate_s,
-        m.physics_s,
-        m.score_s,
-        m.total_s,
-    ]
-    .into_iter()
-    .enumerate()
-    {
-        e.double(i as u32 + 2, x);
-    }
-}
-
-pub fn decode_stage_times(buf: &[u8]) -> Result<StageTimes, WireError> {
-    let mut t = StageTimes::default();
-    fields(buf, |n, v| {
-        match n {
-            1 => t.step = v.uint()?,
-            2..=9 => {
-                let x = v.double()?;
-                *[
-                    &mut t.time_s,
-                    &mut t.sense_s,
-                    &mut t.control_s,
-                    &mut t.safety_s,
-                    &mut t.actuate_s,
-                    &mut t.physics_s,
-                    &mut t.score_s,
-                    &mut t.total_s,
-                ][n as usize - 2] = x;
-            }
-            _ => {}
-        }
-        Ok(())
-    })?;
-    Ok(t)
-}
-
-fn charger_code(c: ChargerState) -> u8 {
-    match c {
-        ChargerState::Unplugged => 0,
-        ChargerState::Charging => 1,
-        ChargerState::Charged => 2,
-        ChargerState::Fault => 3,
-    }
-}
-
-fn charger_of(code: u64) -> Result<ChargerState, WireError> {
-    Ok(match code {
-        0 => ChargerState::Unplugged,
-        1 => ChargerState::Charging,
-        2 => ChargerState::Charged,
-        3 => ChargerState::Fault,
-        k => return Err(bad(format!("unknown charger state {k}"))),
+    let pb::StepChecks {
+        step,
+        time_s,
+        outside_boundaries,
+        too_close,
+        actuator_limit,
+        min_pair_distance_m,
+    } = parse(buf)?;
+    Ok(StepChecks {
+        step,
+        time_s,
+        outside_boundaries,
+        too_close,
+        actuator_limit,
+        min_pair_distance_m: Some(min_pair_distance_m).filter(|d| !d.is_nan()),
     })
 }
 
-pub fn encode_battery(e: &mut Encoder, m: &Battery<'_>) {
-    e.uint(1, m.step);
-    e.double(2, m.time_s);
-    e.doubles(3, &m.soc);
-    e.doubles(4, &m.voltage_v);
-    e.doubles(5, &m.current_a);
-    e.small_uints(6, m.charger.iter().map(|c| charger_code(*c)));
-    e.bools(7, &m.cut_off);
-    e.bools(8, &m.reported);
-    for ev in m.events.iter() {
-        e.message(9, |p| {
-            p.uint(1, u64::from(ev.robot));
-            p.bytes(2, ev.text.as_bytes());
-            p.double(3, ev.voltage_v);
-        });
+pub fn encode_stage_times(buf: &mut Vec<u8>, m: &StageTimes) {
+    let &StageTimes {
+        step,
+        time_s,
+        sense_s,
+        control_s,
+        safety_s,
+        actuate_s,
+        physics_s,
+        score_s,
+        total_s,
+    } = m;
+    put(
+        buf,
+        &pb::StageTimes {
+            step,
+            time_s,
+            sense_s,
+            control_s,
+            safety_s,
+            actuate_s,
+            physics_s,
+            score_s,
+            total_s,
+        },
+    );
+}
+
+pub fn decode_stage_times(buf: &[u8]) -> Result<StageTimes, WireError> {
+    let pb::StageTimes {
+        step,
+        time_s,
+        sense_s,
+        control_s,
+        safety_s,
+        actuate_s,
+        physics_s,
+        score_s,
+        total_s,
+    } = parse(buf)?;
+    Ok(StageTimes {
+        step,
+        time_s,
+        sense_s,
+        control_s,
+        safety_s,
+        actuate_s,
+        physics_s,
+        score_s,
+        total_s,
+    })
+}
+
+fn charger_code(c: ChargerState) -> pb::ChargerState {
+    match c {
+        ChargerState::Unplugged => pb::ChargerState::Unplugged,
+        ChargerState::Charging => pb::ChargerState::Charging,
+        ChargerState::Charged => pb::ChargerState::Charged,
+        ChargerState::Fault => pb::ChargerState::Fault,
     }
 }
 
+fn charger_of(code: i32) -> Result<ChargerState, WireError> {
+    Ok(
+        match pb::ChargerState::try_from(code)
+            .map_err(|_| bad(format!("unknown charger state {code}")))?
+        {
+            pb::ChargerState::Unplugged => ChargerState::Unplugged,
+            pb::ChargerState::Charging => ChargerState::Charging,
+            pb::ChargerState::Charged => ChargerState::Charged,
+            pb::ChargerState::Fault => ChargerState::Fault,
+        },
+    )
+}
+
+pub fn encode_battery(buf: &mut Vec<u8>, m: &Battery<'_>) {
+    let Battery {
+        step,
+        time_s,
+        soc,
+        voltage_v,
+        current_a,
+        charger,
+        cut_off,
+        reported,
+        events,
+    } = m;
+    let events = events
+        .iter()
+        .map(
+            |PowerEventInfo {
+                 robot,
+                 text,
+                 voltage_v,
+             }| pb::PowerEvent {
+                robot: *robot,
+                text: text.clone(),
+                voltage_v: *voltage_v,
+            },
+        )
+        .collect();
+    put(
+        buf,
+        &pb::Battery {
+            step: *step,
+            time_s: *time_s,
+            soc: soc.to_vec(),
+            voltage_v: voltage_v.to_vec(),
+            current_a: current_a.to_vec(),
+            charger: charger.iter().map(|c| charger_code(*c).into()).collect(),
+            cut_off: cut_off.to_vec(),
+            reported: reported.to_vec(),
+            events,
+        },
+    );
+}
+
 pub fn decode_battery(buf: &[u8]) -> Result<Battery<'static>, WireError> {
-    let (mut step, mut time_s) = (0, 0.0);
-    let mut arrays: [Vec<f64>; 3] = Default::default();
-    let (mut codes, mut cut_off, mut reported, mut events) =
-        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    fields(buf, |n, v| {
-        match n {
-            1 => step = v.uint()?,
-            2 => time_s = v.double()?,
-            3..=5 => v.doubles_into(&mut arrays[n as usize - 3])?,
-            6 => v.uints_into(&mut codes)?,
-            7 => v.bools_into(&mut cut_off)?,
-            8 => v.bools_into(&mut reported)?,
-            9 => {
-                let mut ev = PowerEventInfo {
-                    robot: 0,
-                    text: String::new(),
-                    voltage_v: 0.0,
-                };
-                fields(v.bytes()?, |n, v| {
-                    match n {
-                        1 => ev.robot = u32_of(v)?,
-                        2 => ev.text = v.string()?,
-                        3 => ev.voltage_v = v.double()?,
-                        _ => {}
-                    }
-                    Ok(())
-                })?;
-                events.push(ev);
-            }
-            _ => {}
-        }
-        Ok(())
-    })?;
-    let charger = codes
+    let pb::Battery {
+        step,
+        time_s,
+        soc,
+        voltage_v,
+        current_a,
+        charger,
+        cut_off,
+        reported,
+        events,
+    } = parse(buf)?;
+    let charger = charger
         .into_iter()
         .map(charger_of)
         .collect::<Result<Vec<_>, _>>()?;
-    let [soc, voltage_v, current_a] = arrays;
+    let events = events
+        .into_iter()
+        .map(
+            |pb::PowerEvent {
+                 robot,
+                 text,
+                 voltage_v,
+             }| PowerEventInfo {
+                robot,
+                text,
+                voltage_v,
+            },
+        )
+        .collect::<Vec<_>>();
     Ok(Battery {
         step,
         time_s,
