@@ -36,7 +36,8 @@
 //! - `background`: [`BackgroundWriter`], the writer on its own thread.
 //! - `reader`: [`LogReader`], tolerant of logs cut short.
 //! - `frames`: [`Frames`], a log's steps in order.
-//! - `proto`: protobuf wire format, schemas (`FileDescriptorSet`s), codecs.
+//! - `proto`: the protobuf schemas (`proto/*.proto`, compiled by `build.rs`
+//!   into the logs' `FileDescriptorSet`s and prost types) and the codecs.
 //! - `arena`: the static `foxglove.SceneUpdate`.
 //! - `error`: [`WriteError`], [`ReadError`].
 

@@ -485,57 +485,46 @@ pub fn decode_checks(buf: &[u8]) -> Result<StepChecks, WireError> {
     })
 }
 
+/// `From` both ways between a schema type and its generated type that has
+/// the same fields (`StageTimes`), listed once (all of them: a field missing
+/// on either side does not compile).
+macro_rules! same_fields {
+    ($ours:ident, $theirs:path, $($f:ident),+ $(,)?) => {
+        impl From<&$ours> for $theirs {
+            fn from(m: &$ours) -> Self {
+                let &$ours { $($f),+ } = m;
+                Self { $($f),+ }
+            }
+        }
+        impl From<$theirs> for $ours {
+            fn from(m: $theirs) -> Self {
+                let $theirs { $($f),+ } = m;
+                Self { $($f),+ }
+            }
+        }
+    };
+}
+
+same_fields!(
+    StageTimes,
+    pb::StageTimes,
+    step,
+    time_s,
+    sense_s,
+    control_s,
+    safety_s,
+    actuate_s,
+    physics_s,
+    score_s,
+    total_s,
+);
+
 pub fn encode_stage_times(buf: &mut Vec<u8>, m: &StageTimes) {
-    let &StageTimes {
-        step,
-        time_s,
-        sense_s,
-        control_s,
-        safety_s,
-        actuate_s,
-        physics_s,
-        score_s,
-        total_s,
-    } = m;
-    put(
-        buf,
-        &pb::StageTimes {
-            step,
-            time_s,
-            sense_s,
-            control_s,
-            safety_s,
-            actuate_s,
-            physics_s,
-            score_s,
-            total_s,
-        },
-    );
+    put(buf, &pb::StageTimes::from(m));
 }
 
 pub fn decode_stage_times(buf: &[u8]) -> Result<StageTimes, WireError> {
-    let pb::StageTimes {
-        step,
-        time_s,
-        sense_s,
-        control_s,
-        safety_s,
-        actuate_s,
-        physics_s,
-        score_s,
-        total_s,
-    } = parse(buf)?;
-    Ok(StageTimes {
-        step,
-        time_s,
-        sense_s,
-        control_s,
-        safety_s,
-        actuate_s,
-        physics_s,
-        score_s,
-        total_s,
-    })
+    parse::<pb::StageTimes>(buf).map(StageTimes::from)
 }
 
 fn charger_code(c: ChargerState) -> pb::ChargerState {
@@ -643,4 +632,174 @@ pub fn decode_battery(buf: &[u8]) -> Result<Battery<'static>, WireError> {
         reported: Cow::Owned(reported),
         events: Cow::Owned(events),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn round_trip<T, E: Fn(&mut Vec<u8>, &T), D: Fn(&[u8]) -> Result<T, WireError>>(
+        m: &T,
+        encode: E,
+        decode: D,
+    ) -> (T, Vec<u8>) {
+        let mut buf = Vec::new();
+        encode(&mut buf, m);
+        (decode(&buf).unwrap(), buf)
+    }
+
+    #[test]
+    fn what_the_wire_cannot_hold_directly_reads_back() {
+        // a missing `j`, every body kind, every charger state, no pair distance
+        let barrier = Barrier {
+            step: 3,
+            time_s: 0.1,
+            status: "solved".into(),
+            modified: vec![true, false].into(),
+            braked: vec![false, true].into(),
+            deviation_mps: vec![0.5, 0.0].into(),
+            active: vec![
+                ActiveConstraint {
+                    kind: "pair".into(),
+                    i: 0,
+                    j: Some(1),
+                },
+                ActiveConstraint {
+                    kind: "speed".into(),
+                    i: 1,
+                    j: None,
+                },
+            ]
+            .into(),
+        };
+        assert_eq!(
+            round_trip(&barrier, encode_barrier, decode_barrier).0,
+            barrier
+        );
+        let contact = |a, b| Contact {
+            a,
+            b,
+            point_m: [0.25, -0.5],
+            normal: [0.0, 1.0],
+            impulse_ns: 1e-3,
+        };
+        let contacts = Contacts {
+            step: 7,
+            time_s: 0.2,
+            contacts: vec![
+                contact(Body::Robot(0), Body::Robot(2)),
+                contact(Body::Robot(1), Body::Wall),
+                contact(Body::Robot(2), Body::Obstacle(4)),
+            ]
+            .into(),
+            in_contact: vec![true, true, true].into(),
+        };
+        assert_eq!(
+            round_trip(&contacts, encode_contacts, decode_contacts).0,
+            contacts
+        );
+        let battery = Battery {
+            step: 30,
+            time_s: 1.0,
+            soc: vec![0.9; 4].into(),
+            voltage_v: vec![4.0; 4].into(),
+            current_a: vec![0.1, -0.2, 0.0, 0.3].into(),
+            charger: vec![
+                ChargerState::Unplugged,
+                ChargerState::Charging,
+                ChargerState::Charged,
+                ChargerState::Fault,
+            ]
+            .into(),
+            cut_off: vec![false, false, false, true].into(),
+            reported: vec![false, true, false, false].into(),
+            events: vec![PowerEventInfo {
+                robot: 3,
+                text: "cut off".into(),
+                voltage_v: 3.2,
+            }]
+            .into(),
+        };
+        assert_eq!(
+            round_trip(&battery, encode_battery, decode_battery).0,
+            battery
+        );
+        let checks = StepChecks {
+            step: 1,
+            time_s: 0.0,
+            outside_boundaries: true,
+            too_close: false,
+            actuator_limit: true,
+            min_pair_distance_m: None,
+        };
+        assert_eq!(round_trip(&checks, encode_checks, decode_checks).0, checks);
+    }
+
+    #[test]
+    fn raw_commands_equal_to_nominal_are_left_out_and_put_back() {
+        let mut m = Commands {
+            step: 2,
+            time_s: 0.066,
+            raw_kind: "unicycle".into(),
+            raw: vec![[0.1, f64::NAN]].into(),
+            nominal: vec![[0.1, f64::NAN]].into(),
+            safe: vec![[0.1, 0.0]].into(),
+            applied: vec![[0.1, 0.0]].into(),
+            actuator_exceeded: vec![false].into(),
+        };
+        let (back, same) = round_trip(&m, encode_commands, decode_commands);
+        assert_eq!(back.raw[0][0], 0.1);
+        assert!(back.raw[0][1].is_nan());
+        m.raw = vec![[0.2, 0.0]].into();
+        let (back, differ) = round_trip(&m, encode_commands, decode_commands);
+        assert_eq!(back.raw.as_ref(), [[0.2, 0.0]]);
+        // one packed field of two doubles more: tag, length, 16 bytes
+        assert_eq!(differ.len(), same.len() + 18);
+    }
+
+    #[test]
+    fn malformed_messages_are_errors_that_say_so() {
+        let mut buf = Vec::new();
+        encode_state(
+            &mut buf,
+            &RobotState {
+                step: 1,
+                time_s: 0.5,
+                velocities: vec![[1.0, 2.0, 3.0]].into(),
+                lost: vec![false].into(),
+            },
+        );
+        // into the last velocity (`lost` is the last 3 bytes)
+        let cut = decode_state(&buf[..buf.len() - 5]).unwrap_err();
+        assert!(!cut.0.is_empty());
+        // 4 doubles are not [vx, vy, omega] triples
+        let mut odd = Vec::new();
+        put(
+            &mut odd,
+            &pb::RobotState {
+                step: 1,
+                time_s: 0.5,
+                velocities: vec![0.0; 4],
+                lost: vec![],
+            },
+        );
+        let e = decode_state(&odd).unwrap_err();
+        assert!(e.0.contains("`velocities` has 4 entries"), "{e}");
+        // a body kind step.proto does not have
+        let mut unknown = Vec::new();
+        put(
+            &mut unknown,
+            &pb::Contacts {
+                step: 0,
+                time_s: 0.0,
+                contacts: vec![pb::Contact {
+                    a_kind: 9,
+                    ..Default::default()
+                }],
+                in_contact: vec![],
+            },
+        );
+        let e = decode_contacts(&unknown).unwrap_err();
+        assert_eq!(e.0, "unknown body kind 9");
+    }
 }
