@@ -46,21 +46,21 @@ impl EncodedStep {
             Some((start, e.len()))
         };
         self.spans = [
-            span(e, &|e| codec::encode_poses(e, &m.true_poses)),
-            span(e, &|e| codec::encode_poses(e, &m.observed_poses)),
-            span(e, &|e| codec::encode_state(e, &m.state)),
-            span(e, &|e| codec::encode_commands(e, &m.commands)),
-            span(e, &|e| codec::encode_barrier(e, &m.barrier)),
-            span(e, &|e| codec::encode_contacts(e, &m.contacts)),
-            span(e, &|e| codec::encode_damage(e, &m.damage)),
-            span(e, &|e| codec::encode_checks(e, &m.checks)),
+            span(e, &|e| codec::encode(e, &m.true_poses)),
+            span(e, &|e| codec::encode(e, &m.observed_poses)),
+            span(e, &|e| codec::encode(e, &m.state)),
+            span(e, &|e| codec::encode(e, &m.commands)),
+            span(e, &|e| codec::encode(e, &m.barrier)),
+            span(e, &|e| codec::encode(e, &m.contacts)),
+            span(e, &|e| codec::encode(e, &m.damage)),
+            span(e, &|e| codec::encode(e, &m.checks)),
             match (&m.stage_times, stage_times) {
-                (Some(st), true) => span(e, &|e| codec::encode_stage_times(e, st)),
+                (Some(st), true) => span(e, &|e| codec::encode(e, st)),
                 _ => None,
             },
             m.battery
                 .as_ref()
-                .and_then(|b| span(e, &|e| codec::encode_battery(e, b))),
+                .and_then(|b| span(e, &|e| codec::encode(e, b))),
         ];
     }
 

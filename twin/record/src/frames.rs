@@ -49,18 +49,18 @@ impl Pending {
             what: e.0,
         };
         match slot {
-            Slot::TruePoses => self.true_poses = Some(codec::decode_poses(data).map_err(bad)?),
+            Slot::TruePoses => self.true_poses = Some(codec::decode(data).map_err(bad)?),
             Slot::ObservedPoses => {
-                self.observed_poses = Some(codec::decode_poses(data).map_err(bad)?);
+                self.observed_poses = Some(codec::decode(data).map_err(bad)?);
             }
-            Slot::State => self.state = Some(codec::decode_state(data).map_err(bad)?),
-            Slot::Commands => self.commands = Some(codec::decode_commands(data).map_err(bad)?),
-            Slot::Barrier => self.barrier = Some(codec::decode_barrier(data).map_err(bad)?),
-            Slot::Contacts => self.contacts = Some(codec::decode_contacts(data).map_err(bad)?),
-            Slot::Damage => self.damage = Some(codec::decode_damage(data).map_err(bad)?),
-            Slot::Checks => self.checks = Some(codec::decode_checks(data).map_err(bad)?),
-            Slot::Timing => self.stage_times = Some(codec::decode_stage_times(data).map_err(bad)?),
-            Slot::Battery => self.battery = Some(codec::decode_battery(data).map_err(bad)?),
+            Slot::State => self.state = Some(codec::decode(data).map_err(bad)?),
+            Slot::Commands => self.commands = Some(codec::decode(data).map_err(bad)?),
+            Slot::Barrier => self.barrier = Some(codec::decode(data).map_err(bad)?),
+            Slot::Contacts => self.contacts = Some(codec::decode(data).map_err(bad)?),
+            Slot::Damage => self.damage = Some(codec::decode(data).map_err(bad)?),
+            Slot::Checks => self.checks = Some(codec::decode(data).map_err(bad)?),
+            Slot::Timing => self.stage_times = Some(codec::decode(data).map_err(bad)?),
+            Slot::Battery => self.battery = Some(codec::decode(data).map_err(bad)?),
             _ => {}
         }
         Ok(())
