@@ -1,6 +1,6 @@
 //! The per-step messages to and from their protobuf types (generated from
 //! `proto/` at build time by `build.rs`). Each message's fields are listed
-//! once, in a [`message!`] below, and that names all the fields of both
+//! once, in a `message!` below, and that names all the fields of both
 //! types (struct patterns and literals without `..`): a field added to the
 //! `.proto` or to a [`crate::schema`] type and not carried across does not
 //! compile.
