@@ -1,187 +1,420 @@
-//! Encoding and decoding the per-step messages (see `proto/twin/step.proto`
-//! and Foxglove's `PosesInFrame.proto`).
+//! The per-step messages to and from their protobuf types (generated from
+//! `proto/` at build time by `build.rs`). Each message's fields are listed
+//! once, in a `message!` below, and that names all the fields of both
+//! types (struct patterns and literals without `..`): a field added to the
+//! `.proto` or to a [`crate::schema`] type and not carried across does not
+//! compile.
 
 use std::borrow::Cow;
 
-use super::wire::{Decoder, Encoder, Value, WireError, double_len, uint_len};
+use prost::Message;
+
+use super::pb::foxglove as fpb;
+use super::pb::twin as pb;
 use crate::schema::{
     ActiveConstraint, Barrier, Battery, Body, ChargerState, Commands, Contact, Contacts, Damage,
     Pose, PosesInFrame, PowerEventInfo, Quaternion, RobotState, StageTimes, StepChecks, Time,
     Vector3,
 };
 
-fn bad(what: String) -> WireError {
-    WireError(what)
+/// A malformed protobuf message.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct WireError(pub String);
+
+/// A value of the schema types and its form in the generated types.
+pub trait OnWire: Sized {
+    type Wire;
+    fn to_wire(&self) -> Self::Wire;
+    /// The value, or what is wrong with the wire form.
+    fn from_wire(w: Self::Wire) -> Result<Self, String>;
 }
 
-/// Calls `f` with every field of `buf`.
-fn fields<'a>(
-    buf: &'a [u8],
-    mut f: impl FnMut(u32, Value<'a>) -> Result<(), WireError>,
-) -> Result<(), WireError> {
-    let mut d = Decoder::new(buf);
-    while let Some((n, v)) = d.next_field()? {
-        f(n, v)?;
-    }
-    Ok(())
+/// Encodes `m`, appending it to `buf`.
+pub fn encode<M: OnWire<Wire: Message>>(buf: &mut Vec<u8>, m: &M) {
+    m.to_wire()
+        .encode(buf)
+        .expect("a Vec<u8> has room for any message");
 }
 
-/// `[[f64; N]]` from a flat array.
-fn groups<const N: usize>(name: &str, flat: &[f64]) -> Result<Cow<'static, [[f64; N]]>, WireError> {
-    if flat.len() % N != 0 {
-        return Err(bad(format!(
-            "`{name}` has {} entries, not a multiple of {N}",
-            flat.len()
-        )));
-    }
-    Ok(Cow::Owned(
-        flat.chunks_exact(N)
-            .map(|c| std::array::from_fn(|i| c[i]))
-            .collect(),
-    ))
+/// Decodes a message of type `M` from `buf`.
+pub fn decode<M: OnWire<Wire: Message + Default>>(buf: &[u8]) -> Result<M, WireError> {
+    let w = M::Wire::decode(buf).map_err(|e| WireError(e.to_string()))?;
+    M::from_wire(w).map_err(WireError)
 }
 
-fn u32_of(v: Value<'_>) -> Result<u32, WireError> {
-    u32::try_from(v.uint()?).map_err(|_| bad("a uint32 is out of range".into()))
-}
-
-pub fn encode_poses(e: &mut Encoder, m: &PosesInFrame<'_>) {
-    e.message(1, |t| {
-        t.int(1, i64::from(m.timestamp.sec));
-        t.int(2, i64::from(m.timestamp.nsec));
-    });
-    e.bytes(2, m.frame_id.as_bytes());
-    for p in m.poses.iter() {
-        let (v, q) = (p.position, p.orientation);
-        let planar = v.z.to_bits() == 0 && q.x.to_bits() == 0 && q.y.to_bits() == 0;
-        let full = [v.x, v.y, q.z, q.w].iter().all(|x| x.to_bits() != 0);
-        if planar && full {
-            // The usual pose: x, y and a rotation about z, all non-zero:
-            // pose { position { x y } orientation { z w } }, 42 bytes.
-            let mut b = [0u8; 42];
-            b[..4].copy_from_slice(&[0x1a, 40, 0x0a, 18]);
-            b[4] = 0x09;
-            b[5..13].copy_from_slice(&v.x.to_le_bytes());
-            b[13] = 0x11;
-            b[14..22].copy_from_slice(&v.y.to_le_bytes());
-            b[22..24].copy_from_slice(&[0x12, 18]);
-            b[24] = 0x19;
-            b[25..33].copy_from_slice(&q.z.to_le_bytes());
-            b[33] = 0x21;
-            b[34..42].copy_from_slice(&q.w.to_le_bytes());
-            e.buf.extend_from_slice(&b);
-            continue;
-        }
-        let pos_len = double_len(v.x) + double_len(v.y) + double_len(v.z);
-        let ori_len = double_len(q.x) + double_len(q.y) + double_len(q.z) + double_len(q.w);
-        e.short_message(3, 4 + pos_len + ori_len, |pe| {
-            pe.short_message(1, pos_len, |e| {
-                e.double(1, v.x);
-                e.double(2, v.y);
-                e.double(3, v.z);
-            });
-            pe.short_message(2, ori_len, |e| {
-                e.double(1, q.x);
-                e.double(2, q.y);
-                e.double(3, q.z);
-                e.double(4, q.w);
-            });
-        });
-    }
-}
-
-pub fn decode_poses(buf: &[u8]) -> Result<PosesInFrame<'static>, WireError> {
-    let mut timestamp = Time::default();
-    let mut frame_id = String::new();
-    let mut poses = Vec::new();
-    fields(buf, |n, v| {
-        match n {
-            1 => fields(v.bytes()?, |n, v| {
-                match n {
-                    1 => {
-                        timestamp.sec = u32::try_from(v.uint()?)
-                            .map_err(|_| bad("seconds out of range".into()))?
-                    }
-                    2 => timestamp.nsec = u32_of(v)?,
-                    _ => {}
-                }
-                Ok(())
-            })?,
-            2 => frame_id = v.string()?,
-            3 => {
-                let mut p = Pose {
-                    position: Vector3::default(),
-                    orientation: Quaternion {
-                        x: 0.0,
-                        y: 0.0,
-                        z: 0.0,
-                        w: 0.0,
-                    },
-                };
-                fields(v.bytes()?, |n, v| {
-                    match n {
-                        1 => fields(v.bytes()?, |n, v| {
-                            match n {
-                                1 => p.position.x = v.double()?,
-                                2 => p.position.y = v.double()?,
-                                3 => p.position.z = v.double()?,
-                                _ => {}
-                            }
-                            Ok(())
-                        })?,
-                        2 => fields(v.bytes()?, |n, v| {
-                            let q = &mut p.orientation;
-                            match n {
-                                1 => q.x = v.double()?,
-                                2 => q.y = v.double()?,
-                                3 => q.z = v.double()?,
-                                4 => q.w = v.double()?,
-                                _ => {}
-                            }
-                            Ok(())
-                        })?,
-                        _ => {}
-                    }
-                    Ok(())
-                })?;
-                poses.push(p);
+/// The same on the wire.
+macro_rules! as_is {
+    ($($t:ty),+) => {$(
+        impl OnWire for $t {
+            type Wire = $t;
+            fn to_wire(&self) -> $t {
+                self.clone()
             }
-            _ => {}
+            fn from_wire(w: $t) -> Result<Self, String> {
+                Ok(w)
+            }
         }
-        Ok(())
-    })?;
-    Ok(PosesInFrame {
+    )+};
+}
+as_is!(u64, u32, f64, bool, String);
+
+impl OnWire for Cow<'_, str> {
+    type Wire = String;
+    fn to_wire(&self) -> String {
+        self.to_string()
+    }
+    fn from_wire(w: String) -> Result<Self, String> {
+        Ok(Cow::Owned(w))
+    }
+}
+
+/// Per-robot arrays: element by element.
+macro_rules! arrays {
+    ($($t:ty),+) => {$(
+        impl OnWire for Cow<'_, [$t]> {
+            type Wire = Vec<<$t as OnWire>::Wire>;
+            fn to_wire(&self) -> Self::Wire {
+                self.iter().map(OnWire::to_wire).collect()
+            }
+            fn from_wire(w: Self::Wire) -> Result<Self, String> {
+                w.into_iter()
+                    .map(<$t>::from_wire)
+                    .collect::<Result<Vec<_>, _>>()
+                    .map(Cow::Owned)
+            }
+        }
+    )+};
+}
+arrays!(
+    f64,
+    bool,
+    ChargerState,
+    ActiveConstraint,
+    Contact,
+    PowerEventInfo,
+    Pose
+);
+
+/// Pairs and triples (`[v, omega]`, `[vx, vy, omega]`): flattened.
+impl<const N: usize> OnWire for Cow<'_, [[f64; N]]> {
+    type Wire = Vec<f64>;
+    fn to_wire(&self) -> Vec<f64> {
+        self.as_flattened().to_vec()
+    }
+    fn from_wire(flat: Vec<f64>) -> Result<Self, String> {
+        if flat.len() % N != 0 {
+            return Err(format!("{} entries, not a multiple of {N}", flat.len()));
+        }
+        Ok(Cow::Owned(
+            flat.chunks_exact(N)
+                .map(|c| std::array::from_fn(|i| c[i]))
+                .collect(),
+        ))
+    }
+}
+
+/// `min_pair_distance_m`: NaN for none (fewer than two robots).
+impl OnWire for Option<f64> {
+    type Wire = f64;
+    fn to_wire(&self) -> f64 {
+        self.unwrap_or(f64::NAN)
+    }
+    fn from_wire(w: f64) -> Result<Self, String> {
+        Ok(Some(w).filter(|d| !d.is_nan()))
+    }
+}
+
+/// `ActiveConstraint.j`: -1 for none (speed, drive).
+impl OnWire for Option<u32> {
+    type Wire = i32;
+    fn to_wire(&self) -> i32 {
+        self.map_or(-1, |j| i32::try_from(j).unwrap_or(i32::MAX))
+    }
+    fn from_wire(w: i32) -> Result<Self, String> {
+        Ok(u32::try_from(w).ok())
+    }
+}
+
+impl OnWire for ChargerState {
+    type Wire = i32;
+    fn to_wire(&self) -> i32 {
+        match self {
+            ChargerState::Unplugged => pb::ChargerState::Unplugged,
+            ChargerState::Charging => pb::ChargerState::Charging,
+            ChargerState::Charged => pb::ChargerState::Charged,
+            ChargerState::Fault => pb::ChargerState::Fault,
+        }
+        .into()
+    }
+    fn from_wire(w: i32) -> Result<Self, String> {
+        Ok(
+            match pb::ChargerState::try_from(w).map_err(|_| format!("unknown charger state {w}"))? {
+                pb::ChargerState::Unplugged => ChargerState::Unplugged,
+                pb::ChargerState::Charging => ChargerState::Charging,
+                pb::ChargerState::Charged => ChargerState::Charged,
+                pb::ChargerState::Fault => ChargerState::Fault,
+            },
+        )
+    }
+}
+
+/// A message whose fields have the same names in both types, each
+/// converted by its [`OnWire`]; `with (to, from)`: `to(&ours, &mut wire)`
+/// after the fields are converted, `from(&mut wire)` before.
+macro_rules! message {
+    ($ours:ident $(<$lt:lifetime>)?, $theirs:path { $($f:ident),+ $(,)? }
+     $(with ($to:path, $from:path))?) => {
+        impl OnWire for $ours$(<$lt>)? {
+            type Wire = $theirs;
+            fn to_wire(&self) -> $theirs {
+                type W = $theirs;
+                let $ours { $($f),+ } = self;
+                #[allow(unused_mut)]
+                let mut w = W { $($f: OnWire::to_wire($f)),+ };
+                $($to(self, &mut w);)?
+                w
+            }
+            fn from_wire(#[allow(unused_mut)] mut w: $theirs) -> Result<Self, String> {
+                type W = $theirs;
+                $($from(&mut w);)?
+                let W { $($f),+ } = w;
+                Ok($ours {
+                    $($f: OnWire::from_wire($f)
+                        .map_err(|e| format!("`{}`: {e}", stringify!($f)))?),+
+                })
+            }
+        }
+    };
+}
+
+message!(
+    PosesInFrame<'_>,
+    fpb::PosesInFrame {
         timestamp,
-        frame_id: Cow::Owned(frame_id),
-        poses: Cow::Owned(poses),
-    })
-}
-
-pub fn encode_state(e: &mut Encoder, m: &RobotState<'_>) {
-    e.uint(1, m.step);
-    e.double(2, m.time_s);
-    e.doubles(3, m.velocities.as_flattened());
-    e.bools(4, &m.lost);
-}
-
-pub fn decode_state(buf: &[u8]) -> Result<RobotState<'static>, WireError> {
-    let (mut step, mut time_s, mut vel, mut lost) = (0, 0.0, Vec::new(), Vec::new());
-    fields(buf, |n, v| {
-        match n {
-            1 => step = v.uint()?,
-            2 => time_s = v.double()?,
-            3 => v.doubles_into(&mut vel)?,
-            4 => v.bools_into(&mut lost)?,
-            _ => {}
-        }
-        Ok(())
-    })?;
-    Ok(RobotState {
+        frame_id,
+        poses
+    }
+);
+message!(
+    Pose,
+    fpb::Pose {
+        position,
+        orientation
+    }
+);
+message!(
+    RobotState<'_>,
+    pb::RobotState {
         step,
         time_s,
-        velocities: groups("velocities", &vel)?,
-        lost: Cow::Owned(lost),
-    })
+        velocities,
+        lost
+    }
+);
+message!(
+    Commands<'_>,
+    pb::Commands {
+        step,
+        time_s,
+        raw_kind,
+        raw,
+        nominal,
+        safe,
+        applied,
+        actuator_exceeded,
+    } with (omit_raw, restore_raw)
+);
+message!(ActiveConstraint, pb::ActiveConstraint { kind, i, j });
+message!(
+    Barrier<'_>,
+    pb::Barrier {
+        step,
+        time_s,
+        status,
+        modified,
+        braked,
+        deviation_mps,
+        active,
+    }
+);
+message!(
+    Contacts<'_>,
+    pb::Contacts {
+        step,
+        time_s,
+        contacts,
+        in_contact
+    }
+);
+message!(
+    Damage<'_>,
+    pb::Damage {
+        step,
+        time_s,
+        increment_j,
+        damage_j,
+        safety_score,
+        total_damage_j,
+        experiment_safety_score,
+    }
+);
+message!(
+    StepChecks,
+    pb::StepChecks {
+        step,
+        time_s,
+        outside_boundaries,
+        too_close,
+        actuator_limit,
+        min_pair_distance_m,
+    }
+);
+message!(
+    PowerEventInfo,
+    pb::PowerEvent {
+        robot,
+        text,
+        voltage_v
+    }
+);
+message!(
+    Battery<'_>,
+    pb::Battery {
+        step,
+        time_s,
+        soc,
+        voltage_v,
+        current_a,
+        charger,
+        cut_off,
+        reported,
+        events,
+    }
+);
+message!(
+    StageTimes,
+    pb::StageTimes {
+        step,
+        time_s,
+        sense_s,
+        control_s,
+        safety_s,
+        actuate_s,
+        physics_s,
+        score_s,
+        total_s,
+    }
+);
+
+/// `foxglove.Time` as `google.protobuf.Timestamp` (always written).
+impl OnWire for Time {
+    type Wire = Option<prost_types::Timestamp>;
+    fn to_wire(&self) -> Self::Wire {
+        let Time { sec, nsec } = *self;
+        Some(prost_types::Timestamp {
+            seconds: i64::from(sec),
+            // below 1e9
+            nanos: nsec as i32,
+        })
+    }
+    fn from_wire(w: Self::Wire) -> Result<Self, String> {
+        let prost_types::Timestamp { seconds, nanos } = w.unwrap_or_default();
+        Ok(Time {
+            sec: u32::try_from(seconds).map_err(|_| format!("seconds {seconds} out of range"))?,
+            nsec: u32::try_from(nanos).map_err(|_| format!("nanos {nanos} out of range"))?,
+        })
+    }
+}
+
+impl OnWire for Vector3 {
+    type Wire = Option<fpb::Vector3>;
+    fn to_wire(&self) -> Self::Wire {
+        let Vector3 { x, y, z } = *self;
+        Some(fpb::Vector3 { x, y, z })
+    }
+    fn from_wire(w: Self::Wire) -> Result<Self, String> {
+        let fpb::Vector3 { x, y, z } = w.unwrap_or_default();
+        Ok(Vector3 { x, y, z })
+    }
+}
+
+impl OnWire for Quaternion {
+    type Wire = Option<fpb::Quaternion>;
+    fn to_wire(&self) -> Self::Wire {
+        let Quaternion { x, y, z, w } = *self;
+        Some(fpb::Quaternion { x, y, z, w })
+    }
+    fn from_wire(q: Self::Wire) -> Result<Self, String> {
+        let fpb::Quaternion { x, y, z, w } = q.unwrap_or_default();
+        Ok(Quaternion { x, y, z, w })
+    }
+}
+
+/// `(kind, index)` of a body on the wire.
+fn body_fields(b: Body) -> (i32, u32) {
+    let (kind, index) = match b {
+        Body::Robot(i) => (pb::BodyKind::Robot, i),
+        Body::Wall => (pb::BodyKind::Wall, 0),
+        Body::Obstacle(k) => (pb::BodyKind::Obstacle, k),
+    };
+    (kind.into(), index)
+}
+
+fn body_of(kind: i32, index: u32) -> Result<Body, String> {
+    Ok(
+        match pb::BodyKind::try_from(kind).map_err(|_| format!("unknown body kind {kind}"))? {
+            pb::BodyKind::Robot => Body::Robot(index),
+            pb::BodyKind::Wall => Body::Wall,
+            pb::BodyKind::Obstacle => Body::Obstacle(index),
+        },
+    )
+}
+
+/// A contact: its bodies and vectors are flat fields on the wire.
+impl OnWire for Contact {
+    type Wire = pb::Contact;
+    fn to_wire(&self) -> pb::Contact {
+        let Contact {
+            a,
+            b,
+            point_m: [point_x_m, point_y_m],
+            normal: [normal_x, normal_y],
+            impulse_ns,
+        } = *self;
+        let ((a_kind, a_index), (b_kind, b_index)) = (body_fields(a), body_fields(b));
+        pb::Contact {
+            a_kind,
+            a_index,
+            b_kind,
+            b_index,
+            point_x_m,
+            point_y_m,
+            normal_x,
+            normal_y,
+            impulse_ns,
+        }
+    }
+    fn from_wire(w: pb::Contact) -> Result<Self, String> {
+        let pb::Contact {
+            a_kind,
+            a_index,
+            b_kind,
+            b_index,
+            point_x_m,
+            point_y_m,
+            normal_x,
+            normal_y,
+            impulse_ns,
+        } = w;
+        Ok(Contact {
+            a: body_of(a_kind, a_index)?,
+            b: body_of(b_kind, b_index)?,
+            point_m: [point_x_m, point_y_m],
+            normal: [normal_x, normal_y],
+            impulse_ns,
+        })
+    }
 }
 
 /// Whether `a` and `b` hold the same bits (NaN included).
@@ -192,394 +425,176 @@ fn same_bits(a: &[[f64; 2]], b: &[[f64; 2]]) -> bool {
             .all(|(x, y)| x[0].to_bits() == y[0].to_bits() && x[1].to_bits() == y[1].to_bits())
 }
 
-pub fn encode_commands(e: &mut Encoder, m: &Commands<'_>) {
-    e.uint(1, m.step);
-    e.double(2, m.time_s);
-    e.bytes(3, m.raw_kind.as_bytes());
-    // `raw` is left out when it is `nominal` bit for bit (unicycle
-    // controllers): the reader puts it back.
-    if !same_bits(&m.raw, &m.nominal) {
-        e.doubles(4, m.raw.as_flattened());
-    }
-    e.doubles(5, m.nominal.as_flattened());
-    e.doubles(6, m.safe.as_flattened());
-    e.doubles(7, m.applied.as_flattened());
-    e.bools(8, &m.actuator_exceeded);
-}
-
-pub fn decode_commands(buf: &[u8]) -> Result<Commands<'static>, WireError> {
-    let (mut step, mut time_s, mut kind) = (0, 0.0, String::new());
-    let mut arrays: [Vec<f64>; 4] = Default::default();
-    let mut exceeded = Vec::new();
-    fields(buf, |n, v| {
-        match n {
-            1 => step = v.uint()?,
-            2 => time_s = v.double()?,
-            3 => kind = v.string()?,
-            4..=7 => v.doubles_into(&mut arrays[n as usize - 4])?,
-            8 => v.bools_into(&mut exceeded)?,
-            _ => {}
-        }
-        Ok(())
-    })?;
-    if arrays[0].is_empty() {
-        arrays[0] = arrays[1].clone();
-    }
-    Ok(Commands {
-        step,
-        time_s,
-        raw_kind: Cow::Owned(kind),
-        raw: groups("raw", &arrays[0])?,
-        nominal: groups("nominal", &arrays[1])?,
-        safe: groups("safe", &arrays[2])?,
-        applied: groups("applied", &arrays[3])?,
-        actuator_exceeded: Cow::Owned(exceeded),
-    })
-}
-
-pub fn encode_barrier(e: &mut Encoder, m: &Barrier<'_>) {
-    e.uint(1, m.step);
-    e.double(2, m.time_s);
-    e.bytes(3, m.status.as_bytes());
-    e.bools(4, &m.modified);
-    e.bools(5, &m.braked);
-    e.doubles(6, &m.deviation_mps);
-    for a in m.active.iter() {
-        e.message(7, |c| {
-            c.bytes(1, a.kind.as_bytes());
-            c.uint(2, u64::from(a.i));
-            c.int(3, a.j.map_or(-1, i64::from));
-        });
+/// `twin.Commands`: `raw` is left out when it is `nominal` bit for bit
+/// (unicycle controllers).
+fn omit_raw(m: &Commands<'_>, w: &mut pb::Commands) {
+    if same_bits(&m.raw, &m.nominal) {
+        w.raw.clear();
     }
 }
 
-pub fn decode_barrier(buf: &[u8]) -> Result<Barrier<'static>, WireError> {
-    let (mut step, mut time_s, mut status) = (0, 0.0, String::new());
-    let (mut modified, mut braked, mut dev, mut active) =
-        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    fields(buf, |n, v| {
-        match n {
-            1 => step = v.uint()?,
-            2 => time_s = v.double()?,
-            3 => status = v.string()?,
-            4 => v.bools_into(&mut modified)?,
-            5 => v.bools_into(&mut braked)?,
-            6 => v.doubles_into(&mut dev)?,
-            7 => {
-                let mut a = ActiveConstraint {
-                    kind: String::new(),
+/// `twin.Commands`: an absent `raw` is `nominal`.
+fn restore_raw(w: &mut pb::Commands) {
+    if w.raw.is_empty() {
+        w.raw.clone_from(&w.nominal);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn round_trip<T, E: Fn(&mut Vec<u8>, &T), D: Fn(&[u8]) -> Result<T, WireError>>(
+        m: &T,
+        encode: E,
+        decode: D,
+    ) -> (T, Vec<u8>) {
+        let mut buf = Vec::new();
+        encode(&mut buf, m);
+        (decode(&buf).unwrap(), buf)
+    }
+
+    #[test]
+    fn what_the_wire_cannot_hold_directly_reads_back() {
+        // a missing `j`, every body kind, every charger state, no pair distance
+        let barrier = Barrier {
+            step: 3,
+            time_s: 0.1,
+            status: "solved".into(),
+            modified: vec![true, false].into(),
+            braked: vec![false, true].into(),
+            deviation_mps: vec![0.5, 0.0].into(),
+            active: vec![
+                ActiveConstraint {
+                    kind: "pair".into(),
                     i: 0,
-                    j: Some(0),
-                };
-                fields(v.bytes()?, |n, v| {
-                    match n {
-                        1 => a.kind = v.string()?,
-                        2 => a.i = u32_of(v)?,
-                        3 => a.j = u32::try_from(v.uint()? as i64).ok(),
-                        _ => {}
-                    }
-                    Ok(())
-                })?;
-                active.push(a);
-            }
-            _ => {}
-        }
-        Ok(())
-    })?;
-    Ok(Barrier {
-        step,
-        time_s,
-        status: Cow::Owned(status),
-        modified: Cow::Owned(modified),
-        braked: Cow::Owned(braked),
-        deviation_mps: Cow::Owned(dev),
-        active: Cow::Owned(active),
-    })
-}
-
-/// `(kind, index)` of a body on the wire (`twin.BodyKind`, index).
-fn body_fields(b: Body) -> (u64, u64) {
-    match b {
-        Body::Robot(i) => (0, u64::from(i)),
-        Body::Wall => (1, 0),
-        Body::Obstacle(k) => (2, u64::from(k)),
+                    j: Some(1),
+                },
+                ActiveConstraint {
+                    kind: "speed".into(),
+                    i: 1,
+                    j: None,
+                },
+            ]
+            .into(),
+        };
+        assert_eq!(round_trip(&barrier, encode, decode).0, barrier);
+        let contact = |a, b| Contact {
+            a,
+            b,
+            point_m: [0.25, -0.5],
+            normal: [0.0, 1.0],
+            impulse_ns: 1e-3,
+        };
+        let contacts = Contacts {
+            step: 7,
+            time_s: 0.2,
+            contacts: vec![
+                contact(Body::Robot(0), Body::Robot(2)),
+                contact(Body::Robot(1), Body::Wall),
+                contact(Body::Robot(2), Body::Obstacle(4)),
+            ]
+            .into(),
+            in_contact: vec![true, true, true].into(),
+        };
+        assert_eq!(round_trip(&contacts, encode, decode).0, contacts);
+        let battery = Battery {
+            step: 30,
+            time_s: 1.0,
+            soc: vec![0.9; 4].into(),
+            voltage_v: vec![4.0; 4].into(),
+            current_a: vec![0.1, -0.2, 0.0, 0.3].into(),
+            charger: vec![
+                ChargerState::Unplugged,
+                ChargerState::Charging,
+                ChargerState::Charged,
+                ChargerState::Fault,
+            ]
+            .into(),
+            cut_off: vec![false, false, false, true].into(),
+            reported: vec![false, true, false, false].into(),
+            events: vec![PowerEventInfo {
+                robot: 3,
+                text: "cut off".into(),
+                voltage_v: 3.2,
+            }]
+            .into(),
+        };
+        assert_eq!(round_trip(&battery, encode, decode).0, battery);
+        let checks = StepChecks {
+            step: 1,
+            time_s: 0.0,
+            outside_boundaries: true,
+            too_close: false,
+            actuator_limit: true,
+            min_pair_distance_m: None,
+        };
+        assert_eq!(round_trip(&checks, encode, decode).0, checks);
     }
-}
 
-fn body_of(kind: u64, index: u32) -> Result<Body, WireError> {
-    match kind {
-        0 => Ok(Body::Robot(index)),
-        1 => Ok(Body::Wall),
-        2 => Ok(Body::Obstacle(index)),
-        k => Err(bad(format!("unknown body kind {k}"))),
+    #[test]
+    fn raw_commands_equal_to_nominal_are_left_out_and_put_back() {
+        let mut m = Commands {
+            step: 2,
+            time_s: 0.066,
+            raw_kind: "unicycle".into(),
+            raw: vec![[0.1, f64::NAN]].into(),
+            nominal: vec![[0.1, f64::NAN]].into(),
+            safe: vec![[0.1, 0.0]].into(),
+            applied: vec![[0.1, 0.0]].into(),
+            actuator_exceeded: vec![false].into(),
+        };
+        let (back, same) = round_trip(&m, encode, decode);
+        assert_eq!(back.raw[0][0], 0.1);
+        assert!(back.raw[0][1].is_nan());
+        m.raw = vec![[0.2, 0.0]].into();
+        let (back, differ) = round_trip(&m, encode, decode);
+        assert_eq!(back.raw.as_ref(), [[0.2, 0.0]]);
+        // one packed field of two doubles more: tag, length, 16 bytes
+        assert_eq!(differ.len(), same.len() + 18);
     }
-}
 
-pub fn encode_contacts(e: &mut Encoder, m: &Contacts<'_>) {
-    e.uint(1, m.step);
-    e.double(2, m.time_s);
-    for c in m.contacts.iter() {
-        let ((ak, ai), (bk, bi)) = (body_fields(c.a), body_fields(c.b));
-        let doubles = [
-            c.point_m[0],
-            c.point_m[1],
-            c.normal[0],
-            c.normal[1],
-            c.impulse_ns,
-        ];
-        let len = [ak, ai, bk, bi].into_iter().map(uint_len).sum::<usize>()
-            + doubles.into_iter().map(double_len).sum::<usize>();
-        e.short_message(3, len, |ce| {
-            ce.uint(1, ak);
-            ce.uint(2, ai);
-            ce.uint(3, bk);
-            ce.uint(4, bi);
-            for (f, x) in (5..).zip(doubles) {
-                ce.double(f, x);
-            }
-        });
+    #[test]
+    fn malformed_messages_are_errors_that_say_so() {
+        let mut buf = Vec::new();
+        encode(
+            &mut buf,
+            &RobotState {
+                step: 1,
+                time_s: 0.5,
+                velocities: vec![[1.0, 2.0, 3.0]].into(),
+                lost: vec![false].into(),
+            },
+        );
+        // into the last velocity (`lost` is the last 3 bytes)
+        let cut = decode::<RobotState>(&buf[..buf.len() - 5]).unwrap_err();
+        assert!(!cut.0.is_empty());
+        // 4 doubles are not [vx, vy, omega] triples
+        let mut odd = Vec::new();
+        pb::RobotState {
+            step: 1,
+            time_s: 0.5,
+            velocities: vec![0.0; 4],
+            lost: vec![],
+        }
+        .encode(&mut odd)
+        .unwrap();
+        let e = decode::<RobotState>(&odd).unwrap_err();
+        assert_eq!(e.0, "`velocities`: 4 entries, not a multiple of 3");
+        // a body kind step.proto does not have
+        let mut unknown = Vec::new();
+        pb::Contacts {
+            step: 0,
+            time_s: 0.0,
+            contacts: vec![pb::Contact {
+                a_kind: 9,
+                ..Default::default()
+            }],
+            in_contact: vec![],
+        }
+        .encode(&mut unknown)
+        .unwrap();
+        let e = decode::<Contacts>(&unknown).unwrap_err();
+        assert_eq!(e.0, "`contacts`: unknown body kind 9");
     }
-    e.bools(4, &m.in_contact);
-}
-
-pub fn decode_contacts(buf: &[u8]) -> Result<Contacts<'static>, WireError> {
-    let (mut step, mut time_s, mut contacts, mut in_contact) = (0, 0.0, Vec::new(), Vec::new());
-    fields(buf, |n, v| {
-        match n {
-            1 => step = v.uint()?,
-            2 => time_s = v.double()?,
-            3 => {
-                let (mut kinds, mut index) = ([0u64; 2], [0u32; 2]);
-                let mut d = [0.0f64; 5];
-                fields(v.bytes()?, |n, v| {
-                    match n {
-                        1 | 3 => kinds[(n / 3) as usize] = v.uint()?,
-                        2 | 4 => index[(n / 4) as usize] = u32_of(v)?,
-                        5..=9 => d[n as usize - 5] = v.double()?,
-                        _ => {}
-                    }
-                    Ok(())
-                })?;
-                contacts.push(Contact {
-                    a: body_of(kinds[0], index[0])?,
-                    b: body_of(kinds[1], index[1])?,
-                    point_m: [d[0], d[1]],
-                    normal: [d[2], d[3]],
-                    impulse_ns: d[4],
-                });
-            }
-            4 => v.bools_into(&mut in_contact)?,
-            _ => {}
-        }
-        Ok(())
-    })?;
-    Ok(Contacts {
-        step,
-        time_s,
-        contacts: Cow::Owned(contacts),
-        in_contact: Cow::Owned(in_contact),
-    })
-}
-
-pub fn encode_damage(e: &mut Encoder, m: &Damage<'_>) {
-    e.uint(1, m.step);
-    e.double(2, m.time_s);
-    e.doubles(3, &m.increment_j);
-    e.doubles(4, &m.damage_j);
-    e.doubles(5, &m.safety_score);
-    e.double(6, m.total_damage_j);
-    e.double(7, m.experiment_safety_score);
-}
-
-pub fn decode_damage(buf: &[u8]) -> Result<Damage<'static>, WireError> {
-    let (mut step, mut time_s) = (0, 0.0);
-    let mut arrays: [Vec<f64>; 3] = Default::default();
-    let (mut total, mut score) = (0.0, 0.0);
-    fields(buf, |n, v| {
-        match n {
-            1 => step = v.uint()?,
-            2 => time_s = v.double()?,
-            3..=5 => v.doubles_into(&mut arrays[n as usize - 3])?,
-            6 => total = v.double()?,
-            7 => score = v.double()?,
-            _ => {}
-        }
-        Ok(())
-    })?;
-    let [increment_j, damage_j, safety_score] = arrays;
-    Ok(Damage {
-        step,
-        time_s,
-        increment_j: Cow::Owned(increment_j),
-        damage_j: Cow::Owned(damage_j),
-        safety_score: Cow::Owned(safety_score),
-        total_damage_j: total,
-        experiment_safety_score: score,
-    })
-}
-
-pub fn encode_checks(e: &mut Encoder, m: &StepChecks) {
-    e.uint(1, m.step);
-    e.double(2, m.time_s);
-    e.uint(3, u64::from(m.outside_boundaries));
-    e.uint(4, u64::from(m.too_close));
-    e.uint(5, u64::from(m.actuator_limit));
-    e.double(6, m.min_pair_distance_m.unwrap_or(f64::NAN));
-}
-
-pub fn decode_checks(buf: &[u8]) -> Result<StepChecks, WireError> {
-    let mut c = StepChecks {
-        step: 0,
-        time_s: 0.0,
-        outside_boundaries: false,
-        too_close: false,
-        actuator_limit: false,
-        min_pair_distance_m: Some(0.0),
-    };
-    fields(buf, |n, v| {
-        match n {
-            1 => c.step = v.uint()?,
-            2 => c.time_s = v.double()?,
-            3 => c.outside_boundaries = v.uint()? != 0,
-            4 => c.too_close = v.uint()? != 0,
-            5 => c.actuator_limit = v.uint()? != 0,
-            6 => c.min_pair_distance_m = Some(v.double()?).filter(|d| !d.is_nan()),
-            _ => {}
-        }
-        Ok(())
-    })?;
-    Ok(c)
-}
-
-pub fn encode_stage_times(e: &mut Encoder, m: &StageTimes) {
-    e.uint(1, m.step);
-    for (i, x) in [
-        m.time_s,
-        m.sense_s,
-        m.control_s,
-        m.safety_s,
-        m.actuate_s,
-        m.physics_s,
-        m.score_s,
-        m.total_s,
-    ]
-    .into_iter()
-    .enumerate()
-    {
-        e.double(i as u32 + 2, x);
-    }
-}
-
-pub fn decode_stage_times(buf: &[u8]) -> Result<StageTimes, WireError> {
-    let mut t = StageTimes::default();
-    fields(buf, |n, v| {
-        match n {
-            1 => t.step = v.uint()?,
-            2..=9 => {
-                let x = v.double()?;
-                *[
-                    &mut t.time_s,
-                    &mut t.sense_s,
-                    &mut t.control_s,
-                    &mut t.safety_s,
-                    &mut t.actuate_s,
-                    &mut t.physics_s,
-                    &mut t.score_s,
-                    &mut t.total_s,
-                ][n as usize - 2] = x;
-            }
-            _ => {}
-        }
-        Ok(())
-    })?;
-    Ok(t)
-}
-
-fn charger_code(c: ChargerState) -> u8 {
-    match c {
-        ChargerState::Unplugged => 0,
-        ChargerState::Charging => 1,
-        ChargerState::Charged => 2,
-        ChargerState::Fault => 3,
-    }
-}
-
-fn charger_of(code: u64) -> Result<ChargerState, WireError> {
-    Ok(match code {
-        0 => ChargerState::Unplugged,
-        1 => ChargerState::Charging,
-        2 => ChargerState::Charged,
-        3 => ChargerState::Fault,
-        k => return Err(bad(format!("unknown charger state {k}"))),
-    })
-}
-
-pub fn encode_battery(e: &mut Encoder, m: &Battery<'_>) {
-    e.uint(1, m.step);
-    e.double(2, m.time_s);
-    e.doubles(3, &m.soc);
-    e.doubles(4, &m.voltage_v);
-    e.doubles(5, &m.current_a);
-    e.small_uints(6, m.charger.iter().map(|c| charger_code(*c)));
-    e.bools(7, &m.cut_off);
-    e.bools(8, &m.reported);
-    for ev in m.events.iter() {
-        e.message(9, |p| {
-            p.uint(1, u64::from(ev.robot));
-            p.bytes(2, ev.text.as_bytes());
-            p.double(3, ev.voltage_v);
-        });
-    }
-}
-
-pub fn decode_battery(buf: &[u8]) -> Result<Battery<'static>, WireError> {
-    let (mut step, mut time_s) = (0, 0.0);
-    let mut arrays: [Vec<f64>; 3] = Default::default();
-    let (mut codes, mut cut_off, mut reported, mut events) =
-        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    fields(buf, |n, v| {
-        match n {
-            1 => step = v.uint()?,
-            2 => time_s = v.double()?,
-            3..=5 => v.doubles_into(&mut arrays[n as usize - 3])?,
-            6 => v.uints_into(&mut codes)?,
-            7 => v.bools_into(&mut cut_off)?,
-            8 => v.bools_into(&mut reported)?,
-            9 => {
-                let mut ev = PowerEventInfo {
-                    robot: 0,
-                    text: String::new(),
-                    voltage_v: 0.0,
-                };
-                fields(v.bytes()?, |n, v| {
-                    match n {
-                        1 => ev.robot = u32_of(v)?,
-                        2 => ev.text = v.string()?,
-                        3 => ev.voltage_v = v.double()?,
-                        _ => {}
-                    }
-                    Ok(())
-                })?;
-                events.push(ev);
-            }
-            _ => {}
-        }
-        Ok(())
-    })?;
-    let charger = codes
-        .into_iter()
-        .map(charger_of)
-        .collect::<Result<Vec<_>, _>>()?;
-    let [soc, voltage_v, current_a] = arrays;
-    Ok(Battery {
-        step,
-        time_s,
-        soc: Cow::Owned(soc),
-        voltage_v: Cow::Owned(voltage_v),
-        current_a: Cow::Owned(current_a),
-        charger: Cow::Owned(charger),
-        cut_off: Cow::Owned(cut_off),
-        reported: Cow::Owned(reported),
-        events: Cow::Owned(events),
-    })
 }
