@@ -20,8 +20,8 @@ use twin_maint::cycle::{Cycle, CycleFaults, CycleSettings};
 use twin_maint::fleet::cycle_scene;
 use twin_maint::single::{CycleReport, experiment_fleet};
 
-use crate::run::{RunArgs, recorder};
-use crate::{Failure, report};
+use crate::Failure;
+use crate::run::{Extra, RunArgs, recorder, report_run};
 
 /// Runs `scene` as one maintenance cycle.
 pub fn run(args: &RunArgs, scene: &Scene, seed: u64) -> Result<(), Failure> {
@@ -71,7 +71,7 @@ pub fn run(args: &RunArgs, scene: &Scene, seed: u64) -> Result<(), Failure> {
     // the pads, the scene's settings.
     let world = cycle_scene(scene, &fleet, &chosen, &[]);
     let probe = Twin::new(&world, &ControllerRegistry::builtin(), seed).map_err(Failure::input)?;
-    let (mut recorder, mut files) = recorder(args, &world, &probe, seed, &out)?;
+    let (mut recorder, files) = recorder(args, &world, &probe, seed, &out)?;
     drop(probe);
 
     let mut controller = ControllerRegistry::builtin()
@@ -104,10 +104,6 @@ pub fn run(args: &RunArgs, scene: &Scene, seed: u64) -> Result<(), Failure> {
     let summary = end.twin.summary();
     recorder.finish(&summary).map_err(Failure::run)?;
 
-    let json = serde_json::to_string_pretty(&summary).expect("summaries serialize");
-    let summary_path = out.join("summary.json");
-    std::fs::write(&summary_path, &json)
-        .map_err(|e| Failure::run(format!("cannot write {}: {e}", summary_path.display())))?;
     let report = CycleReport::new(&end.outcome, &fleet);
     let cycle_path = out.join("cycle.json");
     std::fs::write(
@@ -115,38 +111,9 @@ pub fn run(args: &RunArgs, scene: &Scene, seed: u64) -> Result<(), Failure> {
         serde_json::to_string_pretty(&report).expect("json"),
     )
     .map_err(|e| Failure::run(format!("cannot write {}: {e}", cycle_path.display())))?;
-    files.insert(0, cycle_path);
-    if let Some(e) = &summary.controller_error {
-        return Err(Failure::run(format!(
-            "{e}; the run stopped there ({} and the log end at that step)",
-            summary_path.display()
-        )));
-    }
-    files.extend(crate::bridge::write_report(handle.as_ref(), &out)?);
-    let video = match &args.video {
-        Some(path) => {
-            let log = out.join("run.mcap");
-            let job = crate::render::RenderJob::video(path.clone());
-            Some(crate::render::render_log(&log, &job)?.text(&log))
-        }
-        None => None,
+    let extra = Extra {
+        file: cycle_path,
+        line: report.line(scene.dt_s),
     };
-    let line = report.line(scene.dt_s);
-    if args.json {
-        println!("{json}");
-        eprint!("{line}");
-        if let Some(text) = &video {
-            eprint!("{text}");
-        }
-    } else {
-        print!("{}", report::text(&summary));
-        print!("{line}");
-        files.insert(0, summary_path);
-        let files: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
-        println!("  files: {}", files.join(", "));
-        if let Some(text) = &video {
-            print!("{text}");
-        }
-    }
-    Ok(())
+    report_run(args, &out, &summary, files, handle.as_ref(), Some(extra))
 }

@@ -103,7 +103,7 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         ))
     })?;
 
-    let (mut recorder, mut files) = recorder(args, &scene, &twin, seed, &out)?;
+    let (mut recorder, files) = recorder(args, &scene, &twin, seed, &out)?;
     let bar = progress_bar(scene.steps());
     while !twin.is_finished() {
         let r = twin.step();
@@ -116,18 +116,41 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     twin.finish();
     let summary = twin.summary();
     recorder.finish(&summary).map_err(Failure::run)?;
+    report_run(args, &out, &summary, files, bridge.as_ref(), None)
+}
 
-    let json = serde_json::to_string_pretty(&summary).expect("summaries serialize");
+/// Extra output of a run: its own file and a line for the report.
+pub(crate) struct Extra {
+    pub file: PathBuf,
+    pub line: String,
+}
+
+/// The end of a run: writes `summary.json` (and the bridge's report),
+/// renders the video if asked, prints the report (or the JSON summary)
+/// with `files`; an error if the controller failed.
+pub(crate) fn report_run(
+    args: &RunArgs,
+    out: &Path,
+    summary: &twin_core::pipeline::RunSummary,
+    mut files: Vec<PathBuf>,
+    bridge: Option<&hwbridge::BridgeHandle>,
+    extra: Option<Extra>,
+) -> Result<(), Failure> {
+    let json = serde_json::to_string_pretty(summary).expect("summaries serialize");
     let summary_path = out.join("summary.json");
     std::fs::write(&summary_path, &json)
         .map_err(|e| Failure::run(format!("cannot write {}: {e}", summary_path.display())))?;
+    let line = extra.map(|e| {
+        files.insert(0, e.file);
+        e.line
+    });
     if let Some(e) = &summary.controller_error {
         return Err(Failure::run(format!(
             "{e}; the run stopped there ({} and the log end at that step)",
             summary_path.display()
         )));
     }
-    files.extend(crate::bridge::write_report(bridge.as_ref(), &out)?);
+    files.extend(crate::bridge::write_report(bridge, out)?);
     let video = match &args.video {
         Some(path) => {
             let log = out.join("run.mcap");
@@ -138,11 +161,17 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     };
     if args.json {
         println!("{json}");
+        if let Some(line) = &line {
+            eprint!("{line}");
+        }
         if let Some(text) = &video {
             eprint!("{text}");
         }
     } else {
-        print!("{}", report::text(&summary));
+        print!("{}", report::text(summary));
+        if let Some(line) = &line {
+            print!("{line}");
+        }
         files.insert(0, summary_path);
         let files: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
         println!("  files: {}", files.join(", "));

@@ -238,14 +238,25 @@ impl Run {
         let mut commands = std::mem::take(&mut self.commands);
         let mut done = false;
         let mut steps = 0;
+        // The maintenance controllers are designed for the ideal unicycle;
+        // the robots move with the gap (they turn at 0.46 of the command):
+        // their commands are scaled by its inverse, so a robot turns as fast
+        // as its controller means it to (without, an approach whose turn
+        // is too weak for its speed orbits its goal).
+        let g = self.twin.model().gap;
+        let (v_gain, w_gain) = (2.0 / (g[0] + g[1]), 1.0 / g[2]);
         while steps < max {
             let obs = self.twin.observe();
             if controller.command(&obs, &mut commands) == PhaseStep::Done {
                 done = true;
                 break;
             }
+            let scaled = commands
+                .iter()
+                .map(|u| [u[0] * v_gain, u[1] * w_gain])
+                .collect();
             self.step(
-                Commands::unicycle(commands.clone()),
+                Commands::unicycle(scaled),
                 false,
                 Some(&mut *controller),
                 sink,

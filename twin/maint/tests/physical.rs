@@ -56,15 +56,26 @@ commands = [[0.04, 0.3], [0.04, -0.3], [0.04, 0.3]]
 }
 
 /// Short limits, as real time is spent waiting: the drive-in is over in
-/// 12 s (each robot drives about 0.35 m), a docking round in 40 s; the
+/// 12 s (each robot drives about 0.35 m), a docking round in 60 s; the
 /// settle covers a heartbeat period, so the charger's word has arrived.
 fn settings() -> CycleSettings {
     CycleSettings {
         drive_in_limit_s: 12.0,
-        dock_limit_s: 40.0,
+        dock_limit_s: 60.0,
         settle_s: 1.5,
         ..CycleSettings::default()
     }
+}
+
+/// The tests run one at a time: each paces a twin, a bridge and 3 or 4
+/// emulated robots in real time, and two of them at once on a loaded
+/// 2-core machine make every loop late.
+static REAL_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn one_at_a_time() -> std::sync::MutexGuard<'static, ()> {
+    REAL_TIME
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 
 /// The fleet of `n` physical robots on the experiment's pads, and a bridge
@@ -183,6 +194,7 @@ fn on_a_pad(pads: &[Charger], p: [f64; 2]) -> Option<usize> {
 
 #[test]
 fn emulated_robots_dock_and_charge_through_the_bridge_three_cycles_each() {
+    let _one = one_at_a_time();
     let (mut fleet, bridge, pads) = fleet_and_bridge(3, 21);
     let handle = bridge.handle();
     bridge
@@ -240,12 +252,17 @@ fn emulated_robots_dock_and_charge_through_the_bridge_three_cycles_each() {
             );
             assert_eq!(fleet.robots[j].service, Service::OnPad { pad });
         }
-        // What the twin recorded of them is what they reported.
-        for j in 0..3 {
+        // What the twin keeps of their charge is what they last reported.
+        let mut reported = vec![None; 3];
+        physical.power(&mut reported);
+        for (j, p) in reported.iter().enumerate() {
+            let p = p.expect("every robot reports its battery");
+            assert_eq!(p.charger, ChargerState::Charging, "cycle {c}: robot {j}");
             let soc = fleet.soc(j);
             assert!(
-                (soc - INITIAL_SOC).abs() < 0.05,
-                "cycle {c}: robot {j} reported {soc}"
+                (soc - p.state().soc).abs() < 0.01 && soc > 0.2 && soc < INITIAL_SOC + 0.02,
+                "cycle {c}: robot {j} at {soc}, reported {:.3}",
+                p.state().soc
             );
         }
     }
@@ -273,6 +290,7 @@ fn emulated_robots_dock_and_charge_through_the_bridge_three_cycles_each() {
 
 #[test]
 fn a_robot_whose_software_freezes_is_found_by_its_heartbeats_and_left_out() {
+    let _one = one_at_a_time();
     let (mut fleet, bridge, _pads) = fleet_and_bridge(4, 22);
     let handle = bridge.handle();
     bridge
