@@ -24,8 +24,9 @@ pub fn attach(
     let Some(path) = config else {
         return Ok((twin, None));
     };
+    let config = BridgeConfig::load(path).map_err(Failure::input)?;
     let physical = physical(scene, &|r| r.pose)?;
-    let mut bridge = start(path, &scene.chargers, &physical)?;
+    let mut bridge = start(config, &scene.chargers, &physical)?;
     let ids: Vec<u32> = physical.iter().map(|r| r.0).collect();
     bridge.attach(&ids).map_err(Failure::input)?;
     eprintln!(
@@ -59,15 +60,14 @@ pub fn physical(
     Ok(physical)
 }
 
-/// Starts the bridge of config `path` for the `physical` robots (emulated
-/// ones boot where `physical` says, in an arena with the charging `pads`),
+/// Starts the bridge of `config` for the `physical` robots (emulated ones
+/// boot where `physical` says, in an arena with the charging `pads`),
 /// attaching none yet.
 pub fn start(
-    path: &Path,
+    mut config: BridgeConfig,
     pads: &[Charger],
     physical: &[(u32, [f64; 3])],
 ) -> Result<Bridge, Failure> {
-    let mut config = BridgeConfig::load(path).map_err(Failure::input)?;
     // The emulated arena is the twin's: its pads charge the emulated robots
     // unless the config names pads of its own.
     if let Some(e) = &mut config.emulator

@@ -41,11 +41,12 @@ pub fn run(args: &RunArgs, scene: &Scene, seed: u64) -> Result<(), Failure> {
 
     let (physical, handle): (Option<Box<dyn PhysicalFleet>>, _) = match args.bridge.as_deref() {
         Some(path) => {
+            let config = hwbridge::BridgeConfig::load(path).map_err(Failure::input)?;
             let boot = crate::bridge::physical(scene, &|r| {
                 let i = scene.robots.iter().position(|s| s.id == r.id).unwrap_or(0);
                 fleet.robots[i].pose
             })?;
-            let bridge = crate::bridge::start(path, &pads, &boot)?;
+            let bridge = crate::bridge::start(config, &pads, &boot)?;
             eprintln!(
                 "bridge: listening on {}, {} physical robot(s) on their pads",
                 bridge.local_addr(),
