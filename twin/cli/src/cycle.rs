@@ -11,7 +11,6 @@
 //! whole cycle; the end-of-run checks count the experiment's steps only),
 //! and `<out>/cycle.json`: each robot's docking, the cycle's events.
 
-use std::path::PathBuf;
 
 use twin_core::control::ControllerRegistry;
 use twin_core::pipeline::{Fleet as PhysicalFleet, StepRecord, Twin};
@@ -58,16 +57,7 @@ pub fn run(args: &RunArgs, scene: &Scene, seed: u64) -> Result<(), Failure> {
         None => (None, None),
     };
 
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("recordings").join(&scene.name));
-    std::fs::create_dir_all(&out).map_err(|e| {
-        Failure::run(format!(
-            "cannot create the output folder {}: {e}",
-            out.display()
-        ))
-    })?;
+    let out = crate::run::out_dir(args, &scene.name)?;
     // The recorder describes the cycle's world: the robots on their pads,
     // the pads, the scene's settings.
     let world = cycle_scene(scene, &fleet, &chosen, &[]);

@@ -92,16 +92,7 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     }
     let twin = Twin::new(&scene, &ControllerRegistry::builtin(), seed).map_err(Failure::input)?;
     let (mut twin, bridge) = crate::bridge::attach(twin, &scene, args.bridge.as_deref())?;
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("recordings").join(&scene.name));
-    std::fs::create_dir_all(&out).map_err(|e| {
-        Failure::run(format!(
-            "cannot create the output folder {}: {e}",
-            out.display()
-        ))
-    })?;
+    let out = out_dir(args, &scene.name)?;
 
     let (mut recorder, files) = recorder(args, &scene, &twin, seed, &out)?;
     let bar = progress_bar(scene.steps());
@@ -117,6 +108,21 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     let summary = twin.summary();
     recorder.finish(&summary).map_err(Failure::run)?;
     report_run(args, &out, &summary, files, bridge.as_ref(), None)
+}
+
+/// The run's output folder, created: `--out`, or `recordings/<name>`.
+pub(crate) fn out_dir(args: &RunArgs, name: &str) -> Result<PathBuf, Failure> {
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("recordings").join(name));
+    std::fs::create_dir_all(&out).map_err(|e| {
+        Failure::run(format!(
+            "cannot create the output folder {}: {e}",
+            out.display()
+        ))
+    })?;
+    Ok(out)
 }
 
 /// Extra output of a run: its own file and a line for the report.

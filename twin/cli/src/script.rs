@@ -324,16 +324,7 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         crate::verify::bypass_allowed_for(&exp.hash, &exp.script, args.verification.as_deref())?;
     }
     let seed = args.seed.unwrap_or(exp.world.scene.seed);
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("recordings").join(&exp.name));
-    std::fs::create_dir_all(&out).map_err(|e| {
-        Failure::run(format!(
-            "cannot create the output folder {}: {e}",
-            out.display()
-        ))
-    })?;
+    let out = crate::run::out_dir(args, &exp.name)?;
     // A previous run's files would be mistaken for this one's.
     for stale in ["summary.json", "log.txt", "run.mcap", "figure.png"] {
         let _ = std::fs::remove_file(out.join(stale));
