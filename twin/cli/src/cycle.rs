@@ -11,7 +11,6 @@
 //! whole cycle; the end-of-run checks count the experiment's steps only),
 //! and `<out>/cycle.json`: each robot's docking, the cycle's events.
 
-
 use twin_core::control::ControllerRegistry;
 use twin_core::pipeline::{Fleet as PhysicalFleet, StepRecord, Twin};
 use twin_core::scene::Scene;
