@@ -392,6 +392,32 @@ pose = [0.4, 0.0, 3.1416]
 commands = [[0.05, 0.2], [0.05, -0.2], [0.05, 0.2]]
 "#;
 
+/// A `--cycle` run's `cycle.json` in `out`, after checking that every one
+/// of its `robots` left its pad, reached its initial conditions, ran the
+/// experiment and docked again, and that the run's log (read by the
+/// independent MCAP reader) is valid and holds every step of the cycle:
+/// the drive-in, the experiment and the return. Also gives that number of
+/// steps.
+fn cycle_docked_and_logged(out: &Path, robots: usize) -> (Value, u64) {
+    let cycle: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("cycle.json")).unwrap()).unwrap();
+    assert_eq!(cycle["drive_in_done"], true, "{cycle}");
+    let list = cycle["robots"].as_array().unwrap();
+    assert_eq!(list.len(), robots, "{cycle}");
+    for r in list {
+        assert_eq!(r["outcome"]["outcome"], "docked", "{r}");
+    }
+    let steps = ["drive_in_steps", "experiment_steps", "return_steps"]
+        .iter()
+        .map(|k| cycle[k].as_u64().unwrap())
+        .sum::<u64>();
+    let v = mcap_check(&out.join("run.mcap"));
+    assert_eq!(v["problems"], serde_json::json!([]), "{v}");
+    assert_eq!(v["channels"]["/twin/poses/true"]["count"], steps, "{v}");
+    assert_eq!(v["robots"], robots, "{v}");
+    (cycle, steps)
+}
+
 #[test]
 fn run_as_a_maintenance_cycle_drives_from_the_pads_and_docks_again() {
     let out = scratch("run-cycle");
@@ -406,31 +432,14 @@ fn run_as_a_maintenance_cycle_drives_from_the_pads_and_docks_again() {
         out.to_str().unwrap(),
     ]);
     let summary: Value = serde_json::from_str(&stdout).unwrap();
-    let cycle: Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("cycle.json")).unwrap()).unwrap();
-    // Every robot left its pad, reached its initial conditions, ran the
-    // experiment and docked (and charges) again.
-    assert_eq!(cycle["drive_in_done"], true, "{cycle}");
+    let (cycle, steps) = cycle_docked_and_logged(&out, 3);
     assert_eq!(cycle["experiment_steps"], 120, "{cycle}");
-    let robots = cycle["robots"].as_array().unwrap();
-    assert_eq!(robots.len(), 3);
-    for r in robots {
-        assert_eq!(r["outcome"]["outcome"], "docked", "{r}");
-    }
     let pads = cycle["pads"].as_array().unwrap();
     assert_eq!(pads.len(), 3, "the testbed's slots, one per robot");
-    // The summary and the log cover the whole cycle, safely.
-    let steps = ["drive_in_steps", "experiment_steps", "return_steps"]
-        .iter()
-        .map(|k| cycle[k].as_u64().unwrap())
-        .sum::<u64>();
+    // The summary covers the whole cycle, safely.
     assert_eq!(summary["steps"], steps, "{summary}");
     assert_eq!(summary["damage_j"], 0.0);
     assert!(summary["min_pair_distance_m"].as_f64().unwrap() >= 0.15 - 1e-3);
-    let v = mcap_check(&out.join("run.mcap"));
-    assert_eq!(v["problems"], serde_json::json!([]));
-    assert_eq!(v["channels"]["/twin/poses/true"]["count"], steps);
-    assert_eq!(v["robots"], 3);
 
     // A robot too low for a whole cycle is not taken, and said so.
     let low = out.join("low.toml");
@@ -476,27 +485,13 @@ fn a_script_runs_as_a_maintenance_cycle_on_its_own_clock() {
         stdout.contains("3/3 robots docked and charging"),
         "{stdout}"
     );
-    let cycle: Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("cycle.json")).unwrap()).unwrap();
-    assert_eq!(cycle["drive_in_done"], true, "{cycle}");
-    for r in cycle["robots"].as_array().unwrap() {
-        assert_eq!(r["outcome"]["outcome"], "docked", "{r}");
-    }
-    let summary: Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     // The script's steps (its own initialization and 150 iterations) are
     // the experiment's; the log holds the drive-in and the return too.
+    let (cycle, steps) = cycle_docked_and_logged(&out, 3);
     let experiment = cycle["experiment_steps"].as_u64().unwrap();
     assert!(experiment >= 150, "{cycle}");
-    let steps = ["drive_in_steps", "experiment_steps", "return_steps"]
-        .iter()
-        .map(|k| cycle[k].as_u64().unwrap())
-        .sum::<u64>();
-    let v = mcap_check(&out.join("run.mcap"));
-    assert_eq!(v["problems"], serde_json::json!([]));
-    assert_eq!(
-        v["channels"]["/twin/poses/true"]["count"], steps,
-        "{summary}"
-    );
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["steps"], steps, "{summary}");
     assert_eq!(summary["damage_j"], 0.0, "{summary}");
 }

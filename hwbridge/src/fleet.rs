@@ -3,6 +3,7 @@
 //! commands; `finish` stops every robot; `power` gives their batteries as
 //! their heartbeats and status messages report them.
 
+use twin_core::RobotId;
 use twin_core::battery::ChargerState;
 use twin_core::pipeline::{Fleet, FleetRobot, Lost, ReportedPower, TrackedPose};
 
@@ -36,8 +37,10 @@ impl Fleet for Bridge {
         Bridge::finish(self);
     }
 
-    fn attach(&mut self, ids: &[u32]) -> Result<(), String> {
-        Bridge::attach(self, ids).map_err(|e| e.to_string())?;
+    fn attach(&mut self, ids: &[RobotId]) -> Result<(), String> {
+        // The scene's ids of physical robots are the robots' own (registry) ids.
+        let ids: Vec<u32> = ids.iter().map(|id| id.get()).collect();
+        Bridge::attach(self, &ids).map_err(|e| e.to_string())?;
         self.wait_ready(None).map_err(|e| e.to_string())
     }
 

@@ -39,8 +39,9 @@ pub fn attach(
     Ok((twin.with_fleet(Box::new(bridge)), Some(handle)))
 }
 
-/// The scene's physical robots: `(id, where an emulated one boots)`; an
-/// error when there are none.
+/// The scene's physical robots: `(id, where an emulated one boots)`, the id
+/// as the bridge knows the robot (a physical robot's scene id is its own);
+/// an error when there are none.
 pub fn physical(
     scene: &Scene,
     boot_at: &dyn Fn(&RobotSpec) -> [f64; 3],
@@ -49,7 +50,7 @@ pub fn physical(
         .robots
         .iter()
         .filter(|r| r.kind == RobotKind::Physical)
-        .map(|r| (r.id, boot_at(r)))
+        .map(|r| (r.id.get(), boot_at(r)))
         .collect();
     if physical.is_empty() {
         return Err(Failure::input(format!(

@@ -41,7 +41,7 @@ pub fn run(args: &RunArgs, scene: &Scene, seed: u64) -> Result<(), Failure> {
         Some(path) => {
             let config = hwbridge::BridgeConfig::load(path).map_err(Failure::input)?;
             let boot = crate::bridge::physical(scene, &|r| {
-                let i = scene.robots.iter().position(|s| s.id == r.id).unwrap_or(0);
+                let i = scene.robot_index(r.id).unwrap_or(0);
                 fleet.robots[i].pose
             })?;
             let bridge = crate::bridge::start(config, &pads, &boot)?;

@@ -16,6 +16,7 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use serde::Serialize;
+use twin_core::RobotId;
 use twin_core::gap::{Calibration, CalibrationSample, calibrate_tracks, trajectory_error_m};
 use twin_record::LogReader;
 use twin_record::schema::RunInfo;
@@ -85,7 +86,7 @@ struct CalibrationReport<'a> {
 
 #[derive(Serialize)]
 struct RobotCalibration {
-    id: u32,
+    id: RobotId,
     /// `None` when this robot's samples cannot determine the coefficients.
     calibration: Option<Calibration>,
     error: Option<String>,
@@ -274,7 +275,7 @@ struct GapReport {
 
 #[derive(Serialize)]
 struct RobotGap {
-    id: u32,
+    id: RobotId,
     error_m: f64,
 }
 

@@ -8,6 +8,7 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use clap::Args;
+use twin_core::RobotId;
 use twin_core::control::ControllerRegistry;
 use twin_core::scene::Scene;
 use twin_maint::operate::{FaultRates, MAX_PADS, OperateReport, OperateSettings, operate};
@@ -152,17 +153,13 @@ pub fn operate_cmd(args: &OperateArgs) -> Result<(), Failure> {
     crate::plot::soc(&png, &scene.name, &report)?;
     files.push(png);
     let rrd = out.join("operation.rrd");
-    let names: Vec<String> = report
-        .robots
-        .iter()
-        .map(|r| format!("robot_{}", r.id))
-        .collect();
+    let ids: Vec<RobotId> = report.robots.iter().map(|r| r.id).collect();
     let events: Vec<(f64, String)> = report
         .interventions
         .iter()
         .map(|i| (i.at_s, intervention_text(i)))
         .collect();
-    twin_rerun::save_operation(&rrd, &names, &report.trace, &events).map_err(Failure::run)?;
+    twin_rerun::save_operation(&rrd, &ids, &report.trace, &events).map_err(Failure::run)?;
     files.push(rrd);
     if args.json {
         println!("{json}");

@@ -139,7 +139,7 @@ pub fn soc(
         .draw()
         .map_err(failure)?;
     for (i, robot) in report.robots.iter().enumerate() {
-        let c = twin_style::robot_rgb(robot.id);
+        let c = twin_style::robot_rgb(robot.id.get());
         let colour = RGBColor(c[0], c[1], c[2]);
         let points: Vec<(f64, f64)> = report
             .trace

@@ -507,14 +507,14 @@ fn robot_looks(info: &RunInfo) -> Vec<RobotLook> {
     info.robots
         .iter()
         .map(|r| RobotLook {
-            id: r.id,
+            id: r.id.get(),
             // DICT_4X4_100 has ids 0..100; others are drawn without a marker.
             marker: (r.marker < 100).then_some(r.marker),
             kind: match r.kind {
                 SceneRobotKind::Virtual if mixed => RobotKind::Virtual,
                 _ => RobotKind::Physical,
             },
-            color: Color::palette(r.id),
+            color: Color::palette(r.id.get()),
             safety_radius_m,
         })
         .collect()

@@ -16,6 +16,8 @@
 //! # Layout
 //! - [`scene`]: the scene file format, its checks and precise errors;
 //!   [`scene::bench`]: the benches' scenes (the crossing crowd).
+//! - [`id`]: [`RobotId`], a robot's id as its scene names it, kept apart
+//!   from its index (scene order).
 //! - [`model`]: robot profiles, wheel limits, the simulation-to-hardware gap.
 //! - [`world`]: the rapier2d contact world and its motors.
 //! - [`control`]: the controller API, the registry, built-in controllers.
@@ -39,6 +41,7 @@ pub mod checks;
 pub mod control;
 pub mod digest;
 pub mod gap;
+pub mod id;
 pub mod model;
 pub mod noise;
 pub mod pipeline;
@@ -48,3 +51,5 @@ pub mod score;
 pub mod sensors;
 pub mod verify;
 pub mod world;
+
+pub use id::RobotId;

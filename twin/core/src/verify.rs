@@ -16,6 +16,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use serde::{Deserialize, Serialize};
 
+use crate::RobotId;
 use crate::checks::{ApiGeneration, CheckCounts, CheckVerdict};
 use crate::control::ControllerRegistry;
 use crate::noise::derive_seed;
@@ -82,7 +83,7 @@ impl Stats {
 /// One robot over all runs.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RobotVerification {
-    pub id: u32,
+    pub id: RobotId,
     /// `D_i` over the runs (J).
     pub damage_j: Stats,
     /// `s_i` over the runs.
@@ -159,7 +160,7 @@ pub struct Basis {
     pub content_hash: String,
     /// The base seed of the runs' seeds.
     pub seed: u64,
-    pub robot_ids: Vec<u32>,
+    pub robot_ids: Vec<RobotId>,
     pub d_max_j: f64,
     pub robot_d_max_j: Vec<f64>,
     /// Whose words the checks' verdict is in, and the time step.

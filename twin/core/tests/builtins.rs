@@ -3,6 +3,7 @@
 //! the resilient rendezvous ignores a malicious robot, and mistakes in
 //! their parameters are located in the scene file.
 
+use twin_core::RobotId;
 use twin_core::control::{CommandKind, ControllerRegistry, Observation};
 use twin_core::scene::{Scene, SceneError};
 
@@ -33,7 +34,7 @@ fn commands(scene: &Scene, poses: &[[f64; 3]], neighbours: &[Vec<usize>]) -> Vec
     let mut c = ControllerRegistry::builtin()
         .build(scene)
         .unwrap_or_else(|e| panic!("{e}"));
-    let ids: Vec<u32> = (0..poses.len() as u32).collect();
+    let ids: Vec<RobotId> = (0..poses.len() as u32).map(RobotId).collect();
     let obs = Observation {
         step: 0,
         time_s: 0.0,

@@ -102,7 +102,7 @@ fn hexagon6_forms_the_hexagon() {
 #[test]
 fn rendezvous_faulty_gathers_despite_the_malicious_robot() {
     let run = Run::of("rendezvous_faulty");
-    let bad = run.scene.robots.iter().position(|r| r.id == 5).unwrap();
+    let bad = run.scene.robot_index(twin_core::RobotId(5)).unwrap();
     let good = |step: usize| -> Vec<[f64; 2]> {
         let mut p = run.positions(step);
         p.remove(bad);

@@ -13,6 +13,7 @@
 //! or whose battery goes flat drop out and wait for an operator.
 
 use serde::Serialize;
+use twin_core::RobotId;
 use twin_core::battery::Cell;
 use twin_core::control::{Commands, Controller, Observation};
 use twin_core::pipeline::{Fleet as PhysicalFleet, StepOptions, StepRecord, Twin, TwinError};
@@ -395,7 +396,7 @@ impl Cycle {
         let scene = cycle_scene(experiment, fleet, chosen, &resting);
         let mut twin = Twin::with_controller(&scene, Box::new(Still), seed)?;
         if let Some(mut p) = physical {
-            let ids: Vec<u32> = scene
+            let ids: Vec<RobotId> = scene
                 .robots
                 .iter()
                 .filter(|r| r.kind == RobotKind::Physical)

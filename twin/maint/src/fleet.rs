@@ -9,6 +9,7 @@
 //! resting on pads are static obstacles.
 
 use serde::Serialize;
+use twin_core::RobotId;
 use twin_core::battery::{Batteries, Cell, ChargerState, PowerEvent};
 use twin_core::model::RobotModel;
 use twin_core::scene::{Charger, Obstacle, RobotKind, RobotSpec, Scene};
@@ -52,7 +53,7 @@ pub enum Service {
 #[derive(Debug, Clone)]
 pub struct FleetRobot {
     /// Robot id (its marker follows).
-    pub id: u32,
+    pub id: RobotId,
     /// Virtual, or physical (driven through a bridge).
     pub kind: RobotKind,
     /// Its true pose (m, rad).
@@ -96,7 +97,7 @@ impl Fleet {
         assert!(pads.len() >= n, "{n} robots, {} pads", pads.len());
         let robots = (0..n)
             .map(|i| FleetRobot {
-                id: i as u32,
+                id: RobotId(i as u32),
                 kind,
                 pose: pads[i].pose(),
                 service: Service::OnPad { pad: i },
@@ -184,7 +185,7 @@ pub fn cycle_scene(
                 id: r.id,
                 kind: r.kind,
                 pose: r.pose,
-                marker: if r.id < 47 { r.id } else { r.id + 4 },
+                marker: r.id.default_marker(),
                 soc: fleet.soc(i),
             }
         })

@@ -14,6 +14,7 @@
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
+use twin_core::RobotId;
 use twin_core::battery::PowerEvent;
 use twin_core::control::Controller;
 use twin_core::pipeline::{SafetyStage, StepRecord, TwinError};
@@ -95,7 +96,7 @@ pub struct Intervention {
 /// One robot over the operation.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RobotReport {
-    pub id: u32,
+    pub id: RobotId,
     /// Experiments it took part in.
     pub experiments: u32,
     /// Charge cycles: experiments after which it docked and charged.
@@ -385,7 +386,7 @@ impl Tally {
         Self {
             robots: (0..n)
                 .map(|i| RobotReport {
-                    id: i as u32,
+                    id: RobotId(i as u32),
                     experiments: 0,
                     charge_cycles: 0,
                     failures: 0,

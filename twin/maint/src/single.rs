@@ -8,6 +8,7 @@
 //! keep the reserve are refused, by name.
 
 use serde::Serialize;
+use twin_core::RobotId;
 use twin_core::battery::Cell;
 use twin_core::scene::{Charger, RobotKind, Scene};
 
@@ -77,7 +78,7 @@ pub fn experiment_fleet(scene: &Scene, settings: &CycleSettings) -> Result<Fleet
 /// How one robot's cycle ended, for reports.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CycleRobotReport {
-    pub id: u32,
+    pub id: RobotId,
     pub kind: RobotKind,
     pub outcome: RobotOutcome,
     /// Docking rounds it needed.

@@ -14,6 +14,7 @@ use std::time::Duration;
 
 use hwbridge::config::{EmulatedPad, EmulatorSettings};
 use hwbridge::{Bridge, BridgeConfig, BridgeHandle, Condition, EventKind, PoseSettings};
+use twin_core::RobotId;
 use twin_core::battery::ChargerState;
 use twin_core::control::ControllerRegistry;
 use twin_core::pipeline::{Fleet as PhysicalFleet, StepRecord};
@@ -109,7 +110,7 @@ fn fleet_and_bridge(n: usize, seed: u64) -> (Fleet, Bridge, Vec<Charger>) {
         }),
         ..BridgeConfig::default()
     };
-    let robots: Vec<(u32, [f64; 3])> = fleet.robots.iter().map(|r| (r.id, r.pose)).collect();
+    let robots: Vec<(u32, [f64; 3])> = fleet.robots.iter().map(|r| (r.id.get(), r.pose)).collect();
     let bridge = Bridge::start_emulated(&config, &robots).unwrap();
     (fleet, bridge, pads)
 }
@@ -378,7 +379,9 @@ fn a_robot_whose_software_freezes_is_found_by_its_heartbeats_and_left_out() {
     // Its charger state is what it reports now (off any pad).
     let mut power = vec![None];
     let mut single: Box<dyn PhysicalFleet> = physical;
-    single.attach(&[1]).unwrap_or_else(|e| panic!("{e}"));
+    single
+        .attach(&[RobotId(1)])
+        .unwrap_or_else(|e| panic!("{e}"));
     single.power(&mut power);
     let p = power[0].expect("robot 1 reports its battery again");
     assert_eq!(p.charger, ChargerState::Unplugged, "{p:?}");

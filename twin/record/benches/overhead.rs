@@ -8,6 +8,9 @@
 //! by other work on the machine); CPU time of the step loop's thread (what
 //! the run waits for when the writer thread has a core of its own); CPU
 //! time of the whole process (all the work recording adds, every thread).
+//! A second table gives every repeat's wall-clock ratios against the run
+//! without recording of the same repeat, and the worst of them: the target
+//! holds only if it holds on every repeat, not on the best one.
 //!
 //! `cargo bench -p twin-record --bench overhead`
 
@@ -163,6 +166,18 @@ fn main() {
             bytes[i] as f64 / 1e6
         );
     }
-    println!("\ntarget: the MCAP log adds at most 15 % to the run time (ratio <= 1.15)");
+    println!("\nevery repeat (wall-clock ratio against the same repeat's run without recording):");
+    println!("{:<7} {:>9} {:>16}", "repeat", "MCAP log", "MCAP log + .rrd");
+    let ratio = |i: usize, k: usize| times[i][k].wall / times[0][k].wall;
+    for k in 0..REPEATS {
+        println!("{:<7} {:>9.3} {:>16.3}", k + 1, ratio(1, k), ratio(2, k));
+    }
+    let worst = |i: usize| (0..REPEATS).map(|k| ratio(i, k)).fold(0.0, f64::max);
+    println!("{:<7} {:>9.3} {:>16.3}", "worst", worst(1), worst(2));
+    println!(
+        "\ntarget: the MCAP log adds at most 15 % to the run time on every repeat \
+         (worst ratio <= 1.15): {}",
+        if worst(1) <= 1.15 { "met" } else { "not met" }
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

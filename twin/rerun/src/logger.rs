@@ -231,11 +231,12 @@ impl FrameLogger {
                 &Scalars::new(b.voltage_v.iter().copied()),
             )?;
             for e in b.events.iter() {
-                let id = self
+                // The event names the robot by its index (scene order).
+                let robot = self
                     .info
                     .robots
                     .get(e.robot as usize)
-                    .map_or(e.robot, |r| r.id);
+                    .map_or_else(|| format!("#{}", e.robot), |r| r.id.to_string());
                 let level = match e.text.as_str() {
                     "charging failed" | "cut off" => "ERROR",
                     "battery warning" => "WARN",
@@ -244,7 +245,7 @@ impl FrameLogger {
                 rec.log(
                     paths::POWER_EVENTS,
                     &TextLog::new(format!(
-                        "t = {:.1} s: robot {id}: {} ({:.2} V)",
+                        "t = {:.1} s: robot {robot}: {} ({:.2} V)",
                         b.time_s, e.text, e.voltage_v
                     ))
                     .with_level(level),

@@ -8,21 +8,22 @@ use std::time::Duration;
 use re_sdk::RecordingStreamBuilder;
 use re_sdk::sink::FileSink;
 use re_sdk_types::archetypes::{Scalars, SeriesLines, TextLog};
+use twin_core::RobotId;
 
 use crate::RerunError;
 
 /// The operation's timeline (simulated time).
 pub const OPERATION_TIMELINE: &str = "operation_time";
 
-/// Writes `path`: `battery/soc/<name>` per robot from `trace` (time s,
-/// each robot's state of charge, in `names`' order) and `events/operator`
+/// Writes `path`: `battery/soc/robot_<id>` per robot from `trace` (time s,
+/// each robot's state of charge, in `ids`' order) and `events/operator`
 /// from `events` (time s, text).
 ///
 /// # Errors
 /// The file cannot be written.
 pub fn save_operation(
     path: &Path,
-    names: &[String],
+    ids: &[RobotId],
     trace: &[(f64, Vec<f64>)],
     events: &[(f64, String)],
 ) -> Result<(), RerunError> {
@@ -31,16 +32,17 @@ pub fn save_operation(
         message: e.to_string(),
     })?;
     let rec = RecordingStreamBuilder::new(crate::APPLICATION_ID)
-        .recording_id(format!("twin-operate-{}", names.len()))
+        .recording_id(format!("twin-operate-{}", ids.len()))
         .set_sinks(vec![Box::new(sink) as Box<dyn re_sdk::sink::LogSink>])?;
     rec.set_log_time_enabled(false);
     rec.set_log_tick_enabled(false);
-    for (i, name) in names.iter().enumerate() {
+    let names: Vec<String> = ids.iter().map(|id| format!("robot_{id}")).collect();
+    for (id, name) in ids.iter().zip(&names) {
         rec.log_static(
             format!("battery/soc/{name}"),
             &SeriesLines::new()
                 .with_names([name.as_str()])
-                .with_colors([crate::style::robot(i as u32)]),
+                .with_colors([crate::style::robot(*id)]),
         )?;
     }
     for (t, soc) in trace {

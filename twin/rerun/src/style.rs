@@ -2,6 +2,7 @@
 
 use re_sdk_types::components::Color;
 use re_sdk_types::datatypes::Rgba32;
+use twin_core::RobotId;
 
 /// Metres of arrow per N s of contact impulse.
 pub const IMPULSE_SCALE_M_PER_NS: f64 = 10.0;
@@ -24,14 +25,14 @@ pub const OBSERVED: Color = Color(Rgba32::from_rgb(20, 20, 20));
 /// The colour of the robot with scene id `id`: the twin's one palette
 /// (`twin_style::robot_rgb`), the same as the video's.
 #[must_use]
-pub fn robot(id: u32) -> Color {
-    let [r, g, b] = twin_style::robot_rgb(id);
+pub fn robot(id: RobotId) -> Color {
+    let [r, g, b] = twin_style::robot_rgb(id.get());
     Color::from_rgb(r, g, b)
 }
 
 /// The same colour, translucent.
 #[must_use]
-pub fn robot_translucent(id: u32, alpha: u8) -> Color {
+pub fn robot_translucent(id: RobotId, alpha: u8) -> Color {
     let [r, g, b, _] = robot(id).to_array();
     Color::from_unmultiplied_rgba(r, g, b, alpha)
 }

@@ -7,6 +7,7 @@
 use std::io::{self, Read, Write};
 
 use serde::{Deserialize, Serialize};
+use twin_core::RobotId;
 
 /// Version of the protocol both sides speak.
 pub const PROTOCOL_VERSION: u32 = 1;
@@ -191,7 +192,7 @@ pub struct Welcome {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Ready {
     pub number_of_robots: usize,
-    pub robot_ids: Vec<u32>,
+    pub robot_ids: Vec<RobotId>,
 }
 
 /// One robot in an `OBS`.

@@ -9,6 +9,7 @@
 //! duration fails its verification outright (see `runner`).
 
 use serde::{Deserialize, Serialize};
+use twin_core::RobotId;
 use twin_core::checks::{ApiGeneration, CheckCounts};
 
 use crate::config::TestbedLimits;
@@ -37,7 +38,7 @@ pub struct Stat {
 
 #[derive(Debug, Clone, Deserialize)]
 pub struct RobotStats {
-    pub id: u32,
+    pub id: RobotId,
     pub damage_j: Stat,
     pub safety_score: Stat,
 }
@@ -97,7 +98,7 @@ pub struct Decision {
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RobotDigest {
-    pub id: u32,
+    pub id: RobotId,
     pub expected_damage_j: f64,
     pub expected_safety_score: f64,
 }

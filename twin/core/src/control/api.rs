@@ -1,5 +1,6 @@
 //! What a controller sees and what it returns.
 
+use crate::RobotId;
 use crate::scene::Arena;
 
 /// What a controller sees at one step.
@@ -12,7 +13,7 @@ pub struct Observation<'a> {
     /// Time step (s).
     pub dt_s: f64,
     /// Robot ids, in scene order (the order of every per-robot slice).
-    pub ids: &'a [u32],
+    pub ids: &'a [RobotId],
     /// Observed poses `[x_m, y_m, theta_rad]`: what the overhead camera
     /// reports, with the scene's observation noise.
     pub poses: &'a [[f64; 3]],

@@ -7,6 +7,7 @@
 //! treat both alike. A [`Fleet`] (e.g. `hwbridge`'s bridge) supplies those
 //! poses and carries the twin's safe commands to the real robots.
 
+use crate::RobotId;
 use crate::battery::ReportedPower;
 
 /// A physical robot's pose as its tracker (motion capture, camera) reported
@@ -63,7 +64,7 @@ pub trait Fleet: Send {
     ///
     /// # Errors
     /// The robots cannot be driven: unknown, or not ready in time.
-    fn attach(&mut self, ids: &[u32]) -> Result<(), String> {
+    fn attach(&mut self, ids: &[RobotId]) -> Result<(), String> {
         Err(format!(
             "this fleet drives a fixed set of robots; cannot attach {ids:?}"
         ))

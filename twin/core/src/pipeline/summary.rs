@@ -7,6 +7,7 @@ use serde::Serialize;
 use super::record::StageTimes;
 use super::safety::EffectiveSafety;
 use super::safety_status::SafetyStatus;
+use crate::RobotId;
 use crate::battery::ChargerState;
 use crate::checks::{CheckCounts, CheckVerdict};
 use crate::scene::{BarrierMode, BarrierProfile, RobotKind};
@@ -14,7 +15,7 @@ use crate::scene::{BarrierMode, BarrierProfile, RobotKind};
 /// One robot's share of a run.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RobotSummary {
-    pub id: u32,
+    pub id: RobotId,
     pub kind: RobotKind,
     /// `D_i` (J).
     pub damage_j: f64,

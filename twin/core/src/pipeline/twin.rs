@@ -10,6 +10,7 @@ use super::record::{Stage, StageTimes, StepRecord};
 use super::safety::{SafetyOut, SafetyStage};
 use super::safety_status::SafetyStatus;
 use super::summary::{BatterySummary, RobotSummary, RunSummary, SafetySummary};
+use crate::RobotId;
 use crate::battery::Batteries;
 use crate::checks::StepViolations;
 use crate::checks::{CheckSettings, Checker, WallPush};
@@ -58,7 +59,7 @@ pub struct Twin {
     sweep: Sweep,
     observation_rng: ChaCha8Rng,
     dynamics_rng: ChaCha8Rng,
-    ids: Vec<u32>,
+    ids: Vec<RobotId>,
     /// The physical robots, when a fleet is attached.
     mixed: Option<Mixed>,
     /// Whether each robot is followed through the fleet (scene order).
@@ -108,7 +109,7 @@ impl Default for StepOptions {
 fn observation<'a>(
     step: u64,
     record: &'a StepRecord,
-    ids: &'a [u32],
+    ids: &'a [RobotId],
     scene: &'a Scene,
     senses: &'a Senses,
 ) -> Observation<'a> {

@@ -11,10 +11,10 @@ use super::types::{
     NoiseModel, Obstacle, RobotSpec, SafetySettings, Scene, dist,
 };
 use super::values::{Finite, point};
+use crate::RobotId;
 use crate::model::RobotModel;
 
-/// Marker ids the tracker reserves for the arena's reference markers.
-pub const REFERENCE_MARKERS: std::ops::RangeInclusive<u32> = 47..=50;
+use crate::id::REFERENCE_MARKERS;
 
 /// The default arena of the current testbed (m).
 pub const DEFAULT_BOUNDARY: [f64; 4] = [-1.6, 1.6, -1.0, 1.0];
@@ -385,16 +385,11 @@ impl Resolver<'_> {
         }
         let mut out: Vec<RobotSpec> = Vec::with_capacity(list.len());
         for r in list {
-            let id = *r.id.get_ref();
+            let id = RobotId(*r.id.get_ref());
             if out.iter().any(|o| o.id == id) {
                 return self.err(r.id.span(), format!("robot id {id} is used twice"));
             }
-            // Default marker: the id, skipping the reference markers.
-            let default_marker = if id < *REFERENCE_MARKERS.start() {
-                id
-            } else {
-                id.saturating_add(4)
-            };
+            let default_marker = id.default_marker();
             let marker = r.marker.as_ref().map_or(default_marker, |m| *m.get_ref());
             let marker_span = r.marker.as_ref().map_or(r.id.span(), Spanned::span);
             if REFERENCE_MARKERS.contains(&marker) {

@@ -23,6 +23,7 @@ use toml::Spanned;
 use super::error::SceneError;
 use super::raw::{GraphKind, RawNetwork, RawSensors};
 use super::types::{Network, RobotSpec, SensorSettings};
+use crate::RobotId;
 
 /// The network of the scene; robots named by id in the file become indices.
 pub(super) fn network(
@@ -122,7 +123,7 @@ pub(super) fn network(
             let Some(edges) = &r.edges else {
                 return Err(err(raw.span(), "an `edges` graph needs `edges`".into()));
             };
-            let index = |id: u32| robots.iter().position(|s| s.id == id);
+            let index = |id: u32| robots.iter().position(|s| s.id == RobotId(id));
             let mut out = Vec::with_capacity(edges.get_ref().len());
             for [a, b] in edges.get_ref() {
                 match (index(*a), index(*b)) {

@@ -7,6 +7,7 @@ use serde::Serialize;
 use sha2::{Digest, Sha256};
 
 use super::raw::{BarrierMode, BarrierProfile, BarrierSolver, RobotKind};
+use crate::RobotId;
 use crate::model::RobotModel;
 
 /// Everything a run needs to know, validated.
@@ -170,7 +171,7 @@ impl Default for BatterySettings {
 /// One robot of the scene.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RobotSpec {
-    pub id: u32,
+    pub id: RobotId,
     pub kind: RobotKind,
     /// Initial pose `[x_m, y_m, theta_rad]`.
     pub pose: [f64; 3],
@@ -324,6 +325,12 @@ impl SensorSettings {
 }
 
 impl Scene {
+    /// The index (scene order) of the robot with id `id`.
+    #[must_use]
+    pub fn robot_index(&self, id: RobotId) -> Option<usize> {
+        self.robots.iter().position(|r| r.id == id)
+    }
+
     /// Number of steps the run takes: `duration_s / dt_s`, rounded.
     #[must_use]
     pub fn steps(&self) -> u64 {

@@ -409,7 +409,7 @@ mod tests {
             name: "t".to_string(),
             content_hash: hash.to_string(),
             seed: 7,
-            robot_ids: vec![0, 1],
+            robot_ids: vec![crate::RobotId(0), crate::RobotId(1)],
             d_max_j: 2.0,
             robot_d_max_j: vec![1.0, 1.0],
             api: ApiGeneration::V2,

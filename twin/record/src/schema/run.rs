@@ -4,6 +4,7 @@
 use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
+use twin_core::RobotId;
 use twin_core::checks::{COLLISION_OFFSET_M, CheckSettings};
 use twin_core::model::RobotModel;
 use twin_core::pipeline::{EffectiveSafety, RunSummary, SafetyStage};
@@ -122,7 +123,7 @@ pub struct BatteryInfo {
 /// One robot of the run (scene order: index `i` in every per-step array).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RobotInfo {
-    pub id: u32,
+    pub id: RobotId,
     pub kind: RobotKind,
     /// ArUco marker id on its top plate.
     pub marker: u32,
@@ -325,7 +326,7 @@ pub fn seconds_to_ns(t_s: f64) -> u64 {
 /// One robot at the end of the run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RobotEnd {
-    pub id: u32,
+    pub id: RobotId,
     /// `D_i` (J).
     pub damage_j: f64,
     /// `s_i`.

@@ -27,6 +27,7 @@
 use serde::Deserialize;
 
 use super::common::{inside_arena, positive};
+use crate::RobotId;
 use crate::control::{Commands, Controller, ControllerParams, Observation};
 use crate::model::RobotModel;
 use crate::scene::{Network, SceneError};
@@ -38,7 +39,7 @@ use twin_control::single_integrator::{SiPositionController, limit_norm};
 #[serde(deny_unknown_fields)]
 struct Params {
     waypoints: Vec<[f64; 2]>,
-    leader: Option<u32>,
+    leader: Option<RobotId>,
     desired_distance_m: Option<f64>,
     formation_gain: Option<f64>,
     leader_speed_mps: Option<f64>,
@@ -74,9 +75,7 @@ pub(super) fn build(params: &ControllerParams<'_>) -> Result<Box<dyn Controller>
     let leader = match p.leader {
         None => 0,
         Some(id) => scene
-            .robots
-            .iter()
-            .position(|r| r.id == id)
+            .robot_index(id)
             .ok_or_else(|| params.error_at("leader", format!("robot {id} is not in the scene")))?,
     };
     let top = scene.model.max_speed_mps;

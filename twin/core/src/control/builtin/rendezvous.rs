@@ -34,6 +34,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::Deserialize;
 
 use super::common::{centre_velocity_command, positive};
+use crate::RobotId;
 use crate::control::{Commands, Controller, ControllerParams, Observation};
 use crate::model::RobotModel;
 use crate::noise::{Stream, stream};
@@ -44,7 +45,7 @@ use twin_control::unicycle::clf_position;
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct Params {
-    malicious: Vec<u32>,
+    malicious: Vec<RobotId>,
     max_faulty: Option<usize>,
     gain: Option<f64>,
     max_speed_mps: Option<f64>,
@@ -77,7 +78,7 @@ pub(super) fn build(params: &ControllerParams<'_>) -> Result<Box<dyn Controller>
     }
     let mut malicious = vec![false; scene.robots.len()];
     for id in &p.malicious {
-        match scene.robots.iter().position(|r| r.id == *id) {
+        match scene.robot_index(*id) {
             Some(i) => malicious[i] = true,
             None => {
                 return Err(params.error_at("malicious", format!("robot {id} is not in the scene")));
