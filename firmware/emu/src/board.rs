@@ -15,6 +15,8 @@ use firmware::hal::{
 use firmware::motor::{WheelRps, stepper};
 use firmware::time::{Duration, Instant};
 
+use crate::rx::{RX_BATCH, RxQueue};
+
 /// The emulated board's peripheral types.
 pub struct EmuBoard;
 
@@ -26,11 +28,9 @@ impl Board for EmuBoard {
     type Clock = EmuClock;
 }
 
-/// Largest UDP payload over IPv4, in bytes: the socket reads whole datagrams.
-const UDP_MAX: usize = 65_507;
-
 /// The WiFi radio as a non-blocking UDP socket on an ephemeral port (a `mio` socket,
-/// so the emulator can wait on every robot's radio at once).
+/// so the emulator can wait on every robot's radio at once). Datagrams are read a
+/// batch per system call ([`crate::rx`]).
 ///
 /// On loopback every robot shares one IP, so a robot cannot listen on the port that
 /// msgType 44 names (`receive_on`, 4998 by default) as real robots do: each keeps its
@@ -41,8 +41,8 @@ pub struct UdpRadio {
     mac: MacAddress,
     discovery: SocketAddr,
     link: LinkInfo,
-    rx: Vec<u8>,
-    /// The last receive found nothing pending.
+    rx: RxQueue,
+    /// The last read left the socket empty.
     drained: bool,
     /// Registered with the emulator's poller, which says when a datagram arrives:
     /// once drained, receives do not ask the socket again until
@@ -70,7 +70,7 @@ impl UdpRadio {
                 rssi_dbm: -40,
                 ssid,
             },
-            rx: vec![0; UDP_MAX],
+            rx: RxQueue::default(),
             drained: false,
             registered: false,
             recv_errors: 0,
@@ -84,14 +84,15 @@ impl UdpRadio {
 
     /// Throws away everything pending (a robot without power hears nothing).
     pub fn drain(&mut self) {
-        while self.socket.recv_from(&mut self.rx).is_ok() {}
+        while self.rx.fill(&self.socket).is_ok() {}
+        self.rx.clear();
         self.drained = true;
     }
 
-    /// Whether the last receive found nothing pending: false after a poll that
-    /// stopped at its datagram limit, with more perhaps waiting.
+    /// Whether nothing is left to read: false after a poll that stopped at its
+    /// datagram limit, with more perhaps waiting.
     pub fn drained(&self) -> bool {
-        self.drained
+        self.drained && self.rx.is_empty()
     }
 
     /// The poller says a datagram arrived: the next receive reads the socket.
@@ -119,30 +120,25 @@ impl Radio for UdpRadio {
     }
 
     fn recv(&mut self, buf: &mut [u8]) -> Option<Datagram> {
-        if self.registered && self.drained {
-            return None;
-        }
-        loop {
-            match self.socket.recv_from(&mut self.rx) {
-                Ok((len, SocketAddr::V4(from))) => {
-                    self.drained = false;
-                    let n = len.min(buf.len());
-                    buf[..n].copy_from_slice(&self.rx[..n]);
-                    return Some(Datagram { from, len });
-                }
-                // Bound to an IPv4 address: cannot happen, but skip rather than fail.
-                Ok((_, SocketAddr::V6(_))) => continue,
+        if self.rx.is_empty() {
+            if self.registered && self.drained {
+                return None;
+            }
+            match self.rx.fill(&self.socket) {
+                Ok(read) => self.drained = read < RX_BATCH,
                 Err(e) if e.kind() == ErrorKind::WouldBlock => {
                     self.drained = true;
                     return None;
                 }
-                Err(e) if e.kind() == ErrorKind::Interrupted => continue,
+                // The next receive tries again.
+                Err(e) if e.kind() == ErrorKind::Interrupted => return None,
                 Err(_) => {
                     self.recv_errors += 1;
                     return None;
                 }
             }
         }
+        self.rx.pop(buf)
     }
 
     fn send(&mut self, to: Destination, payload: &[u8]) -> Result<(), RadioError> {

@@ -8,6 +8,7 @@
 //! # Layout
 //! - [`config`]: [`EmulatorConfig`] and its parts, validated once; MACs from indices.
 //! - [`board`]: the firmware's hardware traits over UDP and simulated parts.
+//! - `rx`: the radio's receive queue, a batch of datagrams per system call.
 //! - [`plant`]: the simulated body.
 //! - [`fleet`]: N robots stepped together in simulated time (for tests that want
 //!   control over time, and as the core of the real-time runner).
@@ -37,6 +38,7 @@ pub mod config;
 pub mod emulator;
 pub mod fleet;
 pub mod plant;
+mod rx;
 pub mod server;
 pub mod truth;
 
