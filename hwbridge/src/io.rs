@@ -1,24 +1,27 @@
 //! The bridge's I/O thread: receives the robots' datagrams, polls the pose source,
 //! and every [`TICK`] re-evaluates every robot and runs the failsafes. It is what
 //! stops the robots when the twin stalls, so it never waits on the twin.
+//!
+//! Between those it sleeps on the robot socket and the pose source's socket
+//! ([`net::wait_readable`]), not on a short timeout: idle, it wakes only for its
+//! ticks. A step's burst of replies is read a batch per system call and handled
+//! under one lock ([`RecvBatch`]).
 
-use std::io::ErrorKind;
 use std::net::UdpSocket;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Mutex, MutexGuard, PoisonError};
 use std::time::{Duration, Instant};
 
+use crate::net::{self, RecvBatch};
 use crate::outbox::Outbox;
 use crate::pose::PoseSource;
 use crate::state::State;
 
 /// How often the failsafes run.
 pub const TICK: Duration = Duration::from_millis(5);
-/// Longest wait for a datagram before the pose source is polled again.
-pub const RECV_TIMEOUT: Duration = Duration::from_millis(1);
-/// The pose source is polled at most this often (a step's burst of replies does
-/// not each pay for a look at the pose feed; poses wait at most this long).
-pub const POSE_POLL: Duration = RECV_TIMEOUT;
+/// A pose source without a [`wait_handle`](crate::PoseSource::wait_handle) is
+/// polled this often (its poses wait at most this long).
+pub const POSE_POLL: Duration = Duration::from_millis(1);
 /// While a run is on, probes ride with the commands; the thread sends one only
 /// when it is this overdue (the twin is not commanding).
 pub const PROBE_SLACK: Duration = Duration::from_millis(50);
@@ -61,26 +64,42 @@ fn send(shared: &Shared, socket: &UdpSocket, outbox: &Outbox) {
     }
 }
 
-/// The thread's loop; returns when `shared.stop` is set.
+/// The thread's loop; returns when `shared.stop` is set (seen within a [`TICK`]).
 pub(crate) fn run(shared: &Shared, socket: &UdpSocket, mut source: Option<Box<dyn PoseSource>>) {
-    // Reports are at most 512 bytes; a longer datagram is cut and fails to parse.
-    let mut buf = vec![0u8; 2048];
+    let mut batch = RecvBatch::new();
     let mut observations = Vec::new();
     let mut next_tick = Instant::now();
     let mut next_pose_poll = next_tick;
-    let _ = socket.set_read_timeout(Some(RECV_TIMEOUT));
     while !shared.stop.load(Ordering::Relaxed) {
-        match socket.recv_from(&mut buf) {
-            Ok((n, from)) => {
+        let handle = source.as_ref().and_then(|s| s.wait_handle());
+        let polled = source.is_some() && handle.is_none();
+        let wake_at = if polled {
+            next_tick.min(next_pose_poll)
+        } else {
+            next_tick
+        };
+        let timeout = wake_at.saturating_duration_since(Instant::now());
+        let (robots_ready, pose_ready) = net::wait_readable(socket, handle, timeout);
+        if robots_ready {
+            // A burst larger than one batch: the next wait returns at once.
+            if batch.read(socket).is_ok() {
                 let now = Instant::now();
-                shared.update(socket, |state| state.handle_datagram(&buf[..n], from, now));
+                shared.update(socket, |state| {
+                    for (bytes, from) in batch.datagrams() {
+                        state.handle_datagram(bytes, from, now);
+                    }
+                });
             }
-            Err(e) if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut) => {}
-            // ICMP errors from a robot that went away, interrupted calls: keep going.
-            Err(_) => {}
+            // Otherwise nothing after all, or an ICMP error from a robot that went
+            // away (read once, then gone): keep going.
         }
         let now = Instant::now();
-        if let Some(src) = source.as_mut().filter(|_| now >= next_pose_poll) {
+        let poll_due = if polled {
+            now >= next_pose_poll
+        } else {
+            pose_ready
+        };
+        if let Some(src) = source.as_mut().filter(|_| poll_due) {
             next_pose_poll = now + POSE_POLL;
             src.poll(&mut observations);
             if !observations.is_empty() {

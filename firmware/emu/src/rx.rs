@@ -14,6 +14,14 @@ use mio::net::UdpSocket;
 /// Most datagrams one read takes in: as many as one firmware poll handles.
 pub const RX_BATCH: usize = firmware::robot::MAX_DATAGRAMS_PER_POLL;
 
+#[cfg(target_os = "linux")]
+thread_local! {
+    /// `recvmmsg`'s message headers, one set per thread that reads (they hold raw
+    /// pointers, so a radio, which moves to the emulator's thread, cannot own them).
+    static HEADERS: std::cell::RefCell<nix::sys::socket::MultiHeaders<nix::sys::socket::SockaddrIn>> =
+        std::cell::RefCell::new(nix::sys::socket::MultiHeaders::preallocate(RX_BATCH, None));
+}
+
 /// Datagrams read and not yet handed out, oldest first. Each keeps its first
 /// [`MAX_DATAGRAM_LEN`] bytes (the firmware's buffer) and its whole length, so the
 /// firmware still rejects an oversized one as such.
@@ -65,30 +73,30 @@ impl RxQueue {
     /// was empty after them); nothing pending is `WouldBlock`.
     #[cfg(target_os = "linux")]
     pub fn fill(&mut self, socket: &UdpSocket) -> io::Result<usize> {
-        use nix::sys::socket::{MsgFlags, MultiHeaders, SockaddrIn, recvmmsg};
+        use nix::sys::socket::{MsgFlags, recvmmsg};
         use std::io::IoSliceMut;
         use std::os::fd::AsRawFd;
 
         self.clear();
-        // The headers hold raw pointers (not `Send`): made per call, a few hundred
-        // bytes.
-        let mut headers = MultiHeaders::<SockaddrIn>::preallocate(RX_BATCH, None);
-        let mut iovs = self.bufs.each_mut().map(|b| [IoSliceMut::new(b)]);
         // MSG_TRUNC: each length is the datagram's whole length.
         let flags = MsgFlags::MSG_DONTWAIT | MsgFlags::MSG_TRUNC;
-        // EAGAIN comes back as `WouldBlock`; a non-blocking read is not interrupted.
-        let msgs = recvmmsg(socket.as_raw_fd(), &mut headers, &mut iovs, flags, None)
-            .map_err(io::Error::from)?;
-        let mut read = 0;
-        for msg in msgs {
-            read += 1;
-            // Bound to an IPv4 address, so every sender is one; skip rather than fail.
-            if let Some(from) = msg.address {
-                self.meta[self.len] = (from.into(), msg.bytes);
-                self.len += 1;
+        let (bufs, meta, len) = (&mut self.bufs, &mut self.meta, &mut self.len);
+        HEADERS.with_borrow_mut(|headers| {
+            let mut iovs = bufs.each_mut().map(|b| [IoSliceMut::new(b)]);
+            // EAGAIN comes back as `WouldBlock`; a non-blocking read is not interrupted.
+            let msgs = recvmmsg(socket.as_raw_fd(), headers, &mut iovs, flags, None)
+                .map_err(io::Error::from)?;
+            let mut read = 0;
+            for msg in msgs {
+                read += 1;
+                // Bound to an IPv4 address, so every sender is one; skip rather than fail.
+                if let Some(from) = msg.address {
+                    meta[*len] = (from.into(), msg.bytes);
+                    *len += 1;
+                }
             }
-        }
-        Ok(read)
+            Ok(read)
+        })
     }
 
     /// As on Linux, one `recv_from` per datagram.

@@ -52,8 +52,17 @@ pub struct SourceCounters {
     pub malformed: u64,
 }
 
-/// A source of observed poses. The bridge's I/O thread polls it about once per
-/// millisecond; `poll` must not block.
+/// What the I/O thread can sleep on until a source has something: a file
+/// descriptor that turns readable (a socket).
+#[cfg(unix)]
+pub type WaitHandle<'a> = std::os::fd::BorrowedFd<'a>;
+/// What the I/O thread can sleep on until a source has something (nothing here).
+#[cfg(not(unix))]
+pub type WaitHandle<'a> = std::marker::PhantomData<&'a ()>;
+
+/// A source of observed poses. The bridge's I/O thread polls it when its
+/// [`wait_handle`](Self::wait_handle) turns readable, or about once per millisecond
+/// if it has none; `poll` must not block.
 pub trait PoseSource: Send {
     /// A short name for reports (`tracker 0.0.0.0:5555`).
     fn name(&self) -> String;
@@ -63,6 +72,13 @@ pub trait PoseSource: Send {
 
     /// What it has taken in so far.
     fn counters(&self) -> SourceCounters;
+
+    /// A descriptor that turns readable when observations arrive, so the I/O
+    /// thread sleeps until then instead of polling; `None` (the default): polled
+    /// every millisecond.
+    fn wait_handle(&self) -> Option<WaitHandle<'_>> {
+        None
+    }
 }
 
 /// A robot's newest observed pose.

@@ -80,6 +80,12 @@ impl PoseSource for TrackerFeed {
     fn counters(&self) -> SourceCounters {
         self.counters
     }
+
+    #[cfg(unix)]
+    fn wait_handle(&self) -> Option<super::WaitHandle<'_>> {
+        use std::os::fd::AsFd;
+        Some(self.socket.as_fd())
+    }
 }
 
 /// Parses one tracker datagram received at `now` into `out`; returns how many parts
