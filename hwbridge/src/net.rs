@@ -207,7 +207,7 @@ mod tests {
         assert_eq!(got[sent], vec![b'x'; MAX_REPORT_LEN]);
         // Nothing left: the wait times out.
         let t0 = std::time::Instant::now();
-        assert_eq!(wait_readable(&rx, None, Duration::from_millis(20)).0, false);
+        assert!(!wait_readable(&rx, None, Duration::from_millis(20)).0);
         assert!(t0.elapsed() >= Duration::from_millis(15));
     }
 }

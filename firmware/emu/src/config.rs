@@ -8,6 +8,8 @@ use firmware::robot::DEFAULT_SERVER_PORT;
 
 /// Most robots one emulator runs.
 pub const MAX_ROBOTS: usize = 1000;
+/// With `threads = 0`, one thread per this many robots (at most one per core).
+pub const ROBOTS_PER_THREAD: usize = 50;
 
 /// The paper's measured gap between commanded and observed motion:
 /// `x' = 0.8645 v cos(theta)`, `y' = 0.8119 v sin(theta)`, `theta' = 0.4640 omega`.
@@ -85,6 +87,10 @@ pub struct EmulatorConfig {
     pub initial_soc: f64,
     /// Charging pads.
     pub chargers: Vec<ChargerPad>,
+    /// Threads that run the robots, each a consecutive share of them; 0: one per
+    /// [`ROBOTS_PER_THREAD`] robots, at most one per core (see
+    /// [`threads_used`](Self::threads_used)).
+    pub threads: usize,
 }
 
 impl Default for EmulatorConfig {
@@ -101,6 +107,7 @@ impl Default for EmulatorConfig {
             tick_hz: 200.0,
             initial_soc: 1.0,
             chargers: Vec::new(),
+            threads: 0,
         }
     }
 }
@@ -189,6 +196,20 @@ impl EmulatorConfig {
         Ok(())
     }
 
+    /// How many threads run the robots: `threads`, or with 0 one per
+    /// [`ROBOTS_PER_THREAD`] robots and at most one per core; never more than
+    /// there are robots, at least one.
+    pub fn threads_used(&self) -> usize {
+        let wanted = match self.threads {
+            0 => {
+                let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+                self.robots.div_ceil(ROBOTS_PER_THREAD).min(cores)
+            }
+            n => n,
+        };
+        wanted.clamp(1, self.robots.max(1))
+    }
+
     /// Robot `i`'s initial pose: the configured one, or its place on the grid.
     pub fn initial_pose(&self, i: usize) -> Pose2 {
         self.poses.get(i).copied().unwrap_or_else(|| grid_pose(i))
@@ -261,6 +282,24 @@ mod tests {
         assert_eq!(mac_for_index(0).to_string(), "02:47:52:00:00:00");
         assert_eq!(mac_for_index(19).to_string(), "02:47:52:00:00:13");
         assert_eq!(mac_for_index(0x1_0203).to_string(), "02:47:52:01:02:03");
+    }
+
+    #[test]
+    fn threads_follow_the_robots_and_the_cores() {
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let with = |robots, threads| {
+            EmulatorConfig {
+                robots,
+                threads,
+                ..EmulatorConfig::default()
+            }
+            .threads_used()
+        };
+        assert_eq!(with(1, 0), 1);
+        assert_eq!(with(100, 0), 2.min(cores));
+        assert_eq!(with(1000, 0), 20.min(cores));
+        assert_eq!(with(10, 4), 4);
+        assert_eq!(with(3, 8), 3);
     }
 
     #[test]

@@ -1,12 +1,20 @@
-//! The emulator in real time: a thread that steps the [`Fleet`] at `tick_hz` against
-//! the wall clock, publishes ground truth over UDP at `truth_rate_hz`, and keeps the
-//! latest truth and counters for in-process readers. Between ticks it waits on every
-//! robot's socket at once: a datagram wakes its robot, which reacts at once
+//! The emulator in real time: threads that step the [`Fleet`] at `tick_hz` against
+//! the wall clock, publish ground truth over UDP at `truth_rate_hz`, and keep the
+//! latest truth and counters for in-process readers. Between ticks each waits on its
+//! robots' sockets at once: a datagram wakes its robot, which reacts at once
 //! ([`Fleet::serve`]) as the real firmware's loop would, instead of at its next tick.
+//!
+//! The robots are split into consecutive shares, one per thread
+//! ([`EmulatorConfig::threads_used`]): a step's command batch reaches every robot
+//! within about a millisecond, and one thread answering 100 robots one after the
+//! other (about 15 us of system calls and firmware each) would be the batch's tail.
+//! The threads share one clock origin, so they tick together; each sends its robots'
+//! ground truth as a partial frame (a valid map of its robots, with its time).
 
 use std::net::{SocketAddr, SocketAddrV4, UdpSocket};
+use std::ops::Range;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex, PoisonError};
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use std::thread::JoinHandle;
 
 use firmware::Counters;
@@ -31,27 +39,41 @@ struct Snapshot {
     long_steps: u64,
 }
 
-struct Shared {
-    stop: AtomicBool,
+/// One thread's share of the robots and what the thread publishes.
+struct Shard {
+    /// Its robots' ids.
+    ids: Range<usize>,
     snapshot: Mutex<Snapshot>,
-    /// Injected freezes, by robot id: the thread applies them before its
-    /// next step.
-    frozen: Vec<AtomicBool>,
-    /// Set when `frozen` changed.
+    /// Set when one of its robots' `frozen` changed.
     faults_changed: AtomicBool,
 }
 
-/// A running emulator. Dropping it stops the thread.
+struct Shared {
+    stop: AtomicBool,
+    /// In robot order.
+    shards: Vec<Shard>,
+    /// Injected freezes, by robot id: the robot's thread applies them before its
+    /// next step.
+    frozen: Vec<AtomicBool>,
+}
+
+impl Shared {
+    fn shard_of(&self, id: usize) -> Option<&Shard> {
+        self.shards.iter().find(|s| s.ids.contains(&id))
+    }
+}
+
+/// A running emulator. Dropping it stops the threads.
 pub struct Emulator {
     shared: Arc<Shared>,
-    thread: Option<JoinHandle<()>>,
+    threads: Vec<JoinHandle<()>>,
     robots: Vec<RobotInfo>,
     truth_from: Option<SocketAddr>,
 }
 
 impl Emulator {
     /// Validates the config, binds every socket (errors come back here, not from the
-    /// thread), boots the robots and starts stepping them in real time.
+    /// threads), boots the robots and starts stepping them in real time.
     pub fn spawn(config: EmulatorConfig) -> Result<Emulator, EmuError> {
         let truth = match config.truth_to {
             Some(to) => {
@@ -61,30 +83,55 @@ impl Emulator {
             }
             None => None,
         };
+        let threads = config.threads_used();
         let fleet = Fleet::new(config)?;
         let robots = fleet.robots();
         let truth_from = truth.as_ref().and_then(|(s, _)| s.local_addr().ok());
+        let parts = fleet.split(threads);
+        let mut first = 0;
+        let shards = parts
+            .iter()
+            .map(|part| {
+                let ids = first..first + part.robots().len();
+                first = ids.end;
+                Shard {
+                    ids,
+                    snapshot: Mutex::new(Snapshot {
+                        truth: part.truth(),
+                        counters: part.counters(),
+                        ..Snapshot::default()
+                    }),
+                    faults_changed: AtomicBool::new(false),
+                }
+            })
+            .collect();
         let shared = Arc::new(Shared {
             stop: AtomicBool::new(false),
+            shards,
             frozen: (0..robots.len()).map(|_| AtomicBool::new(false)).collect(),
-            faults_changed: AtomicBool::new(false),
-            snapshot: Mutex::new(Snapshot {
-                truth: fleet.truth(),
-                counters: fleet.counters(),
-                ..Snapshot::default()
-            }),
         });
-        let thread_shared = Arc::clone(&shared);
-        let thread = std::thread::Builder::new()
-            .name("gritsbot-emu".into())
-            .spawn(move || run(fleet, truth, &thread_shared))
-            .map_err(EmuError::Thread)?;
-        Ok(Emulator {
+        // One origin for every thread: they tick on the same grid.
+        let start = std::time::Instant::now();
+        let mut emulator = Emulator {
             shared,
-            thread: Some(thread),
+            threads: Vec::with_capacity(parts.len()),
             robots,
             truth_from,
-        })
+        };
+        for (shard, part) in parts.into_iter().enumerate() {
+            let truth = match &truth {
+                Some((socket, to)) => Some((socket.try_clone().map_err(EmuError::Truth)?, *to)),
+                None => None,
+            };
+            let thread_shared = Arc::clone(&emulator.shared);
+            // Dropping `emulator` on an error stops the threads already started.
+            let thread = std::thread::Builder::new()
+                .name("gritsbot-emu".into())
+                .spawn(move || run(part, truth, &thread_shared, shard, start))
+                .map_err(EmuError::Thread)?;
+            emulator.threads.push(thread);
+        }
+        Ok(emulator)
     }
 
     /// Every robot's id, MAC and socket address, by id.
@@ -92,30 +139,53 @@ impl Emulator {
         &self.robots
     }
 
+    /// How many threads run the robots.
+    pub fn threads(&self) -> usize {
+        self.shared.shards.len()
+    }
+
     /// Where the ground-truth datagrams come from, if a stream was configured.
     pub fn truth_source(&self) -> Option<SocketAddr> {
         self.truth_from
     }
 
-    /// The latest ground truth (updated every simulation step).
+    /// The latest ground truth (updated every simulation step), every robot by id;
+    /// its time is the earliest of the threads' (they are at most a step apart).
     pub fn truth(&self) -> TruthFrame {
-        self.lock().truth.clone()
+        let mut frame = TruthFrame {
+            t_secs: f64::INFINITY,
+            robots: Vec::with_capacity(self.robots.len()),
+        };
+        for shard in &self.shared.shards {
+            let snap = lock(shard);
+            frame.t_secs = frame.t_secs.min(snap.truth.t_secs);
+            frame.robots.extend_from_slice(&snap.truth.robots);
+        }
+        frame
     }
 
     /// Every robot's firmware counters, by id (updated every step).
     pub fn counters(&self) -> Vec<Counters> {
-        self.lock().counters.clone()
+        let mut counters = Vec::with_capacity(self.robots.len());
+        for shard in &self.shared.shards {
+            counters.extend_from_slice(&lock(shard).counters);
+        }
+        counters
     }
 
-    /// Ground-truth frames sent over UDP so far.
+    /// Ground-truth frames sent over UDP so far (each thread sends its robots'
+    /// part of every frame; this counts the first thread's).
     pub fn truth_frames_sent(&self) -> u64 {
-        self.lock().truth_frames_sent
+        self.shared
+            .shards
+            .first()
+            .map_or(0, |s| lock(s).truth_frames_sent)
     }
 
-    /// Times the thread fell so far behind the wall clock that it integrated the
-    /// backlog in one long step (a sign the machine is overloaded).
+    /// Times a thread fell so far behind the wall clock that it integrated the
+    /// backlog in one long step (a sign the machine is overloaded), all threads.
     pub fn long_steps(&self) -> u64 {
-        self.lock().long_steps
+        self.shared.shards.iter().map(|s| lock(s).long_steps).sum()
     }
 
     /// Freezes robot `id`'s software, as the testbed's robots sometimes froze:
@@ -124,34 +194,34 @@ impl Emulator {
     /// reboots and registers again. Takes effect at the robots' next step.
     /// Returns false for an unknown `id`.
     pub fn set_frozen(&self, id: usize, frozen: bool) -> bool {
-        let Some(f) = self.shared.frozen.get(id) else {
+        let (Some(f), Some(shard)) = (self.shared.frozen.get(id), self.shared.shard_of(id)) else {
             return false;
         };
         f.store(frozen, Ordering::Relaxed);
-        self.shared.faults_changed.store(true, Ordering::Release);
+        shard.faults_changed.store(true, Ordering::Release);
         true
     }
 
-    /// Stops the robots' thread and waits for it.
+    /// Stops the robots' threads and waits for them.
     pub fn shutdown(mut self) {
         self.stop();
     }
 
     fn stop(&mut self) {
         self.shared.stop.store(true, Ordering::Relaxed);
-        if let Some(t) = self.thread.take() {
+        for t in self.threads.drain(..) {
             let _ = t.join();
         }
     }
+}
 
-    fn lock(&self) -> std::sync::MutexGuard<'_, Snapshot> {
-        // The thread never panics while holding the lock; if it did, the data is
-        // still a consistent snapshot.
-        self.shared
-            .snapshot
-            .lock()
-            .unwrap_or_else(PoisonError::into_inner)
-    }
+fn lock(shard: &Shard) -> MutexGuard<'_, Snapshot> {
+    // The threads never panic while holding the lock; if one did, the data is
+    // still a consistent snapshot.
+    shard
+        .snapshot
+        .lock()
+        .unwrap_or_else(PoisonError::into_inner)
 }
 
 impl Drop for Emulator {
@@ -175,24 +245,33 @@ fn send_truth(frame: &TruthFrame, socket: &UdpSocket, to: SocketAddr) {
 /// rest wait for its next tick (a flood cannot starve the others).
 const MAX_POLLS_PER_WAKE: usize = 8;
 
-/// The real-time loop's state: the fleet, the tick clock and the truth stream.
+/// One thread's real-time loop state: its part of the fleet, the tick clock and the
+/// truth stream.
 struct Runner<'a> {
     fleet: Fleet,
     truth: Option<(UdpSocket, SocketAddr)>,
     shared: &'a Shared,
+    shard: &'a Shard,
     start: std::time::Instant,
     tick_micros: u64,
     steps: u64,
     next_truth_secs: f64,
 }
 
-fn run(fleet: Fleet, truth: Option<(UdpSocket, SocketAddr)>, shared: &Shared) {
+fn run(
+    fleet: Fleet,
+    truth: Option<(UdpSocket, SocketAddr)>,
+    shared: &Shared,
+    shard: usize,
+    start: std::time::Instant,
+) {
     let tick_micros = (1e6 / fleet.config().tick_hz).round().max(1.0) as u64;
     let mut runner = Runner {
         fleet,
         truth,
         shared,
-        start: std::time::Instant::now(),
+        shard: &shared.shards[shard],
+        start,
         tick_micros,
         steps: 0,
         next_truth_secs: 0.0,
@@ -248,13 +327,14 @@ impl Runner<'_> {
         }
     }
 
-    /// Applies freezes set through [`Emulator::set_frozen`].
+    /// Applies freezes set through [`Emulator::set_frozen`] to this thread's robots.
     fn apply_faults(&mut self) {
-        if self.shared.faults_changed.swap(false, Ordering::Acquire) {
-            for (id, f) in self.shared.frozen.iter().enumerate() {
+        if self.shard.faults_changed.swap(false, Ordering::Acquire) {
+            let ids = self.shard.ids.clone();
+            for (i, f) in self.shared.frozen[ids].iter().enumerate() {
                 let frozen = f.load(Ordering::Relaxed);
-                if self.fleet.is_frozen(id) != frozen {
-                    self.fleet.set_frozen(id, frozen);
+                if self.fleet.is_frozen(i) != frozen {
+                    self.fleet.set_frozen(i, frozen);
                 }
             }
         }
@@ -288,11 +368,7 @@ impl Runner<'_> {
             }
             sent = true;
         }
-        let mut snap = self
-            .shared
-            .snapshot
-            .lock()
-            .unwrap_or_else(PoisonError::into_inner);
+        let mut snap = lock(self.shard);
         snap.truth = frame;
         snap.counters = self.fleet.counters();
         snap.truth_frames_sent += sent as u64;

@@ -271,10 +271,52 @@ impl Fleet {
         self.robots.get(id).is_some_and(|r| r.frozen)
     }
 
+    /// Splits the fleet into `parts` fleets (at least one) of consecutive robots, as
+    /// even as can be, each with the same settings and clock: one per thread of the
+    /// emulator. A part's robots keep their ids and MACs but are indexed from 0 in
+    /// its methods.
+    pub(crate) fn split(self, parts: usize) -> Vec<Fleet> {
+        let parts = parts.clamp(1, self.robots.len().max(1));
+        let (base, extra) = (self.robots.len() / parts, self.robots.len() % parts);
+        let mut robots = self.robots.into_iter();
+        (0..parts)
+            .map(|i| Fleet {
+                robots: robots
+                    .by_ref()
+                    .take(base + usize::from(i < extra))
+                    .collect(),
+                config: self.config.clone(),
+                now: self.now,
+            })
+            .collect()
+    }
+
     /// Every robot's radio, by id (the emulator waits on their sockets).
     pub(crate) fn radios_mut(&mut self) -> impl Iterator<Item = &mut UdpRadio> {
         self.robots
             .iter_mut()
             .map(|r| &mut r.firmware.peripherals_mut().radio)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn splits_into_even_consecutive_parts() {
+        let fleet = Fleet::new(EmulatorConfig {
+            robots: 7,
+            ..EmulatorConfig::default()
+        })
+        .unwrap();
+        let parts = fleet.split(3);
+        let ids: Vec<Vec<usize>> = parts
+            .iter()
+            .map(|p| p.robots().iter().map(|r| r.id).collect())
+            .collect();
+        assert_eq!(ids, [vec![0, 1, 2], vec![3, 4], vec![5, 6]]);
+        let one = Fleet::new(EmulatorConfig::default()).unwrap().split(4);
+        assert_eq!(one.len(), 1);
     }
 }

@@ -54,6 +54,9 @@ struct Args {
     /// A charging pad "x,y,radius" (m); repeatable.
     #[arg(long = "charger", allow_hyphen_values = true)]
     chargers: Vec<ChargerPad>,
+    /// Threads that run the robots (0: one per 50 robots, at most one per core).
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
     /// Exit after this many seconds (default: run until killed).
     #[arg(long)]
     duration_secs: Option<f64>,
@@ -77,6 +80,7 @@ fn main() -> anyhow::Result<()> {
         tick_hz: args.tick_hz,
         initial_soc: args.soc,
         chargers: args.chargers,
+        threads: args.threads,
     };
     let truth_to = config.truth_to;
     let server = config.server;

@@ -245,3 +245,45 @@ fn a_robot_answers_when_a_datagram_arrives_not_at_its_next_tick() {
     // A generous bound: the point is "well before the next tick", not a latency.
     assert!(fastest < Duration::from_millis(50), "{fastest:?}");
 }
+
+#[test]
+fn robots_on_several_threads_register_answer_and_freeze_as_on_one() {
+    let mut server = RefServer::bind("127.0.0.1:0").unwrap();
+    let emu = Emulator::spawn(EmulatorConfig {
+        robots: 7,
+        server: server.local_addr().unwrap(),
+        threads: 3,
+        ..EmulatorConfig::default()
+    })
+    .unwrap();
+    assert_eq!(emu.threads(), 3);
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while server.registered().len() < 7 {
+        assert!(Instant::now() < deadline, "{:?}", server.registered());
+        server.poll(Duration::from_millis(10)).unwrap();
+    }
+    // The last thread's last robot freezes; every other robot answers a probe.
+    let frozen = emu.robots()[6].mac;
+    assert!(emu.set_frozen(6, true));
+    assert!(!emu.set_frozen(7, true));
+    let t = emu.truth().t_secs;
+    while emu.truth().t_secs <= t + 0.05 {
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    let before: Vec<usize> = emu
+        .robots()
+        .iter()
+        .map(|r| server.robot(&r.mac).unwrap().replies.len())
+        .collect();
+    server.send_all(&Command::GetBattVolt).unwrap();
+    server.poll(Duration::from_millis(300)).unwrap();
+    for (r, n) in emu.robots().iter().zip(before) {
+        let replies = server.robot(&r.mac).unwrap().replies.len() - n;
+        assert_eq!(replies, usize::from(r.mac != frozen), "robot {}", r.id);
+    }
+    // One view of all of them, by id.
+    let truth = emu.truth();
+    let ids: Vec<usize> = truth.robots.iter().map(|s| s.id).collect();
+    assert_eq!(ids, (0..7).collect::<Vec<_>>());
+    assert_eq!(emu.counters().len(), 7);
+}
