@@ -1,96 +1,120 @@
-//! Datagrams the bridge decided to send, encoded and in order. The state queues
-//! them while its lock is held; whoever made the change sends them after releasing
-//! it ([`Shared::update`](crate::io::Shared::update)), so the I/O thread takes the
-//! robots' replies in while a step's batch is still going out.
+//! Datagrams the bridge decided to send, in order. The state queues the commands
+//! while its lock is held; whoever made the change encodes and sends them after
+//! releasing it ([`Shared::update`](crate::io::Shared::update)), a few at a time, so
+//! the first robots' datagrams are on their way while the last are still being
+//! encoded, and the I/O thread takes the robots' replies in meanwhile.
 
 use std::net::{SocketAddr, UdpSocket};
-use std::ops::Range;
 
 use firmware::Command;
 use firmware::protocol::MAX_TX_LEN;
 
-/// Encoded datagrams and where each goes.
+/// Datagrams encoded and handed to the OS at a time (one `sendmmsg` on Linux): a
+/// step's first robots do not wait for the last ones' encoding.
+pub const SEND_CHUNK: usize = 16;
+
+/// Commands and where each goes.
 #[derive(Debug, Default)]
 pub(crate) struct Outbox {
-    bytes: Vec<u8>,
-    datagrams: Vec<(SocketAddr, Range<usize>)>,
+    queued: Vec<(SocketAddr, Command)>,
 }
 
 impl Outbox {
-    /// Queues `command` for `to`; false if it does not encode (nothing queued).
-    pub fn push(&mut self, to: SocketAddr, command: &Command) -> bool {
-        let mut buf = [0u8; MAX_TX_LEN];
-        let Ok(n) = command.encode(&mut buf) else {
-            return false;
-        };
-        let start = self.bytes.len();
-        self.bytes.extend_from_slice(&buf[..n]);
-        self.datagrams.push((to, start..start + n));
-        true
+    /// Queues `command` for `to`.
+    pub fn push(&mut self, to: SocketAddr, command: &Command) {
+        self.queued.push((to, command.clone()));
     }
 
     /// Nothing queued.
     pub fn is_empty(&self) -> bool {
-        self.datagrams.is_empty()
+        self.queued.is_empty()
     }
 
-    /// The queued datagrams, in order.
-    pub fn datagrams(&self) -> impl Iterator<Item = (SocketAddr, &[u8])> {
-        self.datagrams
-            .iter()
-            .map(|(to, r)| (*to, &self.bytes[r.clone()]))
+    /// The queued datagrams, in order, encoded (`None`: it does not encode).
+    #[cfg(test)]
+    pub fn datagrams(&self) -> impl Iterator<Item = (SocketAddr, Option<Vec<u8>>)> + '_ {
+        self.queued.iter().map(|(to, command)| {
+            let mut buf = [0u8; MAX_TX_LEN];
+            (
+                *to,
+                command.encode(&mut buf).ok().map(|n| buf[..n].to_vec()),
+            )
+        })
     }
 
-    /// Sends every datagram in order; returns how many the OS refused.
-    #[cfg(not(target_os = "linux"))]
+    /// Encodes and sends every datagram in order, [`SEND_CHUNK`] at a time; returns
+    /// how many did not go (the OS refused them, or they did not encode; each is
+    /// skipped, the rest still go).
     pub fn send(&self, socket: &UdpSocket) -> u64 {
-        self.datagrams()
-            .filter(|(to, bytes)| socket.send_to(bytes, to).is_err())
-            .count() as u64
-    }
-
-    /// Sends every datagram in order, many per system call (`sendmmsg`): a step's
-    /// batch of 200 costs a fraction of 200 `sendto` calls, which is most of the
-    /// last robot's latency. Returns how many the OS refused (each skipped; the
-    /// rest still go).
-    #[cfg(target_os = "linux")]
-    pub fn send(&self, socket: &UdpSocket) -> u64 {
-        use rustix::net::addr::SocketAddrArg;
-        use rustix::net::{MMsgHdr, SendAncillaryBuffer, SendFlags, sendmmsg};
-        use std::io::IoSlice;
-        let addrs: Vec<_> = self.datagrams.iter().map(|(to, _)| to.as_any()).collect();
-        let iovs: Vec<[IoSlice<'_>; 1]> = self
-            .datagrams()
-            .map(|(_, bytes)| [IoSlice::new(bytes)])
-            .collect();
-        let mut controls: Vec<SendAncillaryBuffer<'_, '_, '_>> = (0..addrs.len())
-            .map(|_| SendAncillaryBuffer::default())
-            .collect();
-        let mut msgs: Vec<MMsgHdr<'_>> = addrs
-            .iter()
-            .zip(&iovs)
-            .zip(&mut controls)
-            .map(|((addr, iov), control)| MMsgHdr::new_with_addr(addr, iov, control))
-            .collect();
+        let mut bytes = [[0u8; MAX_TX_LEN]; SEND_CHUNK];
         let mut refused = 0;
-        let mut next = 0;
-        while next < msgs.len() {
-            match sendmmsg(socket, &mut msgs[next..], SendFlags::empty()) {
-                Ok(0) => {
-                    refused += (msgs.len() - next) as u64;
-                    break;
-                }
-                Ok(sent) => next += sent,
-                Err(rustix::io::Errno::INTR) => {}
-                // The first datagram left was refused: skip it, send the rest.
-                Err(_) => {
-                    refused += 1;
-                    next += 1;
+        for chunk in self.queued.chunks(SEND_CHUNK) {
+            let mut encoded: [(SocketAddr, &[u8]); SEND_CHUNK] = [(chunk[0].0, &[]); SEND_CHUNK];
+            let mut n = 0;
+            for ((to, command), buf) in chunk.iter().zip(bytes.iter_mut()) {
+                match command.encode(buf) {
+                    Ok(len) => {
+                        encoded[n] = (*to, &buf[..len]);
+                        n += 1;
+                    }
+                    Err(_) => refused += 1,
                 }
             }
+            refused += send_batch(socket, &encoded[..n]);
         }
         refused
     }
+}
+
+/// Sends `datagrams` in order; returns how many the OS refused.
+#[cfg(not(target_os = "linux"))]
+fn send_batch(socket: &UdpSocket, datagrams: &[(SocketAddr, &[u8])]) -> u64 {
+    datagrams
+        .iter()
+        .filter(|(to, bytes)| socket.send_to(bytes, to).is_err())
+        .count() as u64
+}
+
+/// Sends `datagrams` in order, many per system call (`sendmmsg`): a step's batch of
+/// 200 costs a fraction of 200 `sendto` calls. Returns how many the OS refused (each
+/// skipped; the rest still go).
+#[cfg(target_os = "linux")]
+fn send_batch(socket: &UdpSocket, datagrams: &[(SocketAddr, &[u8])]) -> u64 {
+    use rustix::net::addr::SocketAddrArg;
+    use rustix::net::{MMsgHdr, SendAncillaryBuffer, SendFlags, sendmmsg};
+    use std::io::IoSlice;
+    let addrs: Vec<_> = datagrams.iter().map(|(to, _)| to.as_any()).collect();
+    let iovs: Vec<[IoSlice<'_>; 1]> = datagrams
+        .iter()
+        .map(|(_, bytes)| [IoSlice::new(bytes)])
+        .collect();
+    let mut controls: Vec<SendAncillaryBuffer<'_, '_, '_>> = (0..addrs.len())
+        .map(|_| SendAncillaryBuffer::default())
+        .collect();
+    let mut msgs: Vec<MMsgHdr<'_>> = addrs
+        .iter()
+        .zip(&iovs)
+        .zip(&mut controls)
+        .map(|((addr, iov), control)| MMsgHdr::new_with_addr(addr, iov, control))
+        .collect();
+    let mut refused = 0;
+    let mut next = 0;
+    while next < msgs.len() {
+        match sendmmsg(socket, &mut msgs[next..], SendFlags::empty()) {
+            Ok(0) => {
+                refused += (msgs.len() - next) as u64;
+                break;
+            }
+            Ok(sent) => next += sent,
+            Err(rustix::io::Errno::INTR) => {}
+            // The first datagram left was refused: skip it, send the rest.
+            Err(_) => {
+                refused += 1;
+                next += 1;
+            }
+        }
+    }
+    refused
 }
 
 #[cfg(test)]
@@ -107,12 +131,12 @@ mod tests {
             v_mps: 0.1,
             w_radps: -0.5,
         };
-        assert!(out.push(a, &v));
-        assert!(out.push(b, &Command::GetBattVolt));
-        assert!(out.push(a, &Command::StopAllRobots));
+        out.push(a, &v);
+        out.push(b, &Command::GetBattVolt);
+        out.push(a, &Command::StopAllRobots);
         let got: Vec<(SocketAddr, Command)> = out
             .datagrams()
-            .map(|(to, bytes)| (to, Command::parse(bytes).unwrap()))
+            .map(|(to, bytes)| (to, Command::parse(&bytes.unwrap()).unwrap()))
             .collect();
         assert_eq!(
             got,
@@ -142,9 +166,9 @@ mod tests {
             })
             .collect();
         for (i, c) in sent.iter().enumerate() {
-            assert!(out.push(to, c));
+            out.push(to, c);
             if i % 100 == 50 {
-                assert!(out.push(v6, &Command::GetBattVolt));
+                out.push(v6, &Command::GetBattVolt);
             }
         }
         assert_eq!(out.send(&tx), 3);

@@ -40,7 +40,7 @@ pub struct BridgeCounters {
     pub unknown_sender: u64,
     /// Dropped: a registration from a MAC not in the registry.
     pub unknown_mac: u64,
-    /// Sends the OS refused.
+    /// Sends the OS refused (or commands that did not encode).
     pub send_failures: u64,
     /// Command batches dropped because a newer step was already sent.
     pub stale_commands: u64,
@@ -223,14 +223,13 @@ impl State {
         self.event(now, Some(id), kind);
     }
 
-    /// Queues `command` for robot `i` (if registered), counting it.
+    /// Queues `command` for robot `i` (if registered), counting it (one that then
+    /// does not encode or that the OS refuses is counted in `send_failures`).
     pub fn send_to(&mut self, i: usize, command: &Command) {
         let r = &mut self.robots[i];
         if let Some(addr) = r.addr {
             r.link.datagrams_sent += 1;
-            if !self.outbox.push(addr, command) {
-                self.counters.send_failures += 1;
-            }
+            self.outbox.push(addr, command);
         }
     }
 

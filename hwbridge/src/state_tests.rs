@@ -60,7 +60,7 @@ fn received(state: &mut State) -> Vec<Command> {
         .datagrams()
         .map(|(to, bytes)| {
             assert_eq!(to, robot);
-            Command::parse(bytes).unwrap()
+            Command::parse(&bytes.unwrap()).unwrap()
         })
         .collect()
 }
@@ -203,7 +203,7 @@ fn a_step_sends_each_robot_its_command_then_its_probe() {
     state.command_step(1, &[2, 1, 0], &[[0.1, 0.5], [0.2, 0.0]], t0, at(1));
     let sent: Vec<(SocketAddr, Command)> = std::mem::take(&mut state.outbox)
         .datagrams()
-        .map(|(to, bytes)| (to, Command::parse(bytes).unwrap()))
+        .map(|(to, bytes)| (to, Command::parse(&bytes.unwrap()).unwrap()))
         .collect();
     let v = |v_mps, w_radps| Command::SetVelocities { v_mps, w_radps };
     assert_eq!(
