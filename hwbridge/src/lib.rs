@@ -20,8 +20,9 @@
 //!   loss rate.
 //! - [`latency`]: the round-trip histogram (p50, p99, max).
 //! - [`events`]: what happened and why (registrations, losses, stops, stalls).
-//! - `net`: UDP sockets with large receive buffers.
-//! - `outbox`: datagrams decided under the state's lock, sent after it is released.
+//! - `net`: UDP sockets with large receive buffers, batched reads, waiting on sockets.
+//! - `outbox`: datagrams decided under the state's lock, encoded and sent after it is
+//!   released.
 //! - `state`, `io`: the shared state and the I/O thread that runs the failsafes.
 //! - [`emulated`]: dry runs against `gritsbot-emu` robots in-process.
 //! - `fleet` (feature `twin`): the [`Fleet`](twin_core::pipeline::Fleet) impl.
@@ -30,11 +31,12 @@
 //! # Threads and time
 //! An I/O thread receives the robots' datagrams and the pose feed and, every 5 ms,
 //! re-evaluates every robot and runs the failsafes, so a stalled caller cannot
-//! stop them. The caller's thread sends the commands (no hand-off on the latency
-//! path): it decides the step's batch under the state's lock and sends it, robot by
-//! robot (on Linux in one `sendmmsg` call), after releasing it, so the I/O thread
-//! takes the first replies in while the last commands go out. `observe` paces the caller in real time (config
-//! `pace`).
+//! stop them. Between ticks it sleeps on its sockets and reads a burst of replies a
+//! batch per system call. The caller's thread sends the commands (no hand-off on the
+//! latency path): it decides the step's batch under the state's lock and, after
+//! releasing it, encodes and sends it a few datagrams at a time (on Linux one
+//! `sendmmsg` per 16), so the I/O thread takes the first replies in while the last
+//! commands go out. `observe` paces the caller in real time (config `pace`).
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
