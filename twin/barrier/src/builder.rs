@@ -80,6 +80,7 @@ pub struct BarrierConfigBuilder {
     pruning: bool,
     planar_singletons: bool,
     active_set: bool,
+    interior_point: bool,
     neighbour_radius_m: Option<f64>,
     drive_limits: Option<DriveLimits>,
     gap: Option<[f64; 3]>,
@@ -104,6 +105,7 @@ impl BarrierConfigBuilder {
             pruning: true,
             planar_singletons: true,
             active_set: true,
+            interior_point: true,
             neighbour_radius_m: None,
             drive_limits: None,
             gap: None,
@@ -194,6 +196,15 @@ impl BarrierConfigBuilder {
     /// working set (the previous solver path, kept as the baseline).
     pub fn active_set(mut self, on: bool) -> Self {
         self.active_set = on;
+        self
+    }
+    /// With [`Self::active_set`]: `true` (default) solves large clusters
+    /// (the crowd's jams) by the sparse interior-point method first,
+    /// finished exactly on the active set it identifies, the active-set
+    /// method taking over where it does not converge; `false` leaves every
+    /// cluster to the active-set method.
+    pub fn interior_point(mut self, on: bool) -> Self {
+        self.interior_point = on;
         self
     }
     /// Decentralized neighbourhood radius; default `r*` (every row that can
@@ -394,6 +405,7 @@ impl BarrierConfigBuilder {
             pruning: self.pruning,
             planar_singletons: self.planar_singletons,
             active_set: self.active_set,
+            interior_point: self.active_set && self.interior_point,
             neighbour_radius_m,
             drive_limits: self.drive_limits,
             gap,

@@ -138,6 +138,7 @@ pub struct BarrierConfig {
     pub(crate) pruning: bool,
     pub(crate) planar_singletons: bool,
     pub(crate) active_set: bool,
+    pub(crate) interior_point: bool,
     pub(crate) neighbour_radius_m: f64,
     pub(crate) drive_limits: Option<DriveLimits>,
     /// Unicycles: the robot's gap `[a1, a2, a3]` (`[1, 1, 1]`: ideal).
@@ -221,6 +222,11 @@ impl BarrierConfig {
     #[must_use]
     pub fn active_set(&self) -> bool {
         self.active_set
+    }
+    /// Whether large clusters go to the interior-point method first.
+    #[must_use]
+    pub fn interior_point(&self) -> bool {
+        self.interior_point
     }
     /// Decentralized neighbourhood radius (between the certified points).
     #[must_use]

@@ -6,6 +6,7 @@ use std::time::Instant;
 use twin_control::mapping::projection_point;
 
 use crate::active_set::ActiveSetQp;
+use crate::interior::InteriorPointQp;
 use crate::cluster::Clusters;
 use crate::config::{BarrierConfig, Dynamics, Mode};
 use crate::grid::Grid;
@@ -100,6 +101,11 @@ pub(crate) struct Workspace {
     pub local_u: Vec<[f64; 2]>,
     pub planar_rows: Vec<([f64; 2], f64)>,
     pub active_qp: ActiveSetQp,
+    pub interior_qp: InteriorPointQp,
+    /// Which solver's multipliers the last cluster solve left.
+    pub lambda_of: LambdaOf,
+    /// A guess of a cluster's answer (the last call's), local robots.
+    pub local_u_start: Vec<[f64; 2]>,
     /// This call's active limit rows per robot (bits as `local_limit_bits`).
     pub active_limit_mask: Vec<u16>,
     /// Last call's, to warm-start the active-set method.
@@ -114,6 +120,14 @@ pub(crate) struct Workspace {
     /// A cluster's certified points and their elimination ranks.
     pub planar_points: Vec<[f64; 2]>,
     pub rank: Vec<usize>,
+}
+
+/// The solver whose multipliers belong to the last cluster solved.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub(crate) enum LambdaOf {
+    #[default]
+    ActiveSet,
+    Interior,
 }
 
 impl Workspace {

@@ -51,8 +51,28 @@ impl SparseLdl {
         nzval: &[f64],
         eps: f64,
     ) -> usize {
+        self.analyse(n, colptr, rowval);
+        self.refactor(colptr, rowval, nzval, eps)
+    }
+
+    /// The symbolic part of [`Self::factor`]: the elimination tree and the
+    /// column counts of `L` for the pattern `colptr/rowval` (upper
+    /// triangle, as for [`Self::factor`]).
+    pub(crate) fn analyse(&mut self, n: usize, colptr: &[usize], rowval: &[usize]) {
         self.n = n;
         self.symbolic(n, colptr, rowval);
+    }
+
+    /// The numeric part of [`Self::factor`] for new values on the pattern
+    /// last given to [`Self::analyse`]. Returns the number of dropped rows.
+    pub(crate) fn refactor(
+        &mut self,
+        colptr: &[usize],
+        rowval: &[usize],
+        nzval: &[f64],
+        eps: f64,
+    ) -> usize {
+        let n = self.n;
         let nnz = self.lp[n];
         self.li.clear();
         self.li.resize(nnz, 0);
@@ -153,6 +173,11 @@ impl SparseLdl {
         }
     }
 
+    /// Entries of `L` below the diagonal.
+    pub(crate) fn nnz_l(&self) -> usize {
+        self.lp[self.n]
+    }
+
     /// Whether row `k` was dropped as dependent.
     pub(crate) fn is_dropped(&self, k: usize) -> bool {
         self.dropped[k]
@@ -219,6 +244,61 @@ impl SparseLdl {
         for (v, &dropped) in x[..n].iter_mut().zip(&self.dropped) {
             if dropped {
                 *v = 0.0;
+            }
+        }
+    }
+}
+
+/// Minimum-degree ranks of the `n` nodes of the graph with `edges`
+/// (`rank[i]`, 0 first): repeatedly eliminate a node of least degree in
+/// the elimination graph (ties to the lowest index), its neighbours
+/// becoming a clique. The elimination graph is kept as bit sets, so this
+/// is for graphs of up to a few thousand nodes (`O(n^2 / 64)` words).
+pub(crate) fn minimum_degree(
+    n: usize,
+    edges: impl Iterator<Item = (usize, usize)>,
+    work: &mut Vec<u64>,
+    rank: &mut Vec<usize>,
+) {
+    let words = n.div_ceil(64);
+    work.clear();
+    work.resize(n * words, 0);
+    for (a, b) in edges {
+        if a != b {
+            work[a * words + b / 64] |= 1 << (b % 64);
+            work[b * words + a / 64] |= 1 << (a % 64);
+        }
+    }
+    let mut degree: Vec<u32> = (0..n)
+        .map(|v| work[v * words..(v + 1) * words].iter().map(|w| w.count_ones()).sum())
+        .collect();
+    rank.clear();
+    rank.resize(n, NONE);
+    let mut row = vec![0u64; words];
+    for next in 0..n {
+        let v = (0..n)
+            .filter(|&v| rank[v] == NONE)
+            .min_by_key(|&v| degree[v])
+            .expect("a node is left");
+        rank[v] = next;
+        row.copy_from_slice(&work[v * words..(v + 1) * words]);
+        // v leaves the graph; its neighbours become a clique.
+        for (wi, &bits) in row.iter().enumerate() {
+            let mut bits = bits;
+            while bits != 0 {
+                let a = wi * 64 + bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                let adj = &mut work[a * words..(a + 1) * words];
+                let mut d = 0;
+                for (x, &r) in adj.iter_mut().zip(&row) {
+                    *x |= r;
+                }
+                adj[a / 64] &= !(1 << (a % 64));
+                adj[v / 64] &= !(1 << (v % 64));
+                for x in adj.iter() {
+                    d += x.count_ones();
+                }
+                degree[a] = d;
             }
         }
     }

@@ -136,6 +136,7 @@ pub mod config;
 mod decentralized;
 pub mod filter;
 mod grid;
+mod interior;
 pub mod json;
 mod ldl;
 mod motion;
@@ -154,5 +155,5 @@ pub use filter::{ACTIVE_TOL_MPS, InputError, MODIFIED_TOL_MPS, SafetyFilter};
 pub use json::{JsonError, run_json};
 pub use output::{
     ActiveConstraint, BrakeReason, ConstraintKind, Counters, FilterOutput, FilterStats,
-    FilterStatus, RobotTally, SolveFailure, StageTimings, Wall,
+    FilterStatus, InteriorPointTimings, RobotTally, SolveFailure, StageTimings, Wall,
 };

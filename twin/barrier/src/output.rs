@@ -157,6 +157,29 @@ pub struct StageTimings {
     pub total_s: f64,
 }
 
+/// Seconds the interior-point solves of one call spent per part.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct InteriorPointTimings {
+    /// The row loops: residuals, weights, right sides, step lengths.
+    pub rows_s: f64,
+    /// Assembly and numeric factorisation of the normal matrix.
+    pub factor_s: f64,
+    /// Triangular solves.
+    pub solve_s: f64,
+    /// Symbolic analysis of the normal matrix's pattern.
+    pub analyse_s: f64,
+}
+
+impl InteriorPointTimings {
+    /// Add `other`'s times to these.
+    pub fn add(&mut self, other: &Self) {
+        self.rows_s += other.rows_s;
+        self.factor_s += other.factor_s;
+        self.solve_s += other.solve_s;
+        self.analyse_s += other.analyse_s;
+    }
+}
+
 /// Sizes and counts of one call.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct FilterStats {
@@ -185,6 +208,24 @@ pub struct FilterStats {
     /// Clusters the active-set method gave up on (degenerate, inconsistent
     /// or infeasible), solved by clarabel instead.
     pub active_set_fallbacks: usize,
+    /// Clusters solved exactly by the interior-point method (its crossover
+    /// settled).
+    pub interior_point_solves: usize,
+    /// Interior-point iterations, all together (one factorisation and two
+    /// solves each).
+    pub interior_point_iterations: usize,
+    /// Factorisations of the normal matrix those solves took, crossover
+    /// included.
+    pub interior_point_factorizations: usize,
+    /// Interior-point solves whose crossover did not settle, finished by
+    /// the active-set method from their multipliers.
+    pub interior_point_finishes: usize,
+    /// Interior-point solves that did not converge (infeasible clusters, in
+    /// practice), solved by the active-set method from the last call's
+    /// multipliers.
+    pub interior_point_failures: usize,
+    /// Where the interior-point solves spent their time.
+    pub interior_point_timings: InteriorPointTimings,
     /// Robots commanded to zero.
     pub braked_robots: usize,
     /// Infeasible QPs (clusters, or robots in decentralized mode), after

@@ -20,7 +20,8 @@ use std::ops::Range;
 
 use crate::active_set::Outcome;
 use crate::config::BarrierConfig;
-use crate::filter::Workspace;
+use crate::filter::{LambdaOf, Workspace};
+use crate::interior;
 use crate::output::{ConstraintKind, FilterStatus};
 use crate::qp::QpOutcome;
 use crate::rows::{LimitRows, Row, dot};
@@ -28,6 +29,9 @@ use crate::rows::{LimitRows, Row, dot};
 /// Rows whose slack at `u_hat` is below this (m/s) start in the working
 /// set. Any value is exact; this one trades re-solves against QP size.
 const NEAR_ACTIVE_MPS: f64 = 0.01;
+/// Clusters of at least this many robots go to the interior-point method
+/// first (smaller ones to the active-set method, fast there).
+const INTERIOR_MIN_ROBOTS: usize = 40;
 
 pub(crate) fn solve(cfg: &BarrierConfig, ws: &mut Workspace, count: usize) {
     ws.in_w.clear();
@@ -104,15 +108,15 @@ fn solve_active(cfg: &BarrierConfig, ws: &mut Workspace, c: usize) -> bool {
     ws.planar_points
         .extend(ws.local_members.iter().map(|&i| ws.points[i]));
     crate::ldl::nested_dissection(&ws.planar_points, cfg.prune_radius_m, &mut ws.rank);
-    let mut outcome = ws.active_qp.solve(
-        &ws.local_u_hat,
-        &ws.local_rows,
-        &ws.local_limits,
-        &ws.warm,
-        &ws.rank,
-        bound,
-        &mut ws.local_u,
-    );
+    let interior = cfg.interior_point && ws.local_members.len() >= INTERIOR_MIN_ROBOTS;
+    if interior {
+        ws.local_u_start.clear();
+        if ws.prev_u.len() == ws.n {
+            let start = ws.local_members.iter().map(|&i| ws.prev_u[i]);
+            ws.local_u_start.extend(start);
+        }
+    }
+    let mut outcome = solve_qp(ws, interior, bound);
     let mut relaxed = false;
     if outcome == Outcome::Infeasible {
         // As `Workspace::solve_local`: relax the violated rows if allowed.
@@ -127,26 +131,10 @@ fn solve_active(cfg: &BarrierConfig, ws: &mut Workspace, c: usize) -> bool {
             r.b = r.b.max(0.0);
         }
         relaxed = true;
-        outcome = ws.active_qp.solve(
-            &ws.local_u_hat,
-            &ws.local_rows,
-            &ws.local_limits,
-            &ws.warm,
-            &ws.rank,
-            bound,
-            &mut ws.local_u,
-        );
+        outcome = solve_qp(ws, interior, bound);
     }
     match outcome {
-        Outcome::Solved {
-            solves,
-            factorizations,
-            changes,
-        } => {
-            ws.stats.active_set_solves += 1;
-            ws.stats.active_set_pivots += solves;
-            ws.stats.active_set_factorizations += factorizations;
-            ws.stats.active_set_changes += changes;
+        Outcome::Solved { .. } => {
             if relaxed {
                 ws.stats.relaxed_problems += 1;
                 ws.status = ws.status.worst(FilterStatus::Relaxed);
@@ -158,6 +146,73 @@ fn solve_active(cfg: &BarrierConfig, ws: &mut Workspace, c: usize) -> bool {
         // Gave up, or the relaxed problem is still infeasible: clarabel.
         Outcome::GaveUp(_) | Outcome::Infeasible => false,
     }
+}
+
+/// Solve the localized cluster: with `interior`, by the interior-point
+/// method, finished by the active-set method from its multipliers if its
+/// crossover does not settle, and by the active-set method alone from the
+/// last call's multipliers if it does not converge; otherwise by the
+/// active-set method alone. Counts into the stats; on `Solved`,
+/// `ws.lambda_of` says whose multipliers to keep.
+fn solve_qp(ws: &mut Workspace, interior: bool, bound: f64) -> Outcome {
+    ws.lambda_of = LambdaOf::ActiveSet;
+    if interior {
+        let outcome = ws.interior_qp.solve(
+            &ws.local_u_hat,
+            &ws.local_rows,
+            &ws.local_limits,
+            &ws.local_u_start,
+            &ws.warm,
+            &ws.planar_points,
+            &mut ws.local_u,
+        );
+        let t = ws.interior_qp.take_timings();
+        ws.stats.interior_point_timings.add(&t);
+        match outcome {
+            interior::Outcome::Solved {
+                iterations,
+                factorizations,
+            } => {
+                ws.stats.interior_point_solves += 1;
+                ws.stats.interior_point_iterations += iterations;
+                ws.stats.interior_point_factorizations += factorizations;
+                ws.lambda_of = LambdaOf::Interior;
+                return Outcome::Solved {
+                    solves: 0,
+                    factorizations: 0,
+                    changes: 0,
+                };
+            }
+            interior::Outcome::Unpolished { iterations } => {
+                ws.stats.interior_point_iterations += iterations;
+                ws.stats.interior_point_finishes += 1;
+                ws.warm.clear();
+                ws.warm.extend_from_slice(ws.interior_qp.lambda());
+            }
+            interior::Outcome::Failed(_) => ws.stats.interior_point_failures += 1,
+        }
+    }
+    let outcome = ws.active_qp.solve(
+        &ws.local_u_hat,
+        &ws.local_rows,
+        &ws.local_limits,
+        &ws.warm,
+        &ws.rank,
+        bound,
+        &mut ws.local_u,
+    );
+    if let Outcome::Solved {
+        solves,
+        factorizations,
+        changes,
+    } = outcome
+    {
+        ws.stats.active_set_solves += 1;
+        ws.stats.active_set_pivots += solves;
+        ws.stats.active_set_factorizations += factorizations;
+        ws.stats.active_set_changes += changes;
+    }
+    outcome
 }
 
 fn limit_kind(robot: usize, drive: bool) -> ConstraintKind {
@@ -177,7 +232,10 @@ fn prev_lambda(ws: &Workspace, kind: ConstraintKind, bit: u8) -> f64 {
 
 /// Keep the positive multipliers of the solve just made for the next call.
 fn record_lambda(ws: &mut Workspace) {
-    let lambda = ws.active_qp.lambda();
+    let lambda = match ws.lambda_of {
+        LambdaOf::ActiveSet => ws.active_qp.lambda(),
+        LambdaOf::Interior => ws.interior_qp.lambda(),
+    };
     let m = ws.local_rows.len();
     for (r, &l) in lambda[..m].iter().enumerate() {
         if l > 0.0 {

@@ -51,17 +51,29 @@ fn gaussian(rng: &mut ChaCha8Rng, std: f64) -> f64 {
     std * (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
-fn config(profile: Profile, mode: Mode, active_set: bool, crowd: &CrossingCrowd) -> BarrierConfig {
+/// The centralized solver paths the bench compares.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Solver {
+    /// Clarabel over a working set (the baseline).
+    Clarabel,
+    /// The dual active-set method alone.
+    ActiveSet,
+    /// The interior-point method on large clusters, the active set on the rest (the default).
+    Interior,
+}
+
+fn config(profile: Profile, mode: Mode, solver: Solver, crowd: &CrossingCrowd) -> BarrierConfig {
     ROBOT
         .filter_config(profile, mode, crowd.boundary)
-        .active_set(active_set)
+        .active_set(solver != Solver::Clarabel)
+        .interior_point(solver == Solver::Interior)
         .build()
         .expect("valid bench settings")
 }
 
 fn record(profile: Profile, crowd: &CrossingCrowd, duration_s: f64, seed: u64) -> Recording {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut filter = SafetyFilter::new(config(profile, Mode::Centralized, true, crowd));
+    let mut filter = SafetyFilter::new(config(profile, Mode::Centralized, Solver::ActiveSet, crowd));
     let gap = ROBOT.gap.map(|g| g * (1.0 + gaussian(&mut rng, 0.02)));
     let mut poses = crowd.poses.clone();
     let mut rec = Recording {
@@ -131,6 +143,14 @@ struct Timing {
     rows_kept: f64,
     relaxed: u64,
     braked: u64,
+    ipm_iterations: f64,
+    ipm_factorizations: f64,
+    ipm_handovers: u64,
+    /// Per step (ms): rows stage, interior-point row loops, factorisation, solves.
+    rows_ms: f64,
+    ipm_rows_ms: f64,
+    ipm_factor_ms: f64,
+    ipm_solve_ms: f64,
 }
 
 fn time(cfg: &BarrierConfig, rec: &Recording, repeats: usize) -> Timing {
@@ -146,6 +166,13 @@ fn time(cfg: &BarrierConfig, rec: &Recording, repeats: usize) -> Timing {
         rows_kept: 0.0,
         relaxed: 0,
         braked: 0,
+        ipm_iterations: 0.0,
+        ipm_factorizations: 0.0,
+        ipm_handovers: 0,
+        rows_ms: 0.0,
+        ipm_rows_ms: 0.0,
+        ipm_factor_ms: 0.0,
+        ipm_solve_ms: 0.0,
     };
     for pass in 0..repeats {
         let mut filter = SafetyFilter::new(cfg.clone());
@@ -166,6 +193,15 @@ fn time(cfg: &BarrierConfig, rec: &Recording, repeats: usize) -> Timing {
                 t.factorizations += out.stats.active_set_factorizations as f64;
                 t.clarabel_calls += out.stats.clarabel_solves as f64;
                 t.rows_kept += out.stats.rows_kept as f64;
+                t.ipm_iterations += out.stats.interior_point_iterations as f64;
+                t.ipm_factorizations += out.stats.interior_point_factorizations as f64;
+                t.ipm_handovers +=
+                    (out.stats.interior_point_finishes + out.stats.interior_point_failures) as u64;
+                let it = &out.stats.interior_point_timings;
+                t.rows_ms += out.stats.timings.rows_s * 1e3;
+                t.ipm_rows_ms += it.rows_s * 1e3;
+                t.ipm_factor_ms += (it.factor_s + it.analyse_s) * 1e3;
+                t.ipm_solve_ms += it.solve_s * 1e3;
             }
         }
         if pass == 0 {
@@ -181,6 +217,12 @@ fn time(cfg: &BarrierConfig, rec: &Recording, repeats: usize) -> Timing {
     t.factorizations /= s;
     t.clarabel_calls /= s;
     t.rows_kept /= s;
+    t.ipm_iterations /= s;
+    t.ipm_factorizations /= s;
+    t.rows_ms /= s;
+    t.ipm_rows_ms /= s;
+    t.ipm_factor_ms /= s;
+    t.ipm_solve_ms /= s;
     t
 }
 
@@ -213,10 +255,10 @@ pub fn run(only: &Only) {
             "\nCrossing crowd, {profile:?} profile, twin settings: {SPACING_M} m grid, goals mirrored; CPU ms per step over the whole run, one thread"
         );
         println!(
-            "| N   | steps | arrived | variant       | mean ms | p50 ms | p90 ms | p99 ms | worst ms | clarabel/this (mean) | kept rows | pivots/step | set changes/step | factorizations/step | fallbacks | clarabel calls/step | relaxed | braked | max abs d cmd (m/s) |"
+            "| N   | steps | arrived | variant       | mean ms | p50 ms | p90 ms | p99 ms | worst ms | clarabel/this (mean) | kept rows | pivots/step | set changes/step | factorizations/step | ipm iterations/step | ipm factorizations/step | ipm handovers | fallbacks | clarabel calls/step | relaxed | braked | max abs d cmd (m/s) | rows ms | ipm rows ms | ipm factor ms | ipm solve ms |"
         );
         println!(
-            "|-----|-------|---------|---------------|---------|--------|--------|--------|----------|----------------------|-----------|-------------|------------------|---------------------|-----------|---------------------|---------|--------|---------------------|"
+            "|-----|-------|---------|---------------|---------|--------|--------|--------|----------|----------------------|-----------|-------------|------------------|---------------------|---------------------|-------------------------|---------------|-----------|---------------------|---------|--------|---------------------|---------|-------------|---------------|--------------|"
         );
         for n in [25usize, 100, 400] {
             if !only.n(n) {
@@ -233,15 +275,19 @@ pub fn run(only: &Only) {
             let variants = [
                 (
                     "clarabel",
-                    config(profile, Mode::Centralized, false, &crowd),
+                    config(profile, Mode::Centralized, Solver::Clarabel, &crowd),
                 ),
                 (
                     "active set",
-                    config(profile, Mode::Centralized, true, &crowd),
+                    config(profile, Mode::Centralized, Solver::ActiveSet, &crowd),
+                ),
+                (
+                    "interior point",
+                    config(profile, Mode::Centralized, Solver::Interior, &crowd),
                 ),
                 (
                     "decentralized",
-                    config(profile, Mode::Decentralized, true, &crowd),
+                    config(profile, Mode::Decentralized, Solver::Interior, &crowd),
                 ),
             ];
             // TWIN_BARRIER_VARIANT=<name> times only that one (for profiling).
@@ -268,7 +314,7 @@ pub fn run(only: &Only) {
                     )
                 };
                 println!(
-                    "| {n:3} | {:5} | {:3}/{n:<3} | {name:13} | {m:7.3} | {:6.3} | {:6.3} | {:6.3} | {:8.3} | {:19.1}x | {:9.1} | {:11.1} | {:16.1} | {:19.2} | {:9} | {:19.2} | {:7} | {:6} | {diff:>19} |",
+                    "| {n:3} | {:5} | {:3}/{n:<3} | {name:14} | {m:7.3} | {:6.3} | {:6.3} | {:6.3} | {:8.3} | {:19.1}x | {:9.1} | {:11.1} | {:16.1} | {:19.2} | {:19.2} | {:23.2} | {:13} | {:9} | {:19.2} | {:7} | {:6} | {diff:>19} | {:7.3} | {:11.3} | {:13.3} | {:12.3} |",
                     rec.poses.len(),
                     rec.arrived,
                     percentile(&sorted, 0.5),
@@ -280,10 +326,17 @@ pub fn run(only: &Only) {
                     t.pivots,
                     t.changes,
                     t.factorizations,
+                    t.ipm_iterations,
+                    t.ipm_factorizations,
+                    t.ipm_handovers,
                     t.fallbacks,
                     t.clarabel_calls,
                     t.relaxed,
                     t.braked,
+                    t.rows_ms,
+                    t.ipm_rows_ms,
+                    t.ipm_factor_ms,
+                    t.ipm_solve_ms,
                 );
             }
         }

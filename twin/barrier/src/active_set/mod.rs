@@ -537,4 +537,4 @@ fn add(u: &mut [f64; 2], a: [f64; 2], s: f64) {
 }
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;

@@ -108,30 +108,30 @@ fn agrees_with_clarabel_on_random_clusters() {
 /// looser than `D` (so most pairs interact and some start inside `D`),
 /// every pair and wall row kept (no pruning), plus degenerate rows.
 #[derive(Clone, Debug)]
-struct Crowd {
-    profile: Profile,
-    u_hat: Vec<[f64; 2]>,
-    rows: Vec<Row>,
-    headings_rad: Vec<f64>,
-    warm: Vec<f64>,
+pub(crate) struct Crowd {
+    pub profile: Profile,
+    pub u_hat: Vec<[f64; 2]>,
+    pub rows: Vec<Row>,
+    pub headings_rad: Vec<f64>,
+    pub warm: Vec<f64>,
 }
 
 /// Which degenerate rows to add to a crowd.
 #[derive(Clone, Copy, Debug)]
-struct Degenerate {
+pub(crate) struct Degenerate {
     /// Copies of random rows.
-    duplicates: usize,
+    pub duplicates: usize,
     /// Positive multiples of random rows (the same half-plane).
-    parallel: usize,
+    pub parallel: usize,
     /// Zero rows `0 <= b`, `b >= 0` (always hold).
-    zero: usize,
+    pub zero: usize,
     /// A zero row `0 <= b < 0` (holds for no `u`).
-    zero_infeasible: bool,
+    pub zero_infeasible: bool,
     /// Two robots at the same point (a zero pair row with `b < 0`).
-    coincident: bool,
+    pub coincident: bool,
 }
 
-fn crowd_config(profile: Profile) -> BarrierConfig {
+pub(crate) fn crowd_config(profile: Profile) -> BarrierConfig {
     BarrierConfig::builder(profile)
         .unicycle()
         .drive_limits(DriveLimits::RPS_V2)
@@ -140,7 +140,13 @@ fn crowd_config(profile: Profile) -> BarrierConfig {
         .unwrap()
 }
 
-fn crowd(cfg: &BarrierConfig, seed: u64, n: usize, spacing: f64, deg: Degenerate) -> Crowd {
+pub(crate) fn crowd(
+    cfg: &BarrierConfig,
+    seed: u64,
+    n: usize,
+    spacing: f64,
+    deg: Degenerate,
+) -> Crowd {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let d = cfg.si_safety_distance_m;
     let cols = (n as f64).sqrt().ceil() as usize;

@@ -1,0 +1,622 @@
+//! The interior-point solver: one cluster's QP solved by a sparse
+//! primal-dual method (Mehrotra's predictor-corrector), then finished
+//! exactly on the active set it identifies.
+//!
+//! # The problem and its central path
+//! `min 1/2 |u - u_hat|^2 s.t. A u <= b` with slacks `s = b - A u >= 0` and
+//! multipliers `lambda >= 0` has the KKT conditions
+//!
+//! ```text
+//! r_d = u - u_hat + A^T lambda = 0,   r_p = A u + s - b = 0,   s o lambda = 0,
+//! ```
+//!
+//! (`o` the elementwise product). The method follows `s o lambda = sigma mu 1`,
+//! `mu = s^T lambda / m`, towards `mu = 0` from a start with `s, lambda > 0`
+//! (it need not satisfy `r_p = 0`). Newton's step on the conditions with
+//! `s o lambda = r_c` as the target,
+//!
+//! ```text
+//! du + A^T dl = -r_d,   A du + ds = -r_p,   lambda o ds + s o dl = -r_c,
+//! ```
+//!
+//! reduces, with `W = diag(lambda / s)`, to the normal equations over the
+//! `2 n` velocity unknowns
+//!
+//! ```text
+//! (I + A^T W A) du = -r_d - A^T S^{-1} (lambda o r_p - r_c),
+//! ds = -r_p - A du,   dl = -(r_c + lambda o ds) / s.
+//! ```
+//!
+//! `K = I + A^T W A` has the pattern of the contact graph for every `W`
+//! (`normal`): the ordering and elimination tree are found once per solve,
+//! each iteration refactors the values. Each iteration factors `K` once and
+//! solves twice: the *predictor* (affine) step with `r_c = s o lambda`, the
+//! step length `alpha_aff` to the boundary and `mu_aff` there give
+//! `sigma = (mu_aff / mu)^3`; the *corrector* takes
+//! `r_c = s o lambda + ds_aff o dl_aff - sigma mu`. The step goes
+//! `0.99` of the way to the boundary (one length for `s` and `lambda`, as
+//! the Hessian couples them), capped at 1.
+//!
+//! Many rows change between active and inactive in one factorisation: the
+//! crossing crowd's jam changes 40-230 rows a step, which a method of one
+//! row per pivot (`active_set`) pays for pivot by pivot.
+//!
+//! # Start
+//! From the previous call's answer (robots move millimetres per step) and
+//! its multipliers, pushed into the interior: `s = max(b - A u, theta)`,
+//! `lambda = max(lambda_warm, theta)`, `theta` [`START_THETA`].
+//!
+//! # Finish (crossover)
+//! When the residuals are below [`IPM_TOL`] and `mu` below [`MU_TOL`], the
+//! rows with `lambda > s` are taken as the active set `S`, and `u` is
+//! recomputed as the exact projection of `u_hat` onto `{a_r^T u = b_r, r in S}`
+//! by the method of multipliers with a fixed penalty `rho`:
+//! `(I + rho A_S^T A_S) u = u_hat - A_S^T (z - rho b_S)`, `z <- z + rho (A_S u - b_S)`,
+//! from `u` and `z = lambda_S` of the last iterate, each step solved for
+//! the correction of `u` so that rounding scales with the residual rather
+//! than with `rho b` (one factorisation; the error in `z` shrinks by
+//! `1 / (1 + rho sigma_min^2)` a step, and dependent but consistent rows
+//! are no obstacle). The answer is accepted when the KKT conditions hold to
+//! [`crate::active_set::KKT_TOL`] (every row, `z >= 0`, `S` tight); rows that
+//! break them join or leave `S` for a few rounds. If that does not settle,
+//! the solve reports [`Outcome::Unpolished`], and the caller finishes with
+//! the active-set method warm-started from these multipliers.
+//!
+//! # Failure
+//! An infeasible QP has no central path: `lambda` grows without bound. Past
+//! [`LAMBDA_MAX`], or after [`MAX_ITERATIONS`], or on a failed
+//! factorisation, the solve reports [`Outcome::Failed`] and the caller
+//! falls back as before (the active-set method, which proves infeasibility
+//! with a Farkas certificate, then clarabel).
+
+mod block_ldl;
+mod normal;
+
+use std::time::Instant;
+
+use crate::active_set::KKT_TOL;
+use crate::output::{ConstraintKind, InteriorPointTimings};
+use crate::rows::{LimitRows, Row, dot};
+
+/// Dual and primal residuals (m/s) below which the iterates are converged.
+const IPM_TOL: f64 = 1e-9;
+/// `mu` (m^2/s^2) below which the iterates are converged.
+const MU_TOL: f64 = 1e-12;
+/// `mu` below which growing residuals stop the iterations (rounding).
+const LOOSE_MU_TOL: f64 = 1e-10;
+/// `mu` below which a failed factorisation hands over to the crossover.
+const CROSSOVER_MU: f64 = 1e-8;
+/// The weights' cap when a factorisation fails farther out.
+const W_RETRY_CAP: f64 = 1e8;
+/// The smallest slack and multiplier of the start.
+pub(crate) const START_THETA: f64 = 1e-3;
+/// Iterations before giving up.
+pub(crate) const MAX_ITERATIONS: usize = 50;
+/// A multiplier this large means no central path (infeasible, in practice).
+pub(crate) const LAMBDA_MAX: f64 = 1e6;
+/// The penalty of the crossover's method of multipliers.
+const RHO: f64 = 1e6;
+/// Multiplier steps of the crossover.
+const AL_STEPS: usize = 6;
+/// Active-set corrections of the crossover.
+const CROSSOVER_ROUNDS: usize = 3;
+/// Rows of `S` must hold with equality to this (m/s).
+const EQUALITY_TOL: f64 = 1e-11;
+/// Rows whose slack at the start or at `u_hat` is below this (m/s) start
+/// in the working set.
+const NEAR_ACTIVE_MPS: f64 = 0.01;
+/// Working sets tried before handing over to the active-set method.
+const WORKING_SET_ROUNDS: usize = 4;
+/// Clusters up to this many robots are ordered by minimum degree, larger
+/// ones by nested dissection.
+const MIN_DEGREE_MAX_ROBOTS: usize = 2000;
+/// Fraction of the way to the boundary a step goes.
+const STEP_FRACTION: f64 = 0.99;
+
+/// How a solve ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Outcome {
+    /// The KKT conditions hold exactly (to [`KKT_TOL`]) on the identified
+    /// set: `u` is the optimum.
+    Solved {
+        iterations: usize,
+        factorizations: usize,
+    },
+    /// The iterates converged but the crossover did not settle;
+    /// [`InteriorPointQp::lambda`] holds the interior multipliers of the
+    /// rows with `lambda > s` (0 elsewhere), a warm start for the
+    /// active-set method.
+    Unpolished { iterations: usize },
+    /// No convergence.
+    Failed(Stall),
+}
+
+/// Why the iterations stopped without converging.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Stall {
+    /// [`MAX_ITERATIONS`] reached.
+    MaxIterations,
+    /// A multiplier passed [`LAMBDA_MAX`] (likely infeasible).
+    Diverged,
+    /// A factorisation failed, or a value is not finite.
+    Numerical,
+}
+
+
+/// Reusable buffers.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct InteriorPointQp {
+    /// The problem's rows, then each robot's limit rows.
+    all: Vec<Row>,
+    /// Multipliers of `all`.
+    lambda_all: Vec<f64>,
+    /// Which rows of `all` are in the working set `W`, and `W` in order.
+    in_w: Vec<bool>,
+    sel: Vec<usize>,
+    warm_w: Vec<f64>,
+    /// Elimination ranks of the robots, and the ordering's work space.
+    rank: Vec<usize>,
+    md_work: Vec<u64>,
+    /// The rows of `W`; the iterates below are over them.
+    rows: Vec<Row>,
+    u_hat: Vec<[f64; 2]>,
+    u: Vec<[f64; 2]>,
+    s: Vec<f64>,
+    lambda: Vec<f64>,
+    w: Vec<f64>,
+    rp: Vec<f64>,
+    rd: Vec<[f64; 2]>,
+    rhs: Vec<[f64; 2]>,
+    du: Vec<[f64; 2]>,
+    ds: Vec<f64>,
+    dl: Vec<f64>,
+    ds_aff: Vec<f64>,
+    dl_aff: Vec<f64>,
+    in_s: Vec<bool>,
+    z: Vec<f64>,
+    normal: normal::Normal,
+    factorizations: usize,
+    timings: InteriorPointTimings,
+}
+
+impl InteriorPointQp {
+    /// Solve over local robots `0..u_hat.len()` (`rows` in local indices,
+    /// `limits[k]` robot `k`'s speed and drive rows, `points[k]` its
+    /// certified point, for the ordering). `u_start` is a guess of the
+    /// answer (empty: `u_hat`), `warm[r]` a starting multiplier per row in
+    /// [`Self::lambda`]'s order. On [`Outcome::Solved`], `out` holds `u*`
+    /// and [`Self::lambda`] its multipliers.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn solve(
+        &mut self,
+        u_hat: &[[f64; 2]],
+        rows: &[Row],
+        limits: &[LimitRows],
+        u_start: &[[f64; 2]],
+        warm: &[f64],
+        points: &[[f64; 2]],
+        out: &mut Vec<[f64; 2]>,
+    ) -> Outcome {
+        self.load(u_hat, rows, limits);
+        self.factorizations = 0;
+        self.u.clear();
+        if u_start.len() == u_hat.len() {
+            self.u.extend_from_slice(u_start);
+        } else {
+            self.u.extend_from_slice(u_hat);
+        }
+        let m = self.all.len();
+        self.lambda_all.clear();
+        self.lambda_all.extend((0..m).map(|r| {
+            let l = warm.get(r).copied().unwrap_or(0.0);
+            if l.is_finite() && l > 0.0 { l } else { 0.0 }
+        }));
+        // The working set: rows with a multiplier, or nearly met at the
+        // start or at u_hat.
+        self.in_w.clear();
+        for (r, row) in self.all.iter().enumerate() {
+            let near = row.excess(&self.u) > -NEAR_ACTIVE_MPS || row.excess(u_hat) > -NEAR_ACTIVE_MPS;
+            self.in_w.push(near || self.lambda_all[r] > 0.0 || std::env::var("IPM_ALL").is_ok());
+        }
+        let mut iterations = 0;
+        for _ in 0..WORKING_SET_ROUNDS {
+            self.gather(points);
+            let outcome = self.solve_working_set();
+            let its = match outcome {
+                Ok(its) => its,
+                Err(stall) => {
+                    self.flush_timings();
+                    return Outcome::Failed(stall);
+                }
+            };
+            iterations += its;
+            let polished = self.crossover();
+            for (k, &r) in self.sel.iter().enumerate() {
+                self.lambda_all[r] = self.lambda[k];
+            }
+            if !polished {
+                self.flush_timings();
+                return Outcome::Unpolished { iterations };
+            }
+            // Rows outside W the answer violates join it.
+            let mut grown = false;
+            for (r, row) in self.all.iter().enumerate() {
+                if !self.in_w[r] && row.excess(&self.u) > KKT_TOL {
+                    self.in_w[r] = true;
+                    grown = true;
+                }
+            }
+            if !grown {
+                out.clear();
+                out.extend_from_slice(&self.u);
+                self.flush_timings();
+                return Outcome::Solved {
+                    iterations,
+                    factorizations: self.factorizations,
+                };
+            }
+        }
+        self.flush_timings();
+        Outcome::Unpolished { iterations }
+    }
+
+    /// The multipliers, one per row: the problem rows, then each robot's
+    /// limit rows in order.
+    pub(crate) fn lambda(&self) -> &[f64] {
+        &self.lambda_all
+    }
+
+    /// The time spent so far, and zero it.
+    pub(crate) fn take_timings(&mut self) -> InteriorPointTimings {
+        std::mem::take(&mut self.timings)
+    }
+
+    fn flush_timings(&mut self) {
+        self.timings.factor_s += self.normal.factor_s;
+        self.timings.solve_s += self.normal.solve_s;
+        self.normal.factor_s = 0.0;
+        self.normal.solve_s = 0.0;
+    }
+
+    fn load(&mut self, u_hat: &[[f64; 2]], rows: &[Row], limits: &[LimitRows]) {
+        self.u_hat.clear();
+        self.u_hat.extend_from_slice(u_hat);
+        self.all.clear();
+        self.all.extend_from_slice(rows);
+        for (k, l) in limits.iter().enumerate() {
+            for &(a_i, b, drive) in l.rows() {
+                let kind = if drive {
+                    ConstraintKind::Drive { robot: k }
+                } else {
+                    ConstraintKind::Speed { robot: k }
+                };
+                self.all.push(Row {
+                    kind,
+                    i: k,
+                    a_i,
+                    j: None,
+                    a_j: [0.0; 2],
+                    b,
+                });
+            }
+        }
+    }
+
+    /// The rows of `W` into `rows`, and the ordering of `K` for them:
+    /// nested dissection with the band the longest pair row of `W` spans.
+    fn gather(&mut self, points: &[[f64; 2]]) {
+        let t = Instant::now();
+        self.sel.clear();
+        self.rows.clear();
+        let mut band: f64 = 0.0;
+        for (r, row) in self.all.iter().enumerate() {
+            if self.in_w[r] {
+                self.sel.push(r);
+                self.rows.push(*row);
+                if let (Some(j), true) = (row.j, points.len() == self.u_hat.len()) {
+                    let (p, q) = (points[row.i], points[j]);
+                    band = band.max((p[0] - q[0]).hypot(p[1] - q[1]));
+                }
+            }
+        }
+        let nv = self.u_hat.len();
+        if nv <= MIN_DEGREE_MAX_ROBOTS {
+            let pairs = self.rows.iter().filter_map(|r| r.j.map(|j| (r.i, j)));
+            crate::ldl::minimum_degree(nv, pairs, &mut self.md_work, &mut self.rank);
+        } else if points.len() == nv {
+            crate::ldl::nested_dissection(points, band * (1.0 + 1e-9), &mut self.rank);
+        } else {
+            self.rank.clear();
+        }
+        self.normal.analyse(self.u_hat.len(), &self.rows, &self.rank);
+        self.timings.analyse_s += t.elapsed().as_secs_f64();
+    }
+
+    /// The iterations over `W` from the current `u` and `lambda_all`.
+    fn solve_working_set(&mut self) -> Result<usize, Stall> {
+        self.warm_w.clear();
+        self.warm_w
+            .extend(self.sel.iter().map(|&r| self.lambda_all[r]));
+        let warm = std::mem::take(&mut self.warm_w);
+        self.start(&warm);
+        self.warm_w = warm;
+        self.iterate()
+    }
+
+    /// The warm start pushed into the interior (see the module docs), from
+    /// the current `u`.
+    fn start(&mut self, warm: &[f64]) {
+        let m = self.rows.len();
+        self.s.clear();
+        self.lambda.clear();
+        let env = |k: &str, d: f64| std::env::var(k).ok().and_then(|v| v.parse().ok()).unwrap_or(d);
+        let (ts, tl) = (env("IPM_TS", START_THETA), env("IPM_TL", START_THETA));
+        for (r, row) in self.rows.iter().enumerate() {
+            self.s.push((-row.excess(&self.u)).max(ts));
+            self.lambda.push(warm[r].max(tl));
+        }
+        for v in [&mut self.w, &mut self.rp, &mut self.ds, &mut self.dl] {
+            v.clear();
+            v.resize(m, 0.0);
+        }
+        for v in [&mut self.ds_aff, &mut self.dl_aff] {
+            v.clear();
+            v.resize(m, 0.0);
+        }
+        let nv = self.u_hat.len();
+        for v in [&mut self.rd, &mut self.rhs, &mut self.du] {
+            v.clear();
+            v.resize(nv, [0.0; 2]);
+        }
+    }
+
+    /// Mehrotra's predictor-corrector until converged; the iteration count.
+    fn iterate(&mut self) -> Result<usize, Stall> {
+        let m = self.rows.len().max(1) as f64;
+        let mut last_residual = f64::INFINITY;
+        for it in 0..MAX_ITERATIONS {
+            let t = Instant::now();
+            // Residuals.
+            let mut rp_max: f64 = 0.0;
+            let mut gap = 0.0;
+            let mut l_max: f64 = 0.0;
+            self.rd.clear();
+            for (u, uh) in self.u.iter().zip(&self.u_hat) {
+                self.rd.push([u[0] - uh[0], u[1] - uh[1]]);
+            }
+            for (r, row) in self.rows.iter().enumerate() {
+                let (s, l) = (self.s[r], self.lambda[r]);
+                let rp = row.excess(&self.u) + s;
+                self.rp[r] = rp;
+                rp_max = rp_max.max(rp.abs());
+                gap += s * l;
+                l_max = l_max.max(l);
+                add(&mut self.rd[row.i], row.a_i, l);
+                if let Some(j) = row.j {
+                    add(&mut self.rd[j], row.a_j, l);
+                }
+                self.w[r] = (l / s).min(1e13);
+            }
+            let rd_max = self.rd.iter().map(|v| v[0].abs().max(v[1].abs())).fold(0.0, f64::max);
+            let mu = gap / m;
+            self.timings.rows_s += t.elapsed().as_secs_f64();
+            if !(rd_max.is_finite() && rp_max.is_finite() && mu.is_finite()) {
+                return Err(Stall::Numerical);
+            }
+            if std::env::var("IPM_DEBUG").is_ok() {
+                eprintln!("it {it} mu {mu:.1e} rd {rd_max:.1e} rp {rp_max:.1e}");
+            }
+            // Converged; or close, with rounding now growing the residuals
+            // (W is huge): the crossover finishes either way.
+            let done = rd_max <= IPM_TOL && rp_max <= IPM_TOL && mu <= MU_TOL;
+            let worsening = mu <= LOOSE_MU_TOL && rd_max.max(rp_max) > last_residual;
+            if done || worsening {
+                return Ok(it);
+            }
+            last_residual = rd_max.max(rp_max);
+            if l_max > LAMBDA_MAX {
+                return Err(Stall::Diverged);
+            }
+            self.factorizations += 1;
+            if !self.normal.factor(&self.rows, &self.w) {
+                // Rounding in K's huge entries: close enough, the crossover
+                // finishes; else retry with the weights capped.
+                if mu <= CROSSOVER_MU {
+                    return Ok(it);
+                }
+                for w in &mut self.w {
+                    *w = w.min(W_RETRY_CAP);
+                }
+                self.factorizations += 1;
+                if !self.normal.factor(&self.rows, &self.w) {
+                    return Err(Stall::Numerical);
+                }
+            }
+            // Predictor: r_c = s o lambda.
+            self.direction(None);
+            let alpha = self.step_length();
+            let t = Instant::now();
+            let mut gap_aff = 0.0;
+            for r in 0..self.rows.len() {
+                self.ds_aff[r] = self.ds[r];
+                self.dl_aff[r] = self.dl[r];
+                gap_aff += (self.s[r] + alpha * self.ds[r]) * (self.lambda[r] + alpha * self.dl[r]);
+            }
+            let sigma = (gap_aff / gap).powi(3).clamp(0.0, 1.0);
+            self.timings.rows_s += t.elapsed().as_secs_f64();
+            // Corrector.
+            self.direction(Some(sigma * mu));
+            let alpha = (STEP_FRACTION * self.step_length()).min(1.0);
+            let t = Instant::now();
+            for (u, du) in self.u.iter_mut().zip(&self.du) {
+                add(u, *du, alpha);
+            }
+            for r in 0..self.rows.len() {
+                self.s[r] += alpha * self.ds[r];
+                self.lambda[r] += alpha * self.dl[r];
+            }
+            self.timings.rows_s += t.elapsed().as_secs_f64();
+        }
+        Err(Stall::MaxIterations)
+    }
+
+    /// The Newton direction into `du, ds, dl`: the predictor (`target`
+    /// `None`, `r_c = s o lambda`) or the corrector (`r_c = s o lambda +
+    /// ds_aff o dl_aff - target`), with `rp`, `rd` and `w` current.
+    fn direction(&mut self, target: Option<f64>) {
+        let t = Instant::now();
+        // rhs = -r_d - A^T ((lambda o r_p - r_c) / s).
+        for (h, d) in self.rhs.iter_mut().zip(&self.rd) {
+            *h = [-d[0], -d[1]];
+        }
+        for (r, row) in self.rows.iter().enumerate() {
+            let rc = self.rc(r, target);
+            let y = (self.lambda[r] * self.rp[r] - rc) / self.s[r];
+            add(&mut self.rhs[row.i], row.a_i, -y);
+            if let Some(j) = row.j {
+                add(&mut self.rhs[j], row.a_j, -y);
+            }
+        }
+        self.timings.rows_s += t.elapsed().as_secs_f64();
+        self.du.copy_from_slice(&self.rhs);
+        self.normal.solve(&mut self.du);
+        let t = Instant::now();
+        for (r, row) in self.rows.iter().enumerate() {
+            let rc = self.rc(r, target);
+            let mut adu = dot(row.a_i, self.du[row.i]);
+            if let Some(j) = row.j {
+                adu += dot(row.a_j, self.du[j]);
+            }
+            let ds = -self.rp[r] - adu;
+            self.ds[r] = ds;
+            self.dl[r] = -(rc + self.lambda[r] * ds) / self.s[r];
+        }
+        self.timings.rows_s += t.elapsed().as_secs_f64();
+    }
+
+    fn rc(&self, r: usize, target: Option<f64>) -> f64 {
+        let sl = self.s[r] * self.lambda[r];
+        match target {
+            None => sl,
+            Some(t) => sl + self.ds_aff[r] * self.dl_aff[r] - t,
+        }
+    }
+
+    /// The largest step in `(0, 1]` keeping `s` and `lambda` nonnegative,
+    /// for `ds, dl`; may exceed 1 (the caller caps it).
+    fn step_length(&self) -> f64 {
+        let mut alpha = f64::INFINITY;
+        for r in 0..self.rows.len() {
+            if self.ds[r] < 0.0 {
+                alpha = alpha.min(-self.s[r] / self.ds[r]);
+            }
+            if self.dl[r] < 0.0 {
+                alpha = alpha.min(-self.lambda[r] / self.dl[r]);
+            }
+        }
+        alpha.min(1.0 / STEP_FRACTION)
+    }
+
+    /// The exact finish (see the module docs); on success `u` is the
+    /// optimum and `lambda` its multipliers.
+    fn crossover(&mut self) -> bool {
+        let m = self.rows.len();
+        self.in_s.clear();
+        self.in_s
+            .extend((0..m).map(|r| self.lambda[r] > self.s[r] && !self.rows[r].is_zero()));
+        self.z.clear();
+        self.z.extend((0..m).map(|r| if self.in_s[r] { self.lambda[r] } else { 0.0 }));
+        for _ in 0..CROSSOVER_ROUNDS {
+            if !self.project() {
+                break;
+            }
+            let mut changed = false;
+            for r in 0..m {
+                if self.in_s[r] && self.z[r] < -KKT_TOL {
+                    self.in_s[r] = false;
+                    self.z[r] = 0.0;
+                    changed = true;
+                } else if !self.in_s[r] && self.rows[r].excess(&self.u) > KKT_TOL {
+                    self.in_s[r] = true;
+                    changed = true;
+                }
+            }
+            if !changed {
+                for (l, &z) in self.lambda.iter_mut().zip(&self.z) {
+                    *l = z.max(0.0);
+                }
+                return true;
+            }
+        }
+        // The active-set method takes over from the rows first identified.
+        for (l, &s) in self.lambda.iter_mut().zip(&self.s) {
+            if *l <= s {
+                *l = 0.0;
+            }
+        }
+        false
+    }
+
+    /// Project `u_hat` onto the rows of `S` held with equality, from the
+    /// multipliers `z`: `u` and `z`; `false` if the equalities do not
+    /// settle.
+    fn project(&mut self) -> bool {
+        let m = self.rows.len();
+        for r in 0..m {
+            self.w[r] = if self.in_s[r] { RHO } else { 0.0 };
+        }
+        self.factorizations += 1;
+        if !self.normal.factor(&self.rows, &self.w) {
+            return false;
+        }
+        // In correction form, so that rounding scales with the residual,
+        // not with rho b: r = u_hat - u - A_S^T (z + rho (A_S u - b_S)),
+        // u <- u + K^{-1} r, then z <- z + rho (A_S u - b_S).
+        let mut last = f64::INFINITY;
+        for _ in 0..AL_STEPS {
+            for (r, (uh, u)) in self.rhs.iter_mut().zip(self.u_hat.iter().zip(&self.u)) {
+                *r = [uh[0] - u[0], uh[1] - u[1]];
+            }
+            for r in 0..m {
+                if self.in_s[r] {
+                    let row = &self.rows[r];
+                    let y = self.z[r] + RHO * row.excess(&self.u);
+                    add(&mut self.rhs[row.i], row.a_i, -y);
+                    if let Some(j) = row.j {
+                        add(&mut self.rhs[j], row.a_j, -y);
+                    }
+                }
+            }
+            self.normal.solve(&mut self.rhs);
+            for (u, d) in self.u.iter_mut().zip(&self.rhs) {
+                add(u, *d, 1.0);
+            }
+            let mut worst: f64 = 0.0;
+            for r in 0..m {
+                if self.in_s[r] {
+                    let e = self.rows[r].excess(&self.u);
+                    self.z[r] += RHO * e;
+                    worst = worst.max(e.abs());
+                }
+            }
+            if !worst.is_finite() {
+                return false;
+            }
+            // Until rounding: the multipliers settle a step after `u` does.
+            let settled = worst <= 1e-16 || worst > 0.1 * last;
+            last = worst;
+            if settled {
+                break;
+            }
+        }
+        last <= EQUALITY_TOL
+    }
+}
+
+fn add(u: &mut [f64; 2], a: [f64; 2], s: f64) {
+    u[0] += s * a[0];
+    u[1] += s * a[1];
+}
+
+#[cfg(test)]
+mod tests;
