@@ -6,10 +6,10 @@ use std::time::Instant;
 use twin_control::mapping::projection_point;
 
 use crate::active_set::ActiveSetQp;
-use crate::interior::InteriorPointQp;
 use crate::cluster::Clusters;
 use crate::config::{BarrierConfig, Dynamics, Mode};
 use crate::grid::Grid;
+use crate::interior::InteriorPointQp;
 use crate::output::ConstraintKind;
 use crate::output::{
     ActiveConstraint, BrakeReason, Counters, FilterOutput, FilterStats, FilterStatus, RobotTally,

@@ -173,11 +173,6 @@ impl SparseLdl {
         }
     }
 
-    /// Entries of `L` below the diagonal.
-    pub(crate) fn nnz_l(&self) -> usize {
-        self.lp[self.n]
-    }
-
     /// Whether row `k` was dropped as dependent.
     pub(crate) fn is_dropped(&self, k: usize) -> bool {
         self.dropped[k]
@@ -270,7 +265,12 @@ pub(crate) fn minimum_degree(
         }
     }
     let mut degree: Vec<u32> = (0..n)
-        .map(|v| work[v * words..(v + 1) * words].iter().map(|w| w.count_ones()).sum())
+        .map(|v| {
+            work[v * words..(v + 1) * words]
+                .iter()
+                .map(|w| w.count_ones())
+                .sum()
+        })
         .collect();
     rank.clear();
     rank.resize(n, NONE);

@@ -56,6 +56,15 @@
 //! exactly by a dual active-set method (`active_set`: Lawson-Hanson on the
 //! dual NNLS, the Hessian being the identity), warm-started from the last
 //! call's multipliers; infeasibility is proved by a Farkas certificate.
+//! Large clusters (a jam of 40 robots or more, where the active set
+//! changes by tens of rows a step and the method pays one pivot per row)
+//! go first to a sparse primal-dual interior-point method (`interior`:
+//! Mehrotra's predictor-corrector on the normal equations
+//! `(I + A^T W A) du = r` in 2 x 2 blocks, over a working set of rows,
+//! finished exactly on the active set it identifies); where its finish
+//! does not settle the active-set method completes it from its
+//! multipliers, and where it does not converge (infeasible clusters) the
+//! active-set method runs as before ([`BarrierConfigBuilder::interior_point`]).
 //! Where it gives up (a doubtful pivot, a step cap), and everywhere with
 //! [`BarrierConfigBuilder::active_set`]`(false)`, clarabel solves the
 //! clusters over a lazy working set of rows (see `working_set`), stacked
@@ -122,7 +131,10 @@
 //! - `cluster`: union-find clusters.
 //! - `centralized`, `working_set`: centralized rows, clusters and solves.
 //! - `decentralized`: the per-robot QPs.
-//! - `active_set`: the dual active-set solver; `ldl`: its sparse LDL^T.
+//! - `active_set`: the dual active-set solver; `ldl`: its sparse LDL^T
+//!   and the orderings (nested dissection, minimum degree).
+//! - `interior`: the interior-point solver for large clusters, its normal
+//!   matrix and 2 x 2 block LDL^T.
 //! - `qp`: clarabel assembly and solve; `polish`: exact polishing.
 //! - [`bench`]: the bench scenes (the crossing crowd) and the twin's robot.
 //! - `planar`: the exact 2-variable projection.

@@ -1,6 +1,7 @@
 //! Centralized stage "solve": the clusters whose nominal command violates a
 //! row, each solved exactly by the dual active-set method (`active_set`)
-//! over all its rows; clusters it gives up on (and every cluster with
+//! over all its rows (clusters of [`INTERIOR_MIN_ROBOTS`] or more first by
+//! the interior-point method, `interior`); clusters it gives up on (and every cluster with
 //! [`active_set(false)`](crate::BarrierConfigBuilder::active_set)) are solved
 //! lazily over a working set of rows with clarabel.
 //!

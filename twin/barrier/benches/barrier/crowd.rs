@@ -73,7 +73,8 @@ fn config(profile: Profile, mode: Mode, solver: Solver, crowd: &CrossingCrowd) -
 
 fn record(profile: Profile, crowd: &CrossingCrowd, duration_s: f64, seed: u64) -> Recording {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut filter = SafetyFilter::new(config(profile, Mode::Centralized, Solver::ActiveSet, crowd));
+    let mut filter =
+        SafetyFilter::new(config(profile, Mode::Centralized, Solver::ActiveSet, crowd));
     let gap = ROBOT.gap.map(|g| g * (1.0 + gaussian(&mut rng, 0.02)));
     let mut poses = crowd.poses.clone();
     let mut rec = Recording {

@@ -100,11 +100,6 @@ impl BlockLdl {
         self.pattern.resize(n, 0);
     }
 
-    /// Blocks of `L` below the diagonal.
-    pub(super) fn nnz_l(&self) -> usize {
-        self.lp.get(self.n).copied().unwrap_or(0)
-    }
-
     /// Factor new values `nzval` on the pattern given to [`Self::analyse`].
     /// Returns `false` if the smaller eigenvalue of a pivot block is below
     /// `min_pivot` (for `K >= I` every pivot block is `>= I` in exact
@@ -224,7 +219,11 @@ mod tests {
     #[test]
     fn solves_a_small_block_system() {
         // Blocks: K00 = [4 1; 1 3], K11 = [5 0; 0 2], K01 = [1 0; 0.5 1].
-        let (k00, k11, k01) = ([4.0, 1.0, 1.0, 3.0], [5.0, 0.0, 0.0, 2.0], [1.0, 0.0, 0.5, 1.0]);
+        let (k00, k11, k01) = (
+            [4.0, 1.0, 1.0, 3.0],
+            [5.0, 0.0, 0.0, 2.0],
+            [1.0, 0.0, 0.5, 1.0],
+        );
         let colptr = [0, 1, 3];
         let rowval = [0, 0, 1];
         let nzval = [k00, k01, k11];
@@ -240,7 +239,10 @@ mod tests {
         let mut x = [[a[0] + b[0], a[1] + b[1]], [c[0] + d[0], c[1] + d[1]]];
         f.solve(&mut x);
         for (p, q) in x.iter().zip(&x_true) {
-            assert!((p[0] - q[0]).abs() < 1e-14 && (p[1] - q[1]).abs() < 1e-14, "{x:?}");
+            assert!(
+                (p[0] - q[0]).abs() < 1e-14 && (p[1] - q[1]).abs() < 1e-14,
+                "{x:?}"
+            );
         }
     }
 
@@ -249,24 +251,5 @@ mod tests {
         let mut f = BlockLdl::default();
         f.analyse(1, &[0, 1], &[0]);
         assert!(!f.factor(&[0, 1], &[0], &[[1.0, 2.0, 2.0, 1.0]], 1e-3));
-    }
-}
-
-#[cfg(test)]
-mod debug_tests {
-    use super::*;
-    #[test]
-    fn debug_chain() {
-        // 3 blocks, chain 0-1-2 plus 0-2.
-        let k = |a: f64| [a, 0.3, 0.3, a + 1.0];
-        let colptr = [0, 1, 3, 6];
-        let rowval = [0, 0, 1, 0, 1, 2];
-        let o = [0.2, -0.1, 0.4, 0.3];
-        let nzval = [k(5.0), o, k(6.0), o, o, k(7.0)];
-        let mut f = BlockLdl::default();
-        f.analyse(3, &colptr, &rowval);
-        let ok = f.factor(&colptr, &rowval, &nzval, 1e-3);
-        eprintln!("ok {ok} dinv {:?} lx {:?} li {:?}", f.dinv, f.lx, f.li);
-        assert!(ok);
     }
 }

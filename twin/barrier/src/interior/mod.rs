@@ -28,44 +28,68 @@
 //! ```
 //!
 //! `K = I + A^T W A` has the pattern of the contact graph for every `W`
-//! (`normal`): the ordering and elimination tree are found once per solve,
-//! each iteration refactors the values. Each iteration factors `K` once and
+//! (`normal`): 2 x 2 blocks, one per robot; the ordering (minimum degree
+//! on the robot graph, `crate::ldl::minimum_degree`; nested dissection
+//! for clusters of more than [`MIN_DEGREE_MAX_ROBOTS`]) and the
+//! elimination tree are found once per working set, and each iteration
+//! refactors the values (`block_ldl`). Each iteration factors `K` once and
 //! solves twice: the *predictor* (affine) step with `r_c = s o lambda`, the
 //! step length `alpha_aff` to the boundary and `mu_aff` there give
 //! `sigma = (mu_aff / mu)^3`; the *corrector* takes
 //! `r_c = s o lambda + ds_aff o dl_aff - sigma mu`. The step goes
-//! `0.99` of the way to the boundary (one length for `s` and `lambda`, as
-//! the Hessian couples them), capped at 1.
+//! [`STEP_FRACTION`] of the way to the boundary (one length for `s` and
+//! `lambda`, as the Hessian couples them), capped at 1.
 //!
 //! Many rows change between active and inactive in one factorisation: the
 //! crossing crowd's jam changes 40-230 rows a step, which a method of one
 //! row per pivot (`active_set`) pays for pivot by pivot.
+//!
+//! # Working set
+//! Every kept row within reach (`r*`) enters the QP, but most are far from
+//! binding, and each pair row adds a block to `K`: all of them make `K`
+//! several times denser than the active rows do. The iterations run over a
+//! working set `W`: rows with a warm multiplier, or whose slack at the
+//! start or at `u_hat` is below a margin (adapted from solve to solve, see
+//! [`NEAR_ACTIVE_MPS`]). The optimum over `W` is the optimum over all rows
+//! when it satisfies them (it minimises over a larger set); otherwise the
+//! rows it violates join `W` and the iterations restart from it, at most
+//! [`WORKING_SET_ROUNDS`] times.
 //!
 //! # Start
 //! From the previous call's answer (robots move millimetres per step) and
 //! its multipliers, pushed into the interior: `s = max(b - A u, theta)`,
 //! `lambda = max(lambda_warm, theta)`, `theta` [`START_THETA`].
 //!
+//! # Stop
+//! When the residuals are below [`IPM_TOL`] and `mu` below [`MU_TOL`]; or,
+//! once `mu` is below [`LOOSE_MU_TOL`], as soon as the residuals grow
+//! (with `W` near `1e13` the normal equations lose digits); or when a
+//! factorisation is refused with `mu` below [`CROSSOVER_MU`]. The
+//! crossover makes the answer exact in every case, or hands over.
+//!
 //! # Finish (crossover)
-//! When the residuals are below [`IPM_TOL`] and `mu` below [`MU_TOL`], the
-//! rows with `lambda > s` are taken as the active set `S`, and `u` is
+//! The rows with `lambda > s` are taken as the active set `S`, and `u` is
 //! recomputed as the exact projection of `u_hat` onto `{a_r^T u = b_r, r in S}`
-//! by the method of multipliers with a fixed penalty `rho`:
+//! by the method of multipliers with a fixed penalty `rho` ([`RHO`]):
 //! `(I + rho A_S^T A_S) u = u_hat - A_S^T (z - rho b_S)`, `z <- z + rho (A_S u - b_S)`,
 //! from `u` and `z = lambda_S` of the last iterate, each step solved for
 //! the correction of `u` so that rounding scales with the residual rather
 //! than with `rho b` (one factorisation; the error in `z` shrinks by
 //! `1 / (1 + rho sigma_min^2)` a step, and dependent but consistent rows
 //! are no obstacle). The answer is accepted when the KKT conditions hold to
-//! [`crate::active_set::KKT_TOL`] (every row, `z >= 0`, `S` tight); rows that
-//! break them join or leave `S` for a few rounds. If that does not settle,
-//! the solve reports [`Outcome::Unpolished`], and the caller finishes with
-//! the active-set method warm-started from these multipliers.
+//! [`crate::active_set::KKT_TOL`] (every row of `W`, `z >= 0`, the rows of
+//! `S` tight to [`EQUALITY_TOL`]); rows that break them join or leave `S`
+//! for up to [`CROSSOVER_ROUNDS`] rounds. If that does not settle, the
+//! solve reports [`Outcome::Unpolished`], and the caller finishes with the
+//! active-set method warm-started from these multipliers (the rows with
+//! `lambda > s`). The multipliers carry the penalty's rounding,
+//! `rho ulp(b)`, about `1e-10`; `u` does not.
 //!
 //! # Failure
 //! An infeasible QP has no central path: `lambda` grows without bound. Past
 //! [`LAMBDA_MAX`], or after [`MAX_ITERATIONS`], or on a failed
-//! factorisation, the solve reports [`Outcome::Failed`] and the caller
+//! factorisation farther out (after one retry with the weights capped at
+//! [`W_RETRY_CAP`]), the solve reports [`Outcome::Failed`] and the caller
 //! falls back as before (the active-set method, which proves infeasibility
 //! with a Farkas certificate, then clarabel).
 
@@ -95,16 +119,20 @@ pub(crate) const MAX_ITERATIONS: usize = 50;
 /// A multiplier this large means no central path (infeasible, in practice).
 pub(crate) const LAMBDA_MAX: f64 = 1e6;
 /// The penalty of the crossover's method of multipliers.
-const RHO: f64 = 1e6;
+const RHO: f64 = 1e7;
 /// Multiplier steps of the crossover.
-const AL_STEPS: usize = 6;
+const AL_STEPS: usize = 15;
 /// Active-set corrections of the crossover.
-const CROSSOVER_ROUNDS: usize = 3;
+const CROSSOVER_ROUNDS: usize = 4;
 /// Rows of `S` must hold with equality to this (m/s).
-const EQUALITY_TOL: f64 = 1e-11;
-/// Rows whose slack at the start or at `u_hat` is below this (m/s) start
-/// in the working set.
+const EQUALITY_TOL: f64 = 1e-10;
+/// Rows whose slack at the start or at `u_hat` is below a margin (m/s)
+/// start in the working set: this one at first, then adapted between the
+/// two bounds (doubled after a solve whose `W` had to grow, shrunk by a
+/// tenth after one whose did not).
 const NEAR_ACTIVE_MPS: f64 = 0.01;
+const NEAR_MIN_MPS: f64 = 0.005;
+const NEAR_MAX_MPS: f64 = 0.2;
 /// Working sets tried before handing over to the active-set method.
 const WORKING_SET_ROUNDS: usize = 4;
 /// Clusters up to this many robots are ordered by minimum degree, larger
@@ -142,7 +170,6 @@ pub(crate) enum Stall {
     Numerical,
 }
 
-
 /// Reusable buffers.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct InteriorPointQp {
@@ -154,6 +181,8 @@ pub(crate) struct InteriorPointQp {
     in_w: Vec<bool>,
     sel: Vec<usize>,
     warm_w: Vec<f64>,
+    /// The working set's current margin (m/s).
+    near_mps: f64,
     /// Elimination ranks of the robots, and the ordering's work space.
     rank: Vec<usize>,
     md_work: Vec<u64>,
@@ -214,12 +243,16 @@ impl InteriorPointQp {
         // The working set: rows with a multiplier, or nearly met at the
         // start or at u_hat.
         self.in_w.clear();
+        if !(self.near_mps >= NEAR_MIN_MPS) {
+            self.near_mps = NEAR_ACTIVE_MPS;
+        }
+        let near_mps = self.near_mps;
         for (r, row) in self.all.iter().enumerate() {
-            let near = row.excess(&self.u) > -NEAR_ACTIVE_MPS || row.excess(u_hat) > -NEAR_ACTIVE_MPS;
-            self.in_w.push(near || self.lambda_all[r] > 0.0 || std::env::var("IPM_ALL").is_ok());
+            let near = row.excess(&self.u) > -near_mps || row.excess(u_hat) > -near_mps;
+            self.in_w.push(near || self.lambda_all[r] > 0.0);
         }
         let mut iterations = 0;
-        for _ in 0..WORKING_SET_ROUNDS {
+        for round in 0..WORKING_SET_ROUNDS {
             self.gather(points);
             let outcome = self.solve_working_set();
             let its = match outcome {
@@ -247,6 +280,13 @@ impl InteriorPointQp {
                 }
             }
             if !grown {
+                // Adapt the margin: grow it when W had to grow, else shrink
+                // it (a sparser K), within [NEAR_MIN_MPS, NEAR_MAX_MPS].
+                self.near_mps = if round > 0 {
+                    (2.0 * self.near_mps).min(NEAR_MAX_MPS)
+                } else {
+                    (0.9 * self.near_mps).max(NEAR_MIN_MPS)
+                };
                 out.clear();
                 out.extend_from_slice(&self.u);
                 self.flush_timings();
@@ -328,7 +368,8 @@ impl InteriorPointQp {
         } else {
             self.rank.clear();
         }
-        self.normal.analyse(self.u_hat.len(), &self.rows, &self.rank);
+        self.normal
+            .analyse(self.u_hat.len(), &self.rows, &self.rank);
         self.timings.analyse_s += t.elapsed().as_secs_f64();
     }
 
@@ -349,11 +390,9 @@ impl InteriorPointQp {
         let m = self.rows.len();
         self.s.clear();
         self.lambda.clear();
-        let env = |k: &str, d: f64| std::env::var(k).ok().and_then(|v| v.parse().ok()).unwrap_or(d);
-        let (ts, tl) = (env("IPM_TS", START_THETA), env("IPM_TL", START_THETA));
         for (r, row) in self.rows.iter().enumerate() {
-            self.s.push((-row.excess(&self.u)).max(ts));
-            self.lambda.push(warm[r].max(tl));
+            self.s.push((-row.excess(&self.u)).max(START_THETA));
+            self.lambda.push(warm[r].max(START_THETA));
         }
         for v in [&mut self.w, &mut self.rp, &mut self.ds, &mut self.dl] {
             v.clear();
@@ -397,14 +436,15 @@ impl InteriorPointQp {
                 }
                 self.w[r] = (l / s).min(1e13);
             }
-            let rd_max = self.rd.iter().map(|v| v[0].abs().max(v[1].abs())).fold(0.0, f64::max);
+            let rd_max = self
+                .rd
+                .iter()
+                .map(|v| v[0].abs().max(v[1].abs()))
+                .fold(0.0, f64::max);
             let mu = gap / m;
             self.timings.rows_s += t.elapsed().as_secs_f64();
             if !(rd_max.is_finite() && rp_max.is_finite() && mu.is_finite()) {
                 return Err(Stall::Numerical);
-            }
-            if std::env::var("IPM_DEBUG").is_ok() {
-                eprintln!("it {it} mu {mu:.1e} rd {rd_max:.1e} rp {rp_max:.1e}");
             }
             // Converged; or close, with rounding now growing the residuals
             // (W is huge): the crossover finishes either way.
@@ -525,7 +565,8 @@ impl InteriorPointQp {
         self.in_s
             .extend((0..m).map(|r| self.lambda[r] > self.s[r] && !self.rows[r].is_zero()));
         self.z.clear();
-        self.z.extend((0..m).map(|r| if self.in_s[r] { self.lambda[r] } else { 0.0 }));
+        self.z
+            .extend((0..m).map(|r| if self.in_s[r] { self.lambda[r] } else { 0.0 }));
         for _ in 0..CROSSOVER_ROUNDS {
             if !self.project() {
                 break;
@@ -603,7 +644,7 @@ impl InteriorPointQp {
                 return false;
             }
             // Until rounding: the multipliers settle a step after `u` does.
-            let settled = worst <= 1e-16 || worst > 0.1 * last;
+            let settled = worst <= 1e-16 || worst > 0.5 * last;
             last = worst;
             if settled {
                 break;

@@ -97,9 +97,6 @@ impl Normal {
             self.off.push(entry);
         }
         self.ldl.analyse(nv, &self.colptr, &self.rowval);
-        if std::env::var("IPM_DEBUG").is_ok() {
-            eprintln!("nv {nv} rows {} blocks K {} L {}", rows.len(), self.rowval.len(), self.ldl.nnz_l());
-        }
         self.x.clear();
         self.x.resize(nv, [0.0; 2]);
     }
@@ -135,7 +132,9 @@ impl Normal {
                 }
             }
         }
-        let ok = self.ldl.factor(&self.colptr, &self.rowval, &self.nzval, MIN_PIVOT);
+        let ok = self
+            .ldl
+            .factor(&self.colptr, &self.rowval, &self.nzval, MIN_PIVOT);
         self.factor_s += t.elapsed().as_secs_f64();
         ok
     }
@@ -156,31 +155,7 @@ impl Normal {
         for (k, v) in rhs.iter().enumerate() {
             self.x[self.pos[k]] = *v;
         }
-        let b = self.x.clone();
         self.ldl.solve(&mut self.x);
-        if std::env::var("IPM_CHECK").is_ok() {
-            // r = K x - b over the upper triangle and its mirror.
-            let mut r: Vec<[f64; 2]> = b.iter().map(|v| [-v[0], -v[1]]).collect();
-            let mut big: f64 = 0.0;
-            for k in 0..self.nv {
-                for p in self.colptr[k]..self.colptr[k + 1] {
-                    let i = self.rowval[p];
-                    let a = self.nzval[p];
-                    big = big.max(a[0].abs()).max(a[3].abs());
-                    let xk = self.x[k];
-                    r[i][0] += a[0] * xk[0] + a[1] * xk[1];
-                    r[i][1] += a[2] * xk[0] + a[3] * xk[1];
-                    if i != k {
-                        let xi = self.x[i];
-                        r[k][0] += a[0] * xi[0] + a[2] * xi[1];
-                        r[k][1] += a[1] * xi[0] + a[3] * xi[1];
-                    }
-                }
-            }
-            let worst = r.iter().map(|v| v[0].abs().max(v[1].abs())).fold(0.0, f64::max);
-            let bmax = b.iter().map(|v| v[0].abs().max(v[1].abs())).fold(0.0, f64::max);
-            eprintln!("solve residual {worst:.1e} rhs {bmax:.1e} maxdiag {big:.1e}");
-        }
         for (k, v) in rhs.iter_mut().enumerate() {
             *v = self.x[self.pos[k]];
         }
