@@ -68,7 +68,7 @@
 //! crossover makes the answer exact in every case, or hands over.
 //!
 //! # Finish (crossover)
-//! The rows with `lambda > s` are taken as the active set `S`, and `u` is
+//! The rows with `lambda > 1e3 s` ([`ACTIVE_RATIO`]) are taken as the active set `S`, and `u` is
 //! recomputed as the exact projection of `u_hat` onto `{a_r^T u = b_r, r in S}`
 //! by the method of multipliers with a fixed penalty `rho` ([`RHO`]):
 //! `(I + rho A_S^T A_S) u = u_hat - A_S^T (z - rho b_S)`, `z <- z + rho (A_S u - b_S)`,
@@ -118,12 +118,25 @@ pub(crate) const START_THETA: f64 = 1e-3;
 pub(crate) const MAX_ITERATIONS: usize = 50;
 /// A multiplier this large means no central path (infeasible, in practice).
 pub(crate) const LAMBDA_MAX: f64 = 1e6;
+/// The crossover takes the rows with `lambda > ACTIVE_RATIO s` as active.
+/// At the last iterate a strictly active row has `lambda / s ~ 1e9` and an
+/// inactive one `~ 1e-9`; rows near `1` are weakly active (both near 0 at
+/// the optimum, as the third row of three nearly collinear robots), and
+/// holding them with equality makes the projection ill-posed, so they are
+/// left out (the rounds add them back if the answer violates them).
+const ACTIVE_RATIO: f64 = 1e3;
 /// The penalty of the crossover's method of multipliers.
-const RHO: f64 = 1e7;
-/// Multiplier steps of the crossover.
+const RHO: f64 = 1e6;
+/// Multiplier steps of the crossover's projection.
 const AL_STEPS: usize = 15;
-/// Active-set corrections of the crossover.
+/// Active-set corrections of the crossover's projection.
 const CROSSOVER_ROUNDS: usize = 4;
+/// Multiplier steps (solves) of the crossover's method of multipliers.
+const CROSSOVER_STEPS: usize = 20;
+/// Factorisations of the crossover (one per change of `S`).
+const CROSSOVER_FACTORIZATIONS: usize = 4;
+/// `u - u_hat + A^T z` must vanish to this (m/s) at the crossover's answer.
+const STATIONARITY_TOL: f64 = 1e-9;
 /// Rows of `S` must hold with equality to this (m/s).
 const EQUALITY_TOL: f64 = 1e-10;
 /// Rows whose slack at the start or at `u_hat` is below a margin (m/s)
@@ -203,6 +216,8 @@ pub(crate) struct InteriorPointQp {
     dl_aff: Vec<f64>,
     in_s: Vec<bool>,
     z: Vec<f64>,
+    /// The last iterate's `u`, kept while the crossover tries.
+    u_iterate: Vec<[f64; 2]>,
     normal: normal::Normal,
     factorizations: usize,
     timings: InteriorPointTimings,
@@ -558,12 +573,28 @@ impl InteriorPointQp {
     }
 
     /// The exact finish (see the module docs); on success `u` is the
-    /// optimum and `lambda` its multipliers.
+    /// optimum and `lambda` its multipliers. Otherwise `lambda` keeps the
+    /// interior multipliers of the rows with `lambda > s` (0 elsewhere).
     fn crossover(&mut self) -> bool {
+        self.u_iterate.clear();
+        self.u_iterate.extend_from_slice(&self.u);
+        if self.crossover_equality() {
+            return true;
+        }
+        self.u.copy_from_slice(&self.u_iterate);
+        self.crossover_multipliers()
+    }
+
+    /// The crossover's first try: the projection onto the rows with
+    /// `lambda > s` held with equality, corrected for a few rounds. On
+    /// success `u` is the optimum and `lambda` its multipliers; otherwise
+    /// `u` and `lambda` are left as they were.
+    fn crossover_equality(&mut self) -> bool {
         let m = self.rows.len();
         self.in_s.clear();
-        self.in_s
-            .extend((0..m).map(|r| self.lambda[r] > self.s[r] && !self.rows[r].is_zero()));
+        self.in_s.extend(
+            (0..m).map(|r| self.lambda[r] > ACTIVE_RATIO * self.s[r] && !self.rows[r].is_zero()),
+        );
         self.z.clear();
         self.z
             .extend((0..m).map(|r| if self.in_s[r] { self.lambda[r] } else { 0.0 }));
@@ -587,12 +618,6 @@ impl InteriorPointQp {
                     *l = z.max(0.0);
                 }
                 return true;
-            }
-        }
-        // The active-set method takes over from the rows first identified.
-        for (l, &s) in self.lambda.iter_mut().zip(&self.s) {
-            if *l <= s {
-                *l = 0.0;
             }
         }
         false
@@ -651,6 +676,111 @@ impl InteriorPointQp {
             }
         }
         last <= EQUALITY_TOL
+    }
+
+    /// The crossover's second try: the method of multipliers for the
+    /// inequalities from the last iterate (see the module docs).
+    fn crossover_multipliers(&mut self) -> bool {
+        let m = self.rows.len();
+        self.in_s.clear();
+        self.in_s.resize(m, false);
+        self.z.clear();
+        self.z.extend_from_slice(&self.lambda);
+        let mut factored = 0;
+        for _ in 0..CROSSOVER_STEPS {
+            // S: the rows the augmented Lagrangian holds at u.
+            let mut changed = false;
+            for r in 0..m {
+                let row = &self.rows[r];
+                let want = !row.is_zero() && self.z[r] + RHO * row.excess(&self.u) > 0.0;
+                if want != self.in_s[r] {
+                    self.in_s[r] = want;
+                    changed = true;
+                }
+            }
+            if changed || factored == 0 {
+                if factored == CROSSOVER_FACTORIZATIONS {
+                    break;
+                }
+                for r in 0..m {
+                    self.w[r] = if self.in_s[r] { RHO } else { 0.0 };
+                }
+                self.factorizations += 1;
+                factored += 1;
+                if !self.normal.factor(&self.rows, &self.w) {
+                    break;
+                }
+            }
+            // The augmented Lagrangian's minimiser for S, as a correction:
+            // r = u_hat - u - A_S^T (z + rho (A_S u - b_S)), u <- u + K^{-1} r.
+            for (r, (uh, u)) in self.rhs.iter_mut().zip(self.u_hat.iter().zip(&self.u)) {
+                *r = [uh[0] - u[0], uh[1] - u[1]];
+            }
+            for r in 0..m {
+                if self.in_s[r] {
+                    let row = &self.rows[r];
+                    let y = self.z[r] + RHO * row.excess(&self.u);
+                    add(&mut self.rhs[row.i], row.a_i, -y);
+                    if let Some(j) = row.j {
+                        add(&mut self.rhs[j], row.a_j, -y);
+                    }
+                }
+            }
+            self.normal.solve(&mut self.rhs);
+            for (u, d) in self.u.iter_mut().zip(&self.rhs) {
+                add(u, *d, 1.0);
+            }
+            // Multipliers: z <- max(0, z + rho (A u - b)); then the KKT
+            // conditions at (u, z): rows hold, z > 0 only on tight rows, and
+            // u = u_hat - A^T z.
+            let mut kkt = true;
+            for (d, (u, uh)) in self.rd.iter_mut().zip(self.u.iter().zip(&self.u_hat)) {
+                *d = [u[0] - uh[0], u[1] - uh[1]];
+            }
+            for r in 0..m {
+                let row = &self.rows[r];
+                let e = row.excess(&self.u);
+                if !e.is_finite() {
+                    return self.hand_over();
+                }
+                let z = if row.is_zero() {
+                    0.0
+                } else {
+                    (self.z[r] + RHO * e).max(0.0)
+                };
+                self.z[r] = z;
+                kkt &= if z > 0.0 {
+                    e.abs() <= EQUALITY_TOL
+                } else {
+                    e <= KKT_TOL
+                };
+                if z > 0.0 {
+                    add(&mut self.rd[row.i], row.a_i, z);
+                    if let Some(j) = row.j {
+                        add(&mut self.rd[j], row.a_j, z);
+                    }
+                }
+            }
+            let stationary = self
+                .rd
+                .iter()
+                .all(|d| d[0].abs().max(d[1].abs()) <= STATIONARITY_TOL);
+            if kkt && stationary {
+                self.lambda.copy_from_slice(&self.z);
+                return true;
+            }
+        }
+        self.hand_over()
+    }
+
+    /// The active-set method takes over from the rows with `lambda > s`.
+    fn hand_over(&mut self) -> bool {
+        for (l, &s) in self.lambda.iter_mut().zip(&self.s) {
+            if *l <= s {
+                *l = 0.0;
+            }
+        }
+        false
     }
 }
 
