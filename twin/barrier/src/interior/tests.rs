@@ -107,7 +107,17 @@ fn compare_on_crowd(
     tally: &std::cell::RefCell<[usize; 5]>,
 ) -> Result<(), proptest::test_runner::TestCaseError> {
     let profile = if paper { Profile::Paper } else { Profile::Rps };
-    let cfg = crowd_config(profile);
+    let cfg = if n <= 12 {
+        crowd_config(profile)
+    } else {
+        // Room for the larger grids.
+        BarrierConfig::builder(profile)
+            .unicycle()
+            .drive_limits(crate::DriveLimits::RPS_V2)
+            .boundary(crate::Boundary::from_array([-2.0, 2.0, -2.0, 2.0]))
+            .build()
+            .unwrap()
+    };
     let c = crowd(&cfg, seed, n, spacing, deg);
     let limits: Vec<LimitRows> = c
         .headings_rad
@@ -200,4 +210,45 @@ fn crowded_instances_agree_with_clarabel() {
         "{:?}",
         tally.borrow()
     );
+}
+
+/// The same property on large clusters (30 to 60 robots at 1.2 to 2 `D`
+/// in a 4 m arena, past the filter's interior-point threshold), where the
+/// working set matters: its answers are still clarabel's.
+#[test]
+fn large_crowds_agree_with_clarabel() {
+    use proptest::prelude::*;
+    use proptest::test_runner::{Config, TestRunner};
+    const CASES: u32 = 40;
+    let tally = std::cell::RefCell::new([0usize; 5]);
+    let strategy = (
+        (any::<u64>(), any::<bool>(), 30usize..61, 0.8f64..1.6),
+        (0usize..4, 0usize..3, proptest::bool::weighted(0.1)),
+        any::<bool>(),
+    );
+    let mut runner = TestRunner::new(Config {
+        cases: CASES,
+        failure_persistence: None,
+        ..Config::default()
+    });
+    runner
+        .run(
+            &strategy,
+            |(instance, (duplicates, parallel, coincident), warm)| {
+                let deg = Degenerate {
+                    duplicates,
+                    parallel,
+                    zero: 0,
+                    zero_infeasible: false,
+                    coincident,
+                };
+                compare_on_crowd(instance, deg, warm, &tally)
+            },
+        )
+        .unwrap();
+    let [solved, infeasible, unpolished, failed, clarabel_failed] = *tally.borrow();
+    eprintln!(
+        "large crowds: both solved {solved}, infeasible {infeasible}, unpolished {unpolished}, failed {failed}, clarabel failed {clarabel_failed}"
+    );
+    assert!(solved >= CASES as usize / 4, "{:?}", tally.borrow());
 }
