@@ -452,8 +452,7 @@ impl SafetyFilter {
         ws.prev_u.clear();
         ws.prev_u.extend_from_slice(&ws.u);
         std::mem::swap(&mut ws.prev_limit_mask, &mut ws.active_limit_mask);
-        ws.active_lambda
-            .sort_unstable_by(|a, b| (a.0, a.1).cmp(&(b.0, b.1)));
+        ws.active_lambda.sort_unstable_by_key(|a| (a.0, a.1));
         std::mem::swap(&mut ws.prev_lambda, &mut ws.active_lambda);
         out.active.clear();
         out.active.extend_from_slice(&ws.active);

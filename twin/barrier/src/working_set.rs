@@ -188,7 +188,7 @@ fn solve_qp(ws: &mut Workspace, interior: bool, bound: f64) -> Outcome {
                 ws.stats.interior_point_iterations += iterations;
                 ws.stats.interior_point_finishes += 1;
                 ws.warm.clear();
-                ws.warm.extend_from_slice(ws.interior_qp.lambda());
+                ws.warm.extend_from_slice(ws.interior_qp.multipliers());
             }
             interior::Outcome::Failed(_) => ws.stats.interior_point_failures += 1,
         }
@@ -235,7 +235,7 @@ fn prev_lambda(ws: &Workspace, kind: ConstraintKind, bit: u8) -> f64 {
 fn record_lambda(ws: &mut Workspace) {
     let lambda = match ws.lambda_of {
         LambdaOf::ActiveSet => ws.active_qp.lambda(),
-        LambdaOf::Interior => ws.interior_qp.lambda(),
+        LambdaOf::Interior => ws.interior_qp.multipliers(),
     };
     let m = ws.local_rows.len();
     for (r, &l) in lambda[..m].iter().enumerate() {

@@ -487,7 +487,10 @@ impl ActiveSetQp {
         b.change_of[r] = s;
         b.v.truncate(s * k0);
         b.v.extend_from_slice(&v[..k0]);
-        if !(sigma.abs() > 1e-13 * (1.0 + diag.abs())) {
+        if !matches!(
+            sigma.abs().partial_cmp(&(1e-13 * (1.0 + diag.abs()))),
+            Some(std::cmp::Ordering::Greater)
+        ) {
             return false;
         }
         for i in 0..s {
@@ -528,7 +531,11 @@ impl ActiveSetQp {
         b.v.truncate(last * k0);
         // M^{-1} of the rest: A - b b^T / e.
         let e = b.minv[last * STRIDE + last];
-        if !(e.abs() > 1e-300) || !e.is_finite() {
+        if !matches!(
+            e.abs().partial_cmp(&1e-300),
+            Some(std::cmp::Ordering::Greater)
+        ) || !e.is_finite()
+        {
             return false;
         }
         for i in 0..last {

@@ -61,7 +61,7 @@ fn agrees_with_clarabel_on_random_clusters() {
         }
         if !rows.is_empty() && case % 4 == 0 {
             let k = rng.random_range(0..rows.len());
-            rows[k].b = rows[k].excess(&u_hat) + rows[k].b;
+            rows[k].b += rows[k].excess(&u_hat);
         }
         let limits: Vec<LimitRows> = (0..n)
             .map(|_| LimitRows::new(&cfg, rng.random_range(-3.0..3.0)))

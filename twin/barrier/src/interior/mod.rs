@@ -164,7 +164,7 @@ pub(crate) enum Outcome {
         factorizations: usize,
     },
     /// The iterates converged but the crossover did not settle;
-    /// [`InteriorPointQp::lambda`] holds the interior multipliers of the
+    /// [`InteriorPointQp::multipliers`] holds the interior multipliers of the
     /// rows with `lambda > s` (0 elsewhere), a warm start for the
     /// active-set method.
     Unpolished { iterations: usize },
@@ -228,8 +228,8 @@ impl InteriorPointQp {
     /// `limits[k]` robot `k`'s speed and drive rows, `points[k]` its
     /// certified point, for the ordering). `u_start` is a guess of the
     /// answer (empty: `u_hat`), `warm[r]` a starting multiplier per row in
-    /// [`Self::lambda`]'s order. On [`Outcome::Solved`], `out` holds `u*`
-    /// and [`Self::lambda`] its multipliers.
+    /// [`Self::multipliers`]'s order. On [`Outcome::Solved`], `out` holds `u*`
+    /// and [`Self::multipliers`] its multipliers.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn solve(
         &mut self,
@@ -258,7 +258,7 @@ impl InteriorPointQp {
         // The working set: rows with a multiplier, or nearly met at the
         // start or at u_hat.
         self.in_w.clear();
-        if !(self.near_mps >= NEAR_MIN_MPS) {
+        if self.near_mps < NEAR_MIN_MPS {
             self.near_mps = NEAR_ACTIVE_MPS;
         }
         let near_mps = self.near_mps;
@@ -317,7 +317,7 @@ impl InteriorPointQp {
 
     /// The multipliers, one per row: the problem rows, then each robot's
     /// limit rows in order.
-    pub(crate) fn lambda(&self) -> &[f64] {
+    pub(crate) fn multipliers(&self) -> &[f64] {
         &self.lambda_all
     }
 

@@ -49,9 +49,13 @@ fn head_on_pair_is_split_evenly() {
     assert!(matches!(outcome, Outcome::Solved { .. }), "{outcome:?}");
     assert!(gap(&out, &[[0.05, 0.0], [-0.05, 0.0]]) < 1e-14, "{out:?}");
     // The multipliers carry the penalty's rounding, rho ulp(b).
-    assert!((qp.lambda()[0] - 0.05).abs() < 1e-9, "{:?}", qp.lambda());
+    assert!(
+        (qp.multipliers()[0] - 0.05).abs() < 1e-9,
+        "{:?}",
+        qp.multipliers()
+    );
     // The eight box rows are inactive.
-    assert!(qp.lambda()[1..].iter().all(|&l| l == 0.0));
+    assert!(qp.multipliers()[1..].iter().all(|&l| l == 0.0));
 }
 
 #[test]
@@ -73,7 +77,7 @@ fn a_box_corner_and_a_duplicate_row() {
     let outcome = qp.solve(&[[2.0, 3.0]], &[wall, wall], &lim, &[], &[], &[], &mut out);
     assert!(matches!(outcome, Outcome::Solved { .. }), "{outcome:?}");
     assert!(gap(&out, &[[0.5, 1.0]]) < 1e-13, "{out:?}");
-    let l = qp.lambda();
+    let l = qp.multipliers();
     assert!((l[0] + l[1] - 1.5).abs() < 1e-9, "{l:?}");
     // Box rows in LimitRows order: +x, -x, +y, -y; +y holds lambda 2.
     assert!((l[4] - 2.0).abs() < 1e-9, "{l:?}");
