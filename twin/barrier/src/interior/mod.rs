@@ -49,8 +49,8 @@
 //! binding, and each pair row adds a block to `K`: all of them make `K`
 //! several times denser than the active rows do. The iterations run over a
 //! working set `W`: rows with a warm multiplier, or whose slack at the
-//! start or at `u_hat` is below a margin (adapted from solve to solve, see
-//! [`NEAR_ACTIVE_MPS`]). The optimum over `W` is the optimum over all rows
+//! start or at `u_hat` is below a margin (for pair rows adapted from solve
+//! to solve, see [`NEAR_ACTIVE_MPS`]). The optimum over `W` is the optimum over all rows
 //! when it satisfies them (it minimises over a larger set); otherwise the
 //! rows it violates join `W` and the iterations restart from it, at most
 //! [`WORKING_SET_ROUNDS`] times.
@@ -68,7 +68,8 @@
 //! crossover makes the answer exact in every case, or hands over.
 //!
 //! # Finish (crossover)
-//! The rows with `lambda > 1e3 s` ([`ACTIVE_RATIO`]) are taken as the active set `S`, and `u` is
+//! The rows with `lambda > 1e3 s` are taken as the active set `S` (then, if
+//! that does not settle, `1e6 s` and `s`: [`ACTIVE_RATIOS`]), and `u` is
 //! recomputed as the exact projection of `u_hat` onto `{a_r^T u = b_r, r in S}`
 //! by the method of multipliers with a fixed penalty `rho` ([`RHO`]):
 //! `(I + rho A_S^T A_S) u = u_hat - A_S^T (z - rho b_S)`, `z <- z + rho (A_S u - b_S)`,
@@ -82,7 +83,7 @@
 //! for up to [`CROSSOVER_ROUNDS`] rounds. If that does not settle, the
 //! solve reports [`Outcome::Unpolished`], and the caller finishes with the
 //! active-set method warm-started from these multipliers (the rows with
-//! `lambda > s`). The multipliers carry the penalty's rounding,
+//! `lambda > 1e3 s`). The multipliers carry the penalty's rounding,
 //! `rho ulp(b)`, about `1e-10`; `u` does not.
 //!
 //! # Failure
@@ -118,13 +119,14 @@ pub(crate) const START_THETA: f64 = 1e-3;
 pub(crate) const MAX_ITERATIONS: usize = 50;
 /// A multiplier this large means no central path (infeasible, in practice).
 pub(crate) const LAMBDA_MAX: f64 = 1e6;
-/// The crossover takes the rows with `lambda > ACTIVE_RATIO s` as active.
-/// At the last iterate a strictly active row has `lambda / s ~ 1e9` and an
-/// inactive one `~ 1e-9`; rows near `1` are weakly active (both near 0 at
-/// the optimum, as the third row of three nearly collinear robots), and
-/// holding them with equality makes the projection ill-posed, so they are
-/// left out (the rounds add them back if the answer violates them).
-const ACTIVE_RATIO: f64 = 1e3;
+/// The crossover takes the rows with `lambda > ratio s` as active, for
+/// each ratio in turn until one settles. At the last iterate a strictly
+/// active row has `lambda / s ~ 1e9` and an inactive one `~ 1e-9`; rows
+/// near `1` are weakly active (both near 0 at the optimum, as the third
+/// row of three nearly collinear robots), and holding them with equality
+/// can make the projection ill-posed, so they are left out first (the
+/// rounds add back those the answer violates).
+const ACTIVE_RATIOS: [f64; 3] = [1e3, 1e6, 1.0];
 /// The penalty of the crossover's method of multipliers.
 const RHO: f64 = 1e6;
 /// Multiplier steps of the crossover's projection.
@@ -140,9 +142,9 @@ const STATIONARITY_TOL: f64 = 1e-9;
 /// Rows of `S` must hold with equality to this (m/s).
 const EQUALITY_TOL: f64 = 1e-10;
 /// Rows whose slack at the start or at `u_hat` is below a margin (m/s)
-/// start in the working set: this one at first, then adapted between the
-/// two bounds (doubled after a solve whose `W` had to grow, shrunk by a
-/// tenth after one whose did not).
+/// start in the working set: this one for one-robot rows; for pair rows
+/// this one at first, then adapted between the two bounds (doubled after a
+/// solve whose `W` had to grow, shrunk by a tenth after one whose did not).
 const NEAR_ACTIVE_MPS: f64 = 0.01;
 const NEAR_MIN_MPS: f64 = 0.005;
 const NEAR_MAX_MPS: f64 = 0.2;
@@ -165,7 +167,7 @@ pub(crate) enum Outcome {
     },
     /// The iterates converged but the crossover did not settle;
     /// [`InteriorPointQp::multipliers`] holds the interior multipliers of the
-    /// rows with `lambda > s` (0 elsewhere), a warm start for the
+    /// rows with `lambda > 1e3 s` (0 elsewhere), a warm start for the
     /// active-set method.
     Unpolished { iterations: usize },
     /// No convergence.
@@ -263,7 +265,15 @@ impl InteriorPointQp {
         }
         let near_mps = self.near_mps;
         for (r, row) in self.all.iter().enumerate() {
-            let near = row.excess(&self.u) > -near_mps || row.excess(u_hat) > -near_mps;
+            // Pair rows by the adapted margin; one-robot rows (limits,
+            // walls, obstacles: most rows, none adding to K's pattern) by
+            // the first one.
+            let margin = if row.j.is_some() {
+                near_mps
+            } else {
+                NEAR_ACTIVE_MPS
+            };
+            let near = row.excess(&self.u) > -margin || row.excess(u_hat) > -margin;
             self.in_w.push(near || self.lambda_all[r] > 0.0);
         }
         let mut iterations = 0;
@@ -574,14 +584,16 @@ impl InteriorPointQp {
 
     /// The exact finish (see the module docs); on success `u` is the
     /// optimum and `lambda` its multipliers. Otherwise `lambda` keeps the
-    /// interior multipliers of the rows with `lambda > s` (0 elsewhere).
+    /// interior multipliers of the rows with `lambda > 1e3 s` (0 elsewhere).
     fn crossover(&mut self) -> bool {
         self.u_iterate.clear();
         self.u_iterate.extend_from_slice(&self.u);
-        if self.crossover_equality() {
-            return true;
+        for ratio in ACTIVE_RATIOS {
+            if self.crossover_equality(ratio) {
+                return true;
+            }
+            self.u.copy_from_slice(&self.u_iterate);
         }
-        self.u.copy_from_slice(&self.u_iterate);
         self.crossover_multipliers()
     }
 
@@ -589,12 +601,11 @@ impl InteriorPointQp {
     /// `lambda > s` held with equality, corrected for a few rounds. On
     /// success `u` is the optimum and `lambda` its multipliers; otherwise
     /// `u` and `lambda` are left as they were.
-    fn crossover_equality(&mut self) -> bool {
+    fn crossover_equality(&mut self, ratio: f64) -> bool {
         let m = self.rows.len();
         self.in_s.clear();
-        self.in_s.extend(
-            (0..m).map(|r| self.lambda[r] > ACTIVE_RATIO * self.s[r] && !self.rows[r].is_zero()),
-        );
+        self.in_s
+            .extend((0..m).map(|r| self.lambda[r] > ratio * self.s[r] && !self.rows[r].is_zero()));
         self.z.clear();
         self.z
             .extend((0..m).map(|r| if self.in_s[r] { self.lambda[r] } else { 0.0 }));
@@ -773,10 +784,10 @@ impl InteriorPointQp {
         self.hand_over()
     }
 
-    /// The active-set method takes over from the rows with `lambda > s`.
+    /// The active-set method takes over from the rows with `lambda > 1e3 s`.
     fn hand_over(&mut self) -> bool {
         for (l, &s) in self.lambda.iter_mut().zip(&self.s) {
-            if *l <= s {
+            if *l <= ACTIVE_RATIOS[0] * s {
                 *l = 0.0;
             }
         }
