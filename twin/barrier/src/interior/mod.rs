@@ -597,8 +597,8 @@ impl InteriorPointQp {
         self.crossover_multipliers()
     }
 
-    /// The crossover's first try: the projection onto the rows with
-    /// `lambda > s` held with equality, corrected for a few rounds. On
+    /// The crossover's first tries: the projection onto the rows with
+    /// `lambda > ratio s` held with equality, corrected for a few rounds. On
     /// success `u` is the optimum and `lambda` its multipliers; otherwise
     /// `u` and `lambda` are left as they were.
     fn crossover_equality(&mut self, ratio: f64) -> bool {
