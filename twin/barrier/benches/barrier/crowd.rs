@@ -17,9 +17,19 @@
 //!
 //! - `clarabel`: the previous solver path (clarabel over a working set;
 //!   planar singletons), the baseline;
-//! - `active set`: the default, the dual active-set method with clarabel
-//!   as its fallback;
+//! - `active set`: the dual active-set method alone, clarabel as its
+//!   fallback (`interior_point(false)`);
+//! - `interior point`: the default, the interior-point method on clusters
+//!   of 40 robots or more (finished, where its crossover does not settle,
+//!   by the active-set method), the active set on the rest;
 //! - `decentralized`: one planar QP per robot.
+//!
+//! The recording is made with `active set`, so the inputs are those of the
+//! earlier tables. Interior-point columns: iterations and factorisations
+//! of the normal matrix per step, hand-overs to the active-set method over
+//! the run, and the per-step wall time of its parts (row loops,
+//! factorisation with the symbolic analysis, triangular solves); `rows ms`
+//! is the filter's rows stage.
 //!
 //! Per-call times are this thread's CPU time; with `repeats` passes, each
 //! step keeps its fastest pass (the machine is shared), then the mean,
