@@ -49,8 +49,9 @@
 //! binding, and each pair row adds a block to `K`: all of them make `K`
 //! several times denser than the active rows do. The iterations run over a
 //! working set `W`: rows with a warm multiplier, or whose slack at the
-//! start or at `u_hat` is below a margin (for pair rows adapted from solve
-//! to solve, see [`NEAR_ACTIVE_MPS`]). The optimum over `W` is the optimum over all rows
+//! start or at `u_hat` is below a margin (one for pair rows, one for
+//! one-robot rows, each adapted from solve to solve, see
+//! [`NEAR_ACTIVE_MPS`]). The optimum over `W` is the optimum over all rows
 //! when it satisfies them (it minimises over a larger set); otherwise the
 //! rows it violates join `W` and the iterations restart from it, at most
 //! [`WORKING_SET_ROUNDS`] times.
@@ -142,9 +143,10 @@ const STATIONARITY_TOL: f64 = 1e-9;
 /// Rows of `S` must hold with equality to this (m/s).
 const EQUALITY_TOL: f64 = 1e-10;
 /// Rows whose slack at the start or at `u_hat` is below a margin (m/s)
-/// start in the working set: this one for one-robot rows; for pair rows
-/// this one at first, then adapted between the two bounds (doubled after a
-/// solve whose `W` had to grow, shrunk by a tenth after one whose did not).
+/// start in the working set; one margin for one-robot rows and one for
+/// pair rows, each this at first, then adapted between the two bounds
+/// (doubled after a solve in which rows of its kind had to join `W`,
+/// shrunk by a tenth after one in which none did).
 const NEAR_ACTIVE_MPS: f64 = 0.01;
 const NEAR_MIN_MPS: f64 = 0.005;
 const NEAR_MAX_MPS: f64 = 0.2;
@@ -196,8 +198,8 @@ pub(crate) struct InteriorPointQp {
     in_w: Vec<bool>,
     sel: Vec<usize>,
     warm_w: Vec<f64>,
-    /// The working set's current margin (m/s).
-    near_mps: f64,
+    /// The working set's current margins (m/s): one-robot rows, pair rows.
+    near_mps: [f64; 2],
     /// Elimination ranks of the robots, and the ordering's work space.
     rank: Vec<usize>,
     md_work: Vec<u64>,
@@ -260,24 +262,22 @@ impl InteriorPointQp {
         // The working set: rows with a multiplier, or nearly met at the
         // start or at u_hat.
         self.in_w.clear();
-        if self.near_mps < NEAR_MIN_MPS {
-            self.near_mps = NEAR_ACTIVE_MPS;
+        for margin in &mut self.near_mps {
+            if *margin < NEAR_MIN_MPS {
+                *margin = NEAR_ACTIVE_MPS;
+            }
         }
         let near_mps = self.near_mps;
         for (r, row) in self.all.iter().enumerate() {
-            // Pair rows by the adapted margin; one-robot rows (limits,
-            // walls, obstacles: most rows, none adding to K's pattern) by
-            // the first one.
-            let margin = if row.j.is_some() {
-                near_mps
-            } else {
-                NEAR_ACTIVE_MPS
-            };
+            // Pair rows and one-robot rows (limits, walls, obstacles: most
+            // rows, none adding to K's pattern) by margins of their own.
+            let margin = near_mps[usize::from(row.j.is_some())];
             let near = row.excess(&self.u) > -margin || row.excess(u_hat) > -margin;
             self.in_w.push(near || self.lambda_all[r] > 0.0);
         }
+        let mut joined = [false; 2];
         let mut iterations = 0;
-        for round in 0..WORKING_SET_ROUNDS {
+        for _ in 0..WORKING_SET_ROUNDS {
             self.gather(points);
             let outcome = self.solve_working_set();
             let its = match outcome {
@@ -302,16 +302,20 @@ impl InteriorPointQp {
                 if !self.in_w[r] && row.excess(&self.u) > KKT_TOL {
                     self.in_w[r] = true;
                     grown = true;
+                    joined[usize::from(row.j.is_some())] = true;
                 }
             }
             if !grown {
-                // Adapt the margin: grow it when W had to grow, else shrink
-                // it (a sparser K), within [NEAR_MIN_MPS, NEAR_MAX_MPS].
-                self.near_mps = if round > 0 {
-                    (2.0 * self.near_mps).min(NEAR_MAX_MPS)
-                } else {
-                    (0.9 * self.near_mps).max(NEAR_MIN_MPS)
-                };
+                // Adapt each margin: grow it when rows of its kind had to
+                // join W, else shrink it (a smaller W, a sparser K), within
+                // [NEAR_MIN_MPS, NEAR_MAX_MPS].
+                for (margin, joined) in self.near_mps.iter_mut().zip(joined) {
+                    *margin = if joined {
+                        (2.0 * *margin).min(NEAR_MAX_MPS)
+                    } else {
+                        (0.9 * *margin).max(NEAR_MIN_MPS)
+                    };
+                }
                 out.clear();
                 out.extend_from_slice(&self.u);
                 self.flush_timings();
