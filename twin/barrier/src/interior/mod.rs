@@ -155,6 +155,8 @@ const WORKING_SET_ROUNDS: usize = 4;
 /// Clusters up to this many robots are ordered by minimum degree, larger
 /// ones by nested dissection.
 const MIN_DEGREE_MAX_ROBOTS: usize = 2000;
+/// `mu` below which each direction gets a step of iterative refinement.
+const REFINE_MU: f64 = 1e-8;
 /// Fraction of the way to the boundary a step goes.
 const STEP_FRACTION: f64 = 0.99;
 
@@ -220,6 +222,8 @@ pub(crate) struct InteriorPointQp {
     dl_aff: Vec<f64>,
     in_s: Vec<bool>,
     z: Vec<f64>,
+    /// The residual of a direction, refined.
+    resid: Vec<[f64; 2]>,
     /// The last iterate's `u`, kept while the crossover tries.
     u_iterate: Vec<[f64; 2]>,
     normal: normal::Normal,
@@ -502,7 +506,8 @@ impl InteriorPointQp {
                 }
             }
             // Predictor: r_c = s o lambda.
-            self.direction(None);
+            let refine = mu <= REFINE_MU;
+            self.direction(None, refine);
             let alpha = self.step_length();
             let t = Instant::now();
             let mut gap_aff = 0.0;
@@ -514,7 +519,7 @@ impl InteriorPointQp {
             let sigma = (gap_aff / gap).powi(3).clamp(0.0, 1.0);
             self.timings.rows_s += t.elapsed().as_secs_f64();
             // Corrector.
-            self.direction(Some(sigma * mu));
+            self.direction(Some(sigma * mu), refine);
             let alpha = (STEP_FRACTION * self.step_length()).min(1.0);
             let t = Instant::now();
             for (u, du) in self.u.iter_mut().zip(&self.du) {
@@ -532,7 +537,7 @@ impl InteriorPointQp {
     /// The Newton direction into `du, ds, dl`: the predictor (`target`
     /// `None`, `r_c = s o lambda`) or the corrector (`r_c = s o lambda +
     /// ds_aff o dl_aff - target`), with `rp`, `rd` and `w` current.
-    fn direction(&mut self, target: Option<f64>) {
+    fn direction(&mut self, target: Option<f64>, refine: bool) {
         let t = Instant::now();
         // rhs = -r_d - A^T ((lambda o r_p - r_c) / s).
         for (h, d) in self.rhs.iter_mut().zip(&self.rd) {
@@ -549,6 +554,9 @@ impl InteriorPointQp {
         self.timings.rows_s += t.elapsed().as_secs_f64();
         self.du.copy_from_slice(&self.rhs);
         self.normal.solve(&mut self.du);
+        if refine {
+            self.refine_direction();
+        }
         let t = Instant::now();
         for (r, row) in self.rows.iter().enumerate() {
             let rc = self.rc(r, target);
@@ -561,6 +569,36 @@ impl InteriorPointQp {
             self.dl[r] = -(rc + self.lambda[r] * ds) / self.s[r];
         }
         self.timings.rows_s += t.elapsed().as_secs_f64();
+    }
+
+    /// One step of iterative refinement of `du` against `K du = rhs`:
+    /// `du += K^{-1} (rhs - du - A^T W A du)` (near the end `W` reaches
+    /// `1e13` and the factorisation alone loses digits).
+    fn refine_direction(&mut self) {
+        let t = Instant::now();
+        self.resid.clear();
+        for (h, d) in self.rhs.iter().zip(&self.du) {
+            self.resid.push([h[0] - d[0], h[1] - d[1]]);
+        }
+        for (r, row) in self.rows.iter().enumerate() {
+            let w = self.w[r];
+            if w == 0.0 {
+                continue;
+            }
+            let mut adu = dot(row.a_i, self.du[row.i]);
+            if let Some(j) = row.j {
+                adu += dot(row.a_j, self.du[j]);
+            }
+            add(&mut self.resid[row.i], row.a_i, -w * adu);
+            if let Some(j) = row.j {
+                add(&mut self.resid[j], row.a_j, -w * adu);
+            }
+        }
+        self.timings.rows_s += t.elapsed().as_secs_f64();
+        self.normal.solve(&mut self.resid);
+        for (d, e) in self.du.iter_mut().zip(&self.resid) {
+            add(d, *e, 1.0);
+        }
     }
 
     fn rc(&self, r: usize, target: Option<f64>) -> f64 {
