@@ -64,7 +64,8 @@
 //! # Stop
 //! When the residuals are below [`IPM_TOL`] and `mu` below [`MU_TOL`]; or,
 //! once `mu` is below [`LOOSE_MU_TOL`], as soon as the residuals grow
-//! (with `W` near `1e13` the normal equations lose digits); or when a
+//! (with `W` near `1e13` the normal equations lose digits, which one step
+//! of iterative refinement per direction below [`REFINE_MU`] delays); or when a
 //! factorisation is refused with `mu` below [`CROSSOVER_MU`]. The
 //! crossover makes the answer exact in every case, or hands over.
 //!
