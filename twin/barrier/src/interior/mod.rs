@@ -82,7 +82,12 @@
 //! are no obstacle). The answer is accepted when the KKT conditions hold to
 //! [`crate::active_set::KKT_TOL`] (every row of `W`, `z >= 0`, the rows of
 //! `S` tight to [`EQUALITY_TOL`]); rows that break them join or leave `S`
-//! for up to [`CROSSOVER_ROUNDS`] rounds. If that does not settle, the
+//! for up to [`CROSSOVER_ROUNDS`] rounds. Last, the method of multipliers
+//! for the inequalities, `z <- max(0, z + rho (A u - b))` with `u`
+//! minimising the augmented Lagrangian over the rows it holds (one
+//! factorisation per change of those rows, at most
+//! [`CROSSOVER_FACTORIZATIONS`]), accepted on the same KKT test plus
+//! `|u - u_hat + A^T z| <=` [`STATIONARITY_TOL`]. If none settles, the
 //! solve reports [`Outcome::Unpolished`], and the caller finishes with the
 //! active-set method warm-started from these multipliers (the rows with
 //! `lambda > 1e3 s`). The multipliers carry the penalty's rounding,
@@ -732,7 +737,7 @@ impl InteriorPointQp {
         last <= EQUALITY_TOL
     }
 
-    /// The crossover's second try: the method of multipliers for the
+    /// The crossover's last try: the method of multipliers for the
     /// inequalities from the last iterate (see the module docs).
     fn crossover_multipliers(&mut self) -> bool {
         let m = self.rows.len();
