@@ -167,7 +167,10 @@ fn main() {
         );
     }
     println!("\nevery repeat (wall-clock ratio against the same repeat's run without recording):");
-    println!("{:<7} {:>9} {:>16}", "repeat", "MCAP log", "MCAP log + .rrd");
+    println!(
+        "{:<7} {:>9} {:>16}",
+        "repeat", "MCAP log", "MCAP log + .rrd"
+    );
     let ratio = |i: usize, k: usize| times[i][k].wall / times[0][k].wall;
     for k in 0..REPEATS {
         println!("{:<7} {:>9.3} {:>16.3}", k + 1, ratio(1, k), ratio(2, k));
