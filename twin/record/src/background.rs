@@ -44,6 +44,8 @@ pub struct BackgroundWriter {
     pending: Vec<Job>,
     /// Buffers the writer is done with, for the next steps.
     spare: Receiver<Box<EncodedStep>>,
+    /// Step records the writer is done with, for the next copies.
+    spare_records: Receiver<Box<StepRecord>>,
     thread: Option<JoinHandle<Result<(), WriteError>>>,
 }
 
@@ -51,6 +53,7 @@ fn work<W: Write + Seek>(
     mut log: LogWriter<W>,
     jobs: &Receiver<Vec<Job>>,
     spare: &Sender<Box<EncodedStep>>,
+    spare_records: &Sender<Box<StepRecord>>,
 ) -> Result<(), WriteError> {
     let info = log.info().clone();
     let stage_times = log.writes_stage_times();
@@ -65,6 +68,7 @@ fn work<W: Write + Seek>(
                 Job::Record(record) => {
                     encoded.encode(&StepMessages::from_record(&record, &info), stage_times);
                     log.write_encoded(&encoded)?;
+                    let _ = spare_records.send(record);
                 }
                 Job::Figure {
                     log_time_ns,
@@ -93,9 +97,10 @@ impl BackgroundWriter {
         let stage_times = log.writes_stage_times();
         let (tx, jobs) = sync_channel(QUEUE_BATCHES);
         let (give_back, spare) = channel();
+        let (give_back_record, spare_records) = channel();
         let thread = std::thread::Builder::new()
             .name("twin-log".into())
-            .spawn(move || work(log, &jobs, &give_back))
+            .spawn(move || work(log, &jobs, &give_back, &give_back_record))
             .map_err(|e| WriteError::Thread(e.to_string()))?;
         Ok(Self {
             info,
@@ -103,6 +108,7 @@ impl BackgroundWriter {
             tx: Some(tx),
             pending: Vec::with_capacity(BATCH_STEPS),
             spare,
+            spare_records,
             thread: Some(thread),
         })
     }
@@ -151,7 +157,9 @@ impl BackgroundWriter {
     /// # Errors
     /// The writer thread failed (its error).
     pub fn write_record(&mut self, record: &StepRecord) -> Result<(), WriteError> {
-        self.send(Job::Record(Box::new(record.clone())))
+        let mut copy = self.spare_records.try_recv().unwrap_or_default();
+        copy.copy_from(record);
+        self.send(Job::Record(copy))
     }
 
     /// Writes a figure of the run's script (see [`LogWriter::write_figure`]),

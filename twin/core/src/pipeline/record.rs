@@ -170,3 +170,105 @@ pub struct StepRecord {
     /// Wall-clock time of each stage in this step (s).
     pub stage_time_s: StageTimes,
 }
+
+impl StepRecord {
+    /// Makes this record a copy of `src`, reusing its vectors' allocations
+    /// (a hand-over that copies every step allocates nothing once warm).
+    /// Every field is named: a field added to the record and not copied
+    /// here does not compile.
+    pub fn copy_from(&mut self, src: &StepRecord) {
+        let StepRecord {
+            step,
+            time_s,
+            true_poses,
+            velocities,
+            observed_poses,
+            nominal_kind,
+            raw_commands,
+            nominal,
+            safe,
+            modified,
+            active_constraints,
+            deviation_mps,
+            lost,
+            braked,
+            applied,
+            actuator_exceeded,
+            contacts,
+            in_contact,
+            damage_increment_j,
+            damage_j,
+            poses_after,
+            violations,
+            min_pair_distance_m,
+            safety_status,
+            battery,
+            power_events,
+            stage_time_s,
+        } = src;
+        self.step.clone_from(step);
+        self.time_s.clone_from(time_s);
+        self.true_poses.clone_from(true_poses);
+        self.velocities.clone_from(velocities);
+        self.observed_poses.clone_from(observed_poses);
+        self.nominal_kind.clone_from(nominal_kind);
+        self.raw_commands.clone_from(raw_commands);
+        self.nominal.clone_from(nominal);
+        self.safe.clone_from(safe);
+        self.modified.clone_from(modified);
+        self.active_constraints.clone_from(active_constraints);
+        self.deviation_mps.clone_from(deviation_mps);
+        self.lost.clone_from(lost);
+        self.braked.clone_from(braked);
+        self.applied.clone_from(applied);
+        self.actuator_exceeded.clone_from(actuator_exceeded);
+        self.contacts.clone_from(contacts);
+        self.in_contact.clone_from(in_contact);
+        self.damage_increment_j.clone_from(damage_increment_j);
+        self.damage_j.clone_from(damage_j);
+        self.poses_after.clone_from(poses_after);
+        self.violations.clone_from(violations);
+        self.min_pair_distance_m.clone_from(min_pair_distance_m);
+        self.safety_status.clone_from(safety_status);
+        self.battery.clone_from(battery);
+        self.power_events.clone_from(power_events);
+        self.stage_time_s.clone_from(stage_time_s);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn copy_from_gives_the_record_in_the_vectors_it_had() {
+        let src = StepRecord {
+            step: 7,
+            time_s: 0.231,
+            true_poses: vec![[1.0, 2.0, 3.0]; 3],
+            modified: vec![true, false, true],
+            nominal_kind: Some(CommandKind::Unicycle),
+            min_pair_distance_m: Some(0.2),
+            ..StepRecord::default()
+        };
+        let mut dst = StepRecord {
+            true_poses: Vec::with_capacity(16),
+            nominal: vec![[9.0, 9.0]; 5],
+            ..StepRecord::default()
+        };
+        let allocation = dst.true_poses.as_ptr();
+        dst.copy_from(&src);
+        let json = |r: &StepRecord| serde_json::to_value(r).unwrap();
+        assert_eq!(json(&dst), json(&src));
+        assert_eq!(dst.nominal_kind, src.nominal_kind);
+        assert!(
+            dst.nominal.is_empty(),
+            "a vector the source has empty is emptied"
+        );
+        assert_eq!(
+            dst.true_poses.as_ptr(),
+            allocation,
+            "the allocation is reused"
+        );
+    }
+}
