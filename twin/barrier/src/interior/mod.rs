@@ -682,6 +682,30 @@ impl InteriorPointQp {
         false
     }
 
+    /// One step towards the augmented Lagrangian's minimiser for `S` (the
+    /// normal matrix factored with weight `RHO` on the rows of `S`), in
+    /// correction form: `r = u_hat - u - A_S^T (z + rho (A_S u - b_S))`,
+    /// `u <- u + K^{-1} r`.
+    fn correct_towards_s(&mut self) {
+        for (r, (uh, u)) in self.rhs.iter_mut().zip(self.u_hat.iter().zip(&self.u)) {
+            *r = [uh[0] - u[0], uh[1] - u[1]];
+        }
+        for r in 0..self.rows.len() {
+            if self.in_s[r] {
+                let row = &self.rows[r];
+                let y = self.z[r] + RHO * row.excess(&self.u);
+                add(&mut self.rhs[row.i], row.a_i, -y);
+                if let Some(j) = row.j {
+                    add(&mut self.rhs[j], row.a_j, -y);
+                }
+            }
+        }
+        self.normal.solve(&mut self.rhs);
+        for (u, d) in self.u.iter_mut().zip(&self.rhs) {
+            add(u, *d, 1.0);
+        }
+    }
+
     /// Project `u_hat` onto the rows of `S` held with equality, from the
     /// multipliers `z`: `u` and `z`; `false` if the equalities do not
     /// settle.
@@ -699,23 +723,7 @@ impl InteriorPointQp {
         // u <- u + K^{-1} r, then z <- z + rho (A_S u - b_S).
         let mut last = f64::INFINITY;
         for _ in 0..AL_STEPS {
-            for (r, (uh, u)) in self.rhs.iter_mut().zip(self.u_hat.iter().zip(&self.u)) {
-                *r = [uh[0] - u[0], uh[1] - u[1]];
-            }
-            for r in 0..m {
-                if self.in_s[r] {
-                    let row = &self.rows[r];
-                    let y = self.z[r] + RHO * row.excess(&self.u);
-                    add(&mut self.rhs[row.i], row.a_i, -y);
-                    if let Some(j) = row.j {
-                        add(&mut self.rhs[j], row.a_j, -y);
-                    }
-                }
-            }
-            self.normal.solve(&mut self.rhs);
-            for (u, d) in self.u.iter_mut().zip(&self.rhs) {
-                add(u, *d, 1.0);
-            }
+            self.correct_towards_s();
             let mut worst: f64 = 0.0;
             for r in 0..m {
                 if self.in_s[r] {
@@ -770,25 +778,7 @@ impl InteriorPointQp {
                     break;
                 }
             }
-            // The augmented Lagrangian's minimiser for S, as a correction:
-            // r = u_hat - u - A_S^T (z + rho (A_S u - b_S)), u <- u + K^{-1} r.
-            for (r, (uh, u)) in self.rhs.iter_mut().zip(self.u_hat.iter().zip(&self.u)) {
-                *r = [uh[0] - u[0], uh[1] - u[1]];
-            }
-            for r in 0..m {
-                if self.in_s[r] {
-                    let row = &self.rows[r];
-                    let y = self.z[r] + RHO * row.excess(&self.u);
-                    add(&mut self.rhs[row.i], row.a_i, -y);
-                    if let Some(j) = row.j {
-                        add(&mut self.rhs[j], row.a_j, -y);
-                    }
-                }
-            }
-            self.normal.solve(&mut self.rhs);
-            for (u, d) in self.u.iter_mut().zip(&self.rhs) {
-                add(u, *d, 1.0);
-            }
+            self.correct_towards_s();
             // Multipliers: z <- max(0, z + rho (A u - b)); then the KKT
             // conditions at (u, z): rows hold, z > 0 only on tight rows, and
             // u = u_hat - A^T z.
