@@ -11,7 +11,10 @@
 //! poll, or the command first), so when the probe is answered the command has been
 //! applied, and the probe's round trip, timed from the moment the step's commands
 //! were handed to the bridge, bounds the command's latency from above (it includes
-//! the way back and the robots ahead in the batch). Losses compare what the bridge
+//! the way back and the robots ahead in the batch). The round trip ends when the
+//! reply reaches this host (the kernel's receive timestamp, as `ping` measures);
+//! how long replies then wait for the bridge's I/O thread to read them is its own
+//! row, so the sum is what a read sees. Losses compare what the bridge
 //! sent each robot with what the robot's firmware counted as received. The
 //! emulator's robots react when a datagram arrives and also poll at their tick
 //! rate; a row per tick rate shows what the ticks still cost.
@@ -129,7 +132,7 @@ fn raw_udp_round_trip(samples: usize) -> Row {
     }
 }
 
-fn bridge_run(robots: usize, secs: f64, tick_hz: f64) -> (Row, Row, Vec<(&'static str, f64, f64)>) {
+fn bridge_run(robots: usize, secs: f64, tick_hz: f64) -> (Vec<Row>, Vec<(&'static str, f64, f64)>) {
     let config = BridgeConfig {
         registry: Registry::for_emulator(&(0..robots as u32).collect::<Vec<_>>()).unwrap(),
         listen: "127.0.0.1:0".parse().unwrap(),
@@ -196,6 +199,13 @@ fn bridge_run(robots: usize, secs: f64, tick_hz: f64) -> (Row, Row, Vec<(&'stati
             emu.long_steps()
         ),
     };
+    let read_delay = Row {
+        name: format!("reply arrived -> read by the bridge ({tick_hz} Hz row)"),
+        latency: report.reply_read_delay,
+        sent: report.reply_read_delay.count,
+        lost: 0,
+        note: "not in the round trip above".into(),
+    };
     let send = Row {
         name: format!("command() call, {robots} robots ({tick_hz} Hz row)"),
         latency: call.summary(),
@@ -203,7 +213,7 @@ fn bridge_run(robots: usize, secs: f64, tick_hz: f64) -> (Row, Row, Vec<(&'stati
         lost: 0,
         note: format!("{} datagrams per call", 2 * robots),
     };
-    (rtt, send, threads)
+    (vec![rtt, read_delay, send], threads)
 }
 
 fn arg(args: &[String], name: &str, default: f64) -> f64 {
@@ -228,9 +238,8 @@ fn main() {
     let mut rows = vec![raw_udp_round_trip(3000)];
     let mut threads = Vec::new();
     for tick_hz in [2000.0, 200.0] {
-        let (rtt, send, t) = bridge_run(robots, secs, tick_hz);
-        rows.push(rtt);
-        rows.push(send);
+        let (run_rows, t) = bridge_run(robots, secs, tick_hz);
+        rows.extend(run_rows);
         threads.push((tick_hz, t));
     }
     println!();

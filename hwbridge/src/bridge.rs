@@ -369,9 +369,12 @@ impl Bridge {
         })
     }
 
-    /// Forgets the round trips measured so far (a benchmark's warm-up).
+    /// Forgets the round trips and read delays measured so far (a benchmark's
+    /// warm-up).
     pub fn reset_rtt(&self) {
-        self.shared.lock().rtt = crate::latency::Histogram::default();
+        let mut state = self.shared.lock();
+        state.rtt = crate::latency::Histogram::default();
+        state.reply_read_delay = crate::latency::Histogram::default();
     }
 
     /// Stops every registered robot now (three stops, in case one is lost).

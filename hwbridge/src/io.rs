@@ -5,7 +5,7 @@
 //! Between those it sleeps on the robot socket and the pose source's socket
 //! ([`net::wait_readable`]), not on a short timeout: idle, it wakes only for its
 //! ticks. A step's burst of replies is read a batch per system call and handled
-//! under one lock ([`RecvBatch`]).
+//! under one lock ([`RecvBatch`]), each datagram at the moment it arrived.
 
 use std::net::UdpSocket;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -83,10 +83,10 @@ pub(crate) fn run(shared: &Shared, socket: &UdpSocket, mut source: Option<Box<dy
         if robots_ready {
             // A burst larger than one batch: the next wait returns at once.
             if batch.read(socket).is_ok() {
-                let now = Instant::now();
                 shared.update(socket, |state| {
-                    for (bytes, from) in batch.datagrams() {
-                        state.handle_datagram(bytes, from, now);
+                    for d in batch.datagrams() {
+                        state.reply_read_delay.record(d.read_delay().as_secs_f64());
+                        state.handle_datagram(d.bytes, d.from, d.arrived);
                     }
                 });
             }

@@ -4,9 +4,15 @@
 //! datagrams) would then overflow and drop replies. A burst is read a batch per
 //! system call ([`RecvBatch`], `recvmmsg` on Linux), and the I/O thread sleeps on
 //! its sockets until one is readable or its next tick is due ([`wait_readable`]).
+//!
+//! Each datagram carries the moment it arrived: on Linux the kernel's receive
+//! timestamp (`SO_TIMESTAMPNS`, as `ping` times its replies), elsewhere the moment
+//! it was read. A reply's round trip then ends when the reply reached this host,
+//! not when the I/O thread next got a core to read it; the wait in between is
+//! reported on its own ([`Datagram::read_delay`]).
 
 use std::net::{SocketAddr, UdpSocket};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use crate::pose::WaitHandle;
 
@@ -16,13 +22,61 @@ use socket2::{Domain, Protocol, Socket, Type};
 pub const RECV_BUFFER_BYTES: usize = 4 << 20;
 
 /// Binds a UDP socket on `addr` with a [`RECV_BUFFER_BYTES`] receive buffer (or
-/// what the OS allows).
+/// what the OS allows), asking for kernel receive timestamps where there are
+/// some (Linux).
 pub fn bind_udp(addr: SocketAddr) -> std::io::Result<UdpSocket> {
     let socket = Socket::new(Domain::for_address(addr), Type::DGRAM, Some(Protocol::UDP))?;
     // Best effort: a smaller buffer still works.
     let _ = socket.set_recv_buffer_size(RECV_BUFFER_BYTES);
+    #[cfg(target_os = "linux")]
+    {
+        // Best effort too: without them a datagram's arrival is its read.
+        let _ = nix::sys::socket::setsockopt(
+            &socket,
+            nix::sys::socket::sockopt::ReceiveTimestampns,
+            &true,
+        );
+    }
     socket.bind(&addr.into())?;
     Ok(socket.into())
+}
+
+/// A kernel timestamp further back than this from its read is taken as a clock
+/// step (the timestamps are wall-clock time), and the read time is used instead.
+pub const MAX_TIMESTAMP_AGE: Duration = Duration::from_secs(5);
+
+/// One datagram of the last [`RecvBatch::read`].
+#[derive(Debug, Clone, Copy)]
+pub struct Datagram<'a> {
+    pub bytes: &'a [u8],
+    pub from: SocketAddr,
+    /// When it reached this host (the kernel's timestamp), or when it was read.
+    pub arrived: Instant,
+    /// When it was read.
+    pub read: Instant,
+}
+
+impl Datagram<'_> {
+    /// How long it waited in the socket before it was read.
+    #[must_use]
+    pub fn read_delay(&self) -> Duration {
+        self.read.saturating_duration_since(self.arrived)
+    }
+}
+
+/// The instant a datagram stamped at wall-clock `stamp` arrived, given that it was
+/// read at `read` (wall clock `read_wall`); `read` where the stamp is implausible
+/// (later than the read, or older than [`MAX_TIMESTAMP_AGE`]).
+#[must_use]
+pub fn arrival_instant(
+    stamp: std::time::SystemTime,
+    read: Instant,
+    read_wall: std::time::SystemTime,
+) -> Instant {
+    match read_wall.duration_since(stamp) {
+        Ok(ago) if ago <= MAX_TIMESTAMP_AGE => read.checked_sub(ago).unwrap_or(read),
+        _ => read,
+    }
 }
 
 /// Longest datagram the bridge reads (bytes): reports are at most 512 bytes, a longer
@@ -35,8 +89,11 @@ pub const RECV_BATCH: usize = 32;
 /// socket stays blocking (the caller's sends share it): reads ask not to wait.
 pub struct RecvBatch {
     bufs: Box<[[u8; MAX_REPORT_LEN]; RECV_BATCH]>,
-    /// Sender and kept length of `bufs[i]`, for the datagrams of the last read.
-    meta: Vec<(SocketAddr, usize)>,
+    /// Sender, kept length and arrival of `bufs[i]`, for the datagrams of the
+    /// last read.
+    meta: Vec<(SocketAddr, usize, Instant)>,
+    /// When the last read was.
+    read_at: Instant,
     #[cfg(target_os = "linux")]
     headers: nix::sys::socket::MultiHeaders<nix::sys::socket::SockaddrStorage>,
 }
@@ -48,8 +105,12 @@ impl RecvBatch {
         RecvBatch {
             bufs: Box::new([[0; MAX_REPORT_LEN]; RECV_BATCH]),
             meta: Vec::with_capacity(RECV_BATCH),
+            read_at: Instant::now(),
             #[cfg(target_os = "linux")]
-            headers: nix::sys::socket::MultiHeaders::preallocate(RECV_BATCH, None),
+            headers: nix::sys::socket::MultiHeaders::preallocate(
+                RECV_BATCH,
+                Some(nix::cmsg_space!(nix::sys::time::TimeSpec)),
+            ),
         }
     }
 
@@ -58,7 +119,7 @@ impl RecvBatch {
     /// error from an earlier send comes back once as an error.
     #[cfg(target_os = "linux")]
     pub fn read(&mut self, socket: &UdpSocket) -> std::io::Result<usize> {
-        use nix::sys::socket::{MsgFlags, recvmmsg};
+        use nix::sys::socket::{ControlMessageOwned, MsgFlags, recvmmsg};
         use std::io::IoSliceMut;
         use std::os::fd::AsRawFd;
         self.meta.clear();
@@ -71,6 +132,8 @@ impl RecvBatch {
             None,
         )
         .map_err(std::io::Error::from)?;
+        self.read_at = Instant::now();
+        let read_wall = std::time::SystemTime::now();
         let mut read = 0;
         for msg in msgs {
             read += 1;
@@ -82,9 +145,25 @@ impl RecvBatch {
                             .map(|v6| SocketAddr::from(std::net::SocketAddrV6::from(*v6)))
                     })
             });
+            let stamp = msg.cmsgs().ok().and_then(|mut cmsgs| {
+                cmsgs.find_map(|c| match c {
+                    ControlMessageOwned::ScmTimestampns(ts) => Some(
+                        std::time::UNIX_EPOCH
+                            + Duration::new(
+                                u64::try_from(ts.tv_sec()).ok()?,
+                                u32::try_from(ts.tv_nsec()).ok()?,
+                            ),
+                    ),
+                    _ => None,
+                })
+            });
+            let arrived = stamp.map_or(self.read_at, |s| {
+                arrival_instant(s, self.read_at, read_wall)
+            });
             // A sender is always an IP address on a UDP socket; skip rather than fail.
             if let Some(from) = from {
-                self.meta.push((from, msg.bytes.min(MAX_REPORT_LEN)));
+                self.meta
+                    .push((from, msg.bytes.min(MAX_REPORT_LEN), arrived));
             }
         }
         Ok(read)
@@ -96,16 +175,22 @@ impl RecvBatch {
     pub fn read(&mut self, socket: &UdpSocket) -> std::io::Result<usize> {
         self.meta.clear();
         let (n, from) = socket.recv_from(&mut self.bufs[0])?;
-        self.meta.push((from, n));
+        self.read_at = Instant::now();
+        self.meta.push((from, n, self.read_at));
         Ok(1)
     }
 
     /// The datagrams of the last read, in order.
-    pub fn datagrams(&self) -> impl Iterator<Item = (&[u8], SocketAddr)> {
+    pub fn datagrams(&self) -> impl Iterator<Item = Datagram<'_>> {
         self.meta
             .iter()
             .zip(self.bufs.iter())
-            .map(|(&(from, n), buf)| (&buf[..n], from))
+            .map(|(&(from, n, arrived), buf)| Datagram {
+                bytes: &buf[..n],
+                from,
+                arrived,
+                read: self.read_at,
+            })
     }
 }
 
@@ -196,9 +281,10 @@ mod tests {
             assert!(readable);
             let read = batch.read(&rx).unwrap();
             assert!((1..=RECV_BATCH).contains(&read));
-            for (bytes, from) in batch.datagrams() {
-                assert_eq!(from, tx.local_addr().unwrap());
-                got.push(bytes.to_vec());
+            for d in batch.datagrams() {
+                assert_eq!(d.from, tx.local_addr().unwrap());
+                assert!(d.arrived <= d.read);
+                got.push(d.bytes.to_vec());
             }
         }
         let want: Vec<Vec<u8>> = (0..sent).map(|i| format!("{i}").into_bytes()).collect();
@@ -209,5 +295,43 @@ mod tests {
         let t0 = std::time::Instant::now();
         assert!(!wait_readable(&rx, None, Duration::from_millis(20)).0);
         assert!(t0.elapsed() >= Duration::from_millis(15));
+    }
+
+    #[test]
+    fn a_datagram_keeps_the_moment_it_arrived_not_the_moment_it_was_read() {
+        let rx = bind_udp("127.0.0.1:0".parse().unwrap()).unwrap();
+        let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
+        let before = Instant::now();
+        tx.send_to(b"late", rx.local_addr().unwrap()).unwrap();
+        let sent = Instant::now();
+        std::thread::sleep(Duration::from_millis(40));
+        let mut batch = RecvBatch::new();
+        assert_eq!(batch.read(&rx).unwrap(), 1);
+        let d = batch.datagrams().next().unwrap();
+        assert_eq!(d.bytes, b"late");
+        if cfg!(target_os = "linux") {
+            // The kernel stamped it on arrival, within the send call (the clocks
+            // are read separately: allow 2 ms).
+            assert!(d.arrived + Duration::from_millis(2) >= before, "{d:?}");
+            assert!(d.arrived <= sent + Duration::from_millis(2), "{d:?}");
+            assert!(d.read_delay() >= Duration::from_millis(35), "{d:?}");
+        } else {
+            assert_eq!(d.arrived, d.read);
+        }
+    }
+
+    #[test]
+    fn implausible_timestamps_fall_back_to_the_read() {
+        use std::time::SystemTime;
+        let read = Instant::now();
+        let wall = SystemTime::now();
+        let ms = Duration::from_millis;
+        assert_eq!(arrival_instant(wall - ms(10), read, wall), read - ms(10));
+        assert_eq!(arrival_instant(wall, read, wall), read);
+        // Stamped after the read (the wall clock stepped back), or too long ago
+        // (it stepped forward): the read time.
+        assert_eq!(arrival_instant(wall + ms(10), read, wall), read);
+        let old = wall - MAX_TIMESTAMP_AGE - ms(1);
+        assert_eq!(arrival_instant(old, read, wall), read);
     }
 }

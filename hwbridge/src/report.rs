@@ -53,8 +53,12 @@ pub struct BridgeReport {
     /// Every registry robot, by id.
     pub robots: Vec<RobotReport>,
     /// Round trips of every answered probe (for probes sent with a step's
-    /// commands: from the twin handing over the commands to the robot's answer).
+    /// commands: from the twin handing over the commands to the robot's answer
+    /// reaching this host; see [`net`](crate::net)).
     pub rtt: LatencySummary,
+    /// How long the robots' datagrams waited in the bridge's socket before its
+    /// I/O thread read them (not part of `rtt`).
+    pub reply_read_delay: LatencySummary,
     /// Events not kept (the log is bounded).
     pub events_dropped: u64,
 }
@@ -118,6 +122,7 @@ impl BridgeHandle {
             pose_source: state.pose_counters,
             robots,
             rtt: state.rtt.summary(),
+            reply_read_delay: state.reply_read_delay.summary(),
             events_dropped: state.events.dropped,
         }
     }

@@ -83,6 +83,8 @@ pub(crate) struct State {
     pub pose_counters: SourceCounters,
     /// Every answered probe's round trip.
     pub rtt: Histogram,
+    /// How long each robot datagram waited in the socket before it was read.
+    pub reply_read_delay: Histogram,
     /// A run is on (first command until finish): the failsafes send stops.
     pub armed: bool,
     pub last_command_at: Option<Instant>,
@@ -129,6 +131,7 @@ impl State {
             counters: BridgeCounters::default(),
             pose_counters: SourceCounters::default(),
             rtt: Histogram::default(),
+            reply_read_delay: Histogram::default(),
             armed: false,
             last_command_at: None,
             last_step: None,
