@@ -65,3 +65,48 @@ fn user_values_are_kept_and_the_paper_default_is_raised() {
     assert_eq!((p.gain, p.projection_distance_m), (10.0, 0.05));
     assert!(p.warnings.is_empty(), "{:?}", p.warnings);
 }
+
+/// Steps between experiments run under the testbed's own certificates (the
+/// rps simulator's defaults), whatever the scene asks for: two robots 0.6 m
+/// apart driving at each other are held off by a 0.8 m safety distance, and
+/// not by the testbed's 0.12 m.
+#[test]
+fn testbed_steps_use_the_testbeds_certificates() {
+    use twin_core::control::Commands;
+    use twin_core::pipeline::{SafetyLayer, StepOptions};
+    let s = scene("profile = \"paper\"\nsafety_distance_m = 0.8\ngain = 1.0");
+    let registry = ControllerRegistry::builtin();
+    let step = |layer| {
+        let mut twin = Twin::new(&s, &registry, 0).unwrap();
+        let r = twin.step_with(
+            Commands::unicycle(vec![[0.1, 0.0], [0.1, 0.0]]),
+            StepOptions {
+                checked: false,
+                safety: layer,
+                ..StepOptions::default()
+            },
+        );
+        let (modified, safe) = (r.modified.clone(), r.safe.clone());
+        (modified, safe, twin.summary().safety)
+    };
+    let (modified, safe, summary) = step(SafetyLayer::Scene);
+    assert_eq!(modified, [true, true], "{safe:?}");
+    assert!(safe[0][0] < 0.1 && safe[1][0] < 0.1, "{safe:?}");
+    assert_eq!(summary.testbed, None, "no testbed step yet");
+
+    let (modified, safe, summary) = step(SafetyLayer::Testbed);
+    assert_eq!(modified, [false, false], "{safe:?}");
+    assert_eq!(safe, [[0.1, 0.0], [0.1, 0.0]]);
+    let t = summary.testbed.expect("a testbed step was filtered");
+    assert_eq!(
+        (
+            t.safety_distance_m,
+            t.gain,
+            t.projection_distance_m,
+            t.speed_limit_mps
+        ),
+        (0.12, 150.0, 0.03, 0.2)
+    );
+    // The scene's own settings are still the run's.
+    assert_eq!(summary.settings.unwrap().safety_distance_m, 0.8);
+}

@@ -16,7 +16,9 @@ use serde::Serialize;
 use twin_core::RobotId;
 use twin_core::battery::Cell;
 use twin_core::control::{Commands, Controller, Observation};
-use twin_core::pipeline::{Fleet as PhysicalFleet, StepOptions, StepRecord, Twin, TwinError};
+use twin_core::pipeline::{
+    Fleet as PhysicalFleet, SafetyLayer, StepOptions, StepRecord, Twin, TwinError,
+};
 use twin_core::scene::{RobotKind, Scene};
 
 use crate::dock::{DockSettings, DockStage, Docking};
@@ -194,6 +196,13 @@ impl Run {
                 checked,
                 counted: true,
                 control_time_s: 0.0,
+                // Between experiments the testbed's own certificates drive
+                // the robots, as its simulator's drive-in does.
+                safety: if checked {
+                    SafetyLayer::Scene
+                } else {
+                    SafetyLayer::Testbed
+                },
             },
         );
         sink(record);

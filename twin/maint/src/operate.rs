@@ -14,16 +14,17 @@
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
+use std::f64::consts::FRAC_PI_2;
 use twin_core::RobotId;
 use twin_core::battery::PowerEvent;
 use twin_core::control::Controller;
 use twin_core::pipeline::{SafetyStage, StepRecord, TwinError};
-use twin_core::scene::{Charger, RobotKind, Scene};
+
+use twin_core::scene::{Charger, DEFAULT_CHARGER_TOLERANCE_M, RobotKind, Scene};
 
 use crate::cycle::{CycleFaults, CycleSettings, RobotOutcome, run_cycle};
 use crate::fleet::{Fleet, Service};
 use crate::select::{EnergyBudget, choose};
-use crate::slots::slot_chargers;
 
 /// How often faults happen.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
@@ -134,28 +135,54 @@ pub struct OperateReport {
 }
 
 /// Pads the arena's charger slots give ([`pads`]).
-pub const MAX_PADS: usize = crate::slots::SLOTS - 2;
+pub const MAX_PADS: usize = 2 * PAD_COLUMNS;
 
-/// The pads of a fleet of `n`: the testbed's charger slots, set in from
-/// the walls by `inset_m` (a pad's centre from the wall behind it), the
-/// corner column left out (its pre-dock poses are too close to the side
-/// wall).
+/// Columns of pads: the testbed's 11 slot columns less one, so that no
+/// column stands in a corner.
+pub const PAD_COLUMNS: usize = crate::slots::COLUMNS - 1;
+
+/// The pads of a fleet of `n` (at most [`MAX_PADS`]), in slot order (pad
+/// `2 k + r` in column `k`, row `r`: 0 bottom, facing up; 1 top, facing
+/// down): the testbed's charger slots set in from the walls by `inset_m`
+/// (a pad's centre from the wall behind it), at the slots' spacing, but
+/// [`PAD_COLUMNS`] columns centred in the arena: the corner columns are
+/// left out on both sides, since a corner pad's pre-dock pose lies where
+/// the boundary certificate has (nearly) no room left (a robot reaches it
+/// heading sideways, its projection point ahead of it), and robots did not
+/// reach it.
 #[must_use]
 pub fn pads(boundary: [f64; 4], n: usize, inset_m: f64) -> Vec<Charger> {
-    slot_chargers(boundary, 2.0 * inset_m, n + 2)
-        .into_iter()
-        .skip(2)
+    let [x_min, x_max, y_min, y_max] = boundary;
+    let spacing = (x_max - x_min - 2.0 * inset_m) / (crate::slots::COLUMNS - 1) as f64;
+    let cx = 0.5 * (x_min + x_max);
+    (0..n.min(MAX_PADS))
+        .map(|p| {
+            let (k, top) = (p / 2, p % 2 == 1);
+            let x = cx + (k as f64 - 0.5 * (PAD_COLUMNS - 1) as f64) * spacing;
+            let (y, heading_rad) = if top {
+                (y_max - inset_m, -FRAC_PI_2)
+            } else {
+                (y_min + inset_m, FRAC_PI_2)
+            };
+            Charger {
+                position: [x, y],
+                heading_rad,
+                tolerance_m: DEFAULT_CHARGER_TOLERANCE_M,
+                faulty: false,
+            }
+        })
         .collect()
 }
 
 /// How far a pad's centre must be from the wall for `experiment`'s robots
-/// to reach it under its barrier certificates: the boundary certificate
-/// keeps a centre `D_s / 2` off a wall, so pads against the wall (the
-/// testbed simulator's slots, 0.055 m) cannot be reached; 0.015 m more
-/// than that, and at least 0.09 m.
+/// to reach it under the barrier certificates that drive them between
+/// experiments (the testbed's own, [`SafetyStage::testbed`]): the boundary
+/// certificate keeps a centre `D_s / 2` off a wall, so pads against the
+/// wall (the testbed simulator's slots, 0.055 m) cannot be reached; 0.015 m
+/// more than that, and at least 0.09 m.
 #[must_use]
 pub fn pad_inset_m(experiment: &Scene) -> f64 {
-    let half_ds = SafetyStage::new(experiment, &experiment.model)
+    let half_ds = SafetyStage::testbed(experiment, &experiment.model)
         .ok()
         .and_then(|s| s.effective().map(|e| 0.5 * e.safety_distance_m))
         .unwrap_or(0.0);
@@ -486,6 +513,31 @@ mod tests {
         assert_eq!(p.len(), 3);
         for c in &p {
             assert!(c.position[0].abs() < 1.6 - 0.08 && c.position[1].abs() < 1.0 - 0.08);
+        }
+        // All of them: the slots' spacing, no corner column, symmetric.
+        let all = pads([-1.6, 1.6, -1.0, 1.0], 30, 0.09);
+        assert_eq!(all.len(), MAX_PADS);
+        let spacing = (3.2 - 0.18) / 10.0;
+        let slots = crate::slots::charger_slots([-1.6, 1.6, -1.0, 1.0], 0.18);
+        assert!((slots[2][0] - slots[0][0] - spacing).abs() < 1e-12);
+        for (i, c) in all.iter().enumerate() {
+            let mirror = &all[MAX_PADS - 1 - i];
+            assert!((c.position[0] + mirror.position[0]).abs() < 1e-12);
+            assert!((c.position[1] + mirror.position[1]).abs() < 1e-12);
+            // Half a spacing in from the corner slots.
+            assert!(
+                c.position[0].abs() <= 1.6 - 0.09 - 0.5 * spacing + 1e-12,
+                "{c:?}"
+            );
+            if i >= 2 {
+                assert!((c.position[0] - all[i - 2].position[0] - spacing).abs() < 1e-12);
+            }
+            let facing_up = i % 2 == 0;
+            assert_eq!(
+                c.heading_rad,
+                if facing_up { FRAC_PI_2 } else { -FRAC_PI_2 }
+            );
+            assert!((c.position[1].abs() - 0.91).abs() < 1e-12);
         }
     }
 

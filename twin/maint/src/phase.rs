@@ -8,7 +8,7 @@
 //! twin the script runs on (see the crate docs).
 
 use twin_core::control::{Commands, Observation};
-use twin_core::pipeline::{StepOptions, StepRecord, Twin};
+use twin_core::pipeline::{SafetyLayer, StepOptions, StepRecord, Twin};
 
 /// What a phase controller says about a step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -42,7 +42,8 @@ pub struct PhaseRun {
 /// Runs `controller` on `twin` for at most `max_steps` steps, handing every
 /// step's record to `on_step`. The steps are counted as iterations but not
 /// checked by the end-of-run checks, as the testbed's simulator treats its
-/// drive-in (`checked: false, counted: true`).
+/// drive-in (`checked: false, counted: true`), under the testbed's own
+/// barrier certificates, as between experiments ([`SafetyLayer::Testbed`]).
 pub fn run_phase(
     twin: &mut Twin,
     controller: &mut dyn PhaseController,
@@ -53,6 +54,7 @@ pub fn run_phase(
         checked: false,
         counted: true,
         control_time_s: 0.0,
+        safety: SafetyLayer::Testbed,
     };
     let mut commands = Vec::new();
     for steps in 0..max_steps {

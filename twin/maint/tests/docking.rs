@@ -23,11 +23,13 @@ impl Controller for Still {
 #[test]
 fn docking_of_10_robots_to_10_pads_under_barriers_with_zero_damage() {
     // The slot layout, with the pads' centres 0.09 m from the walls: the
-    // paper profile's boundary certificate keeps a robot's centre `D_s / 2`
-    // = 0.075 m off a wall, so a slot against the wall (0.055 m, the
-    // testbed simulator's) cannot be reached under the barriers.
-    // The corner column (slots 0 and 1) is left out: robots did not reach
-    // its pre-dock poses, 0.09 m from the side wall, in 180 s (not solved).
+    // docking runs under the testbed's certificates (`run_phase`), whose
+    // boundary certificate keeps a robot's projection point 0.09 m off a
+    // wall, so a slot against the wall (0.055 m, the testbed simulator's)
+    // cannot be reached under the barriers. The corner column (slots 0 and
+    // 1) is left out: robots did not reach its pre-dock poses, 0.09 m from
+    // the side wall, in 180 s (the pads of `twin_maint::operate::pads`
+    // leave out both corner columns).
     let pads: Vec<_> = slot_chargers([-1.6, 1.6, -1.0, 1.0], 0.18, 12)
         .into_iter()
         .skip(2)

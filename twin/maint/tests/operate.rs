@@ -139,8 +139,8 @@ fn too_few_robots_or_pads_is_an_error() {
     assert!(e.to_string().contains("chargers"), "{e}");
 }
 
-/// The 10-robot swap with its 0.2 m safety distance: the pads are set in
-/// from the walls far enough for its boundary certificate, so every robot
+/// The 10-robot swap with its 0.2 m safety distance: the robots drive to
+/// and from the pads under the testbed's own certificates, so every robot
 /// docks after every experiment.
 #[test]
 fn ten_robots_with_a_wide_safety_distance_dock_every_cycle() {
@@ -156,5 +156,33 @@ fn ten_robots_with_a_wide_safety_distance_dock_every_cycle() {
     let r = run(&scene, &settings).unwrap();
     assert_eq!((r.cycles, r.experiments), (3, 3));
     assert_eq!(r.success_rate, 1.0, "{:?}", r.interventions);
+    assert_eq!(r.damage_j, 0.0);
+}
+
+/// The swap from a fleet of 20 on 20 pads, as the operate bench runs it:
+/// 10 robots return among 10 resting ones, next to every column. With the
+/// experiment's 0.2 m certificates (projection points 0.3 m apart, the
+/// pads' spacing) and a pad column in each corner, a quarter of the
+/// robot-experiments ended off their pads (0.75 over 2 h); without faults
+/// every miss now is a docking failure.
+#[test]
+fn ten_of_twenty_robots_return_among_the_resting_ones() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenes/swap10.toml");
+    let scene = Scene::load(std::path::Path::new(path)).unwrap();
+    let settings = OperateSettings {
+        robots: 20,
+        chargers: 20,
+        duration_s: 2.0 * 3600.0,
+        experiment_s: 180.0,
+        ..OperateSettings::default()
+    };
+    let r = run(&scene, &settings).unwrap();
+    assert!(r.experiments >= 15, "{} experiments", r.experiments);
+    assert!(
+        r.success_rate >= 0.95,
+        "success {}: {:?}",
+        r.success_rate,
+        r.interventions
+    );
     assert_eq!(r.damage_j, 0.0);
 }

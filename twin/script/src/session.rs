@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 use serde::Serialize;
 use twin_core::checks::ApiGeneration;
 use twin_core::control::{Commands, Controller, Observation};
-use twin_core::pipeline::{StepOptions, StepRecord, Twin};
+use twin_core::pipeline::{SafetyLayer, StepOptions, StepRecord, Twin};
 use twin_core::scene::Scene;
 use twin_maint::cycle::{Cycle, CycleFaults, CycleRest, CycleSettings};
 use twin_maint::fleet::Fleet;
@@ -236,6 +236,7 @@ fn stop_robots(twin: &mut Twin, observer: &mut dyn Observer) -> u64 {
                 checked: false,
                 counted: false,
                 control_time_s: 0.0,
+                safety: SafetyLayer::Scene,
             },
         );
         if observer.step(record).is_err() {
@@ -370,6 +371,7 @@ impl Session<'_> {
                         checked: !step.initializing,
                         counted: true,
                         control_time_s: 0.0,
+                        safety: SafetyLayer::Scene,
                     },
                 );
                 self.outcome.iterations = want;

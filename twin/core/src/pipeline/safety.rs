@@ -17,7 +17,7 @@ use twin_barrier::{
 
 use super::safety_status::{RowKind, SafetyStatus};
 use crate::model::RobotModel;
-use crate::scene::{BarrierMode, BarrierProfile, BarrierSolver, Obstacle, Scene};
+use crate::scene::{BarrierMode, BarrierProfile, BarrierSolver, Obstacle, SafetySettings, Scene};
 
 /// A barrier row that holds with equality at the safe command.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -70,6 +70,42 @@ pub struct EffectiveSafety {
     pub warnings: Vec<String>,
 }
 
+/// Which barrier certificates filter a step.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SafetyLayer {
+    /// The scene's `[safety]` (the experiment's).
+    #[default]
+    Scene,
+    /// The testbed's own ([`testbed_settings`]), as between experiments.
+    Testbed,
+}
+
+/// The testbed's own barrier certificates, which drive its robots between
+/// experiments: the rps V2 simulator's initialization phase drives robots
+/// from their charger slots under `create_unicycle_barrier_certificate_with_boundary()`
+/// with its defaults, not under the user's certificates. Here: the `rps`
+/// profile's defaults (`D_s` 0.12 m, gain 150, projection 0.03 m, the
+/// octagon at 0.2 m/s), centralized, the wheel limits certified, in the
+/// scene's boundary (and, through the filter, its obstacles), on whether or
+/// not the scene turns its own barriers off.
+#[must_use]
+pub fn testbed_settings(scene: &Scene) -> SafetySettings {
+    SafetySettings {
+        enabled: true,
+        profile: BarrierProfile::Rps,
+        mode: BarrierMode::Centralized,
+        solver: scene.safety.solver,
+        safety_distance_m: None,
+        gain: None,
+        speed_limit_mps: None,
+        projection_distance_m: crate::scene::RPS_PROJECTION_DISTANCE_M,
+        neighbour_radius_m: None,
+        boundary: scene.safety.boundary,
+        wheel_limits: true,
+    }
+}
+
 /// Per-step outputs of the stage, written into the step record.
 pub struct SafetyOut<'a> {
     pub safe: &'a mut Vec<[f64; 2]>,
@@ -97,7 +133,25 @@ impl SafetyStage {
     /// A user's value is never changed; a safety distance below the end of
     /// run checks' too-close distance is reported in the settings' warnings.
     pub fn new(scene: &Scene, model: &RobotModel) -> Result<Self, ConfigError> {
-        let s = &scene.safety;
+        Self::with_settings(scene, &scene.safety, model)
+    }
+
+    /// The testbed's own safety layer, which filters the steps between
+    /// experiments (the drive-in from the chargers and the return to them):
+    /// [`testbed_settings`] in `scene`'s arena, whatever the scene's
+    /// `[safety]` says.
+    pub fn testbed(scene: &Scene, model: &RobotModel) -> Result<Self, ConfigError> {
+        Self::with_settings(scene, &testbed_settings(scene), model)
+    }
+
+    /// The filter `settings` ask for in `scene`'s arena (its obstacles and
+    /// time step), with the defaults of [`new`](Self::new).
+    pub fn with_settings(
+        scene: &Scene,
+        settings: &SafetySettings,
+        model: &RobotModel,
+    ) -> Result<Self, ConfigError> {
+        let s = settings;
         let projection_distance_m = s.projection_distance_m;
         if !s.enabled {
             return Ok(Self {

@@ -66,6 +66,11 @@ pub struct SafetySummary {
     pub mode: BarrierMode,
     /// The barrier settings in force, defaults applied (`None`: barriers off).
     pub settings: Option<EffectiveSafety>,
+    /// The testbed's own settings, where they filtered some steps (a
+    /// maintenance cycle's drive-in and return; see
+    /// [`SafetyLayer`](super::safety::SafetyLayer)).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub testbed: Option<EffectiveSafety>,
     /// Steps per status (serialized by name: `solved`, `pass_through`, ...).
     pub status_steps: BTreeMap<SafetyStatus, u64>,
 }

@@ -7,7 +7,7 @@ use rand_chacha::ChaCha8Rng;
 use super::fleet::Fleet;
 use super::mixed::Mixed;
 use super::record::{Stage, StageTimes, StepRecord};
-use super::safety::{SafetyOut, SafetyStage};
+use super::safety::{SafetyLayer, SafetyOut, SafetyStage};
 use super::safety_status::SafetyStatus;
 use super::summary::{BatterySummary, RobotSummary, RunSummary, SafetySummary};
 use crate::RobotId;
@@ -52,6 +52,11 @@ pub struct Twin {
     world: ContactWorld,
     controller: Box<dyn Controller>,
     safety: SafetyStage,
+    /// The testbed's own filter, for steps between experiments
+    /// ([`SafetyLayer::Testbed`]).
+    testbed_safety: SafetyStage,
+    /// Whether a step used it.
+    testbed_used: bool,
     damage: DamageMeter,
     checker: Checker,
     /// Robots pressing into boundary walls, for the boundary check.
@@ -93,6 +98,9 @@ pub struct StepOptions {
     /// Wall-clock time the commands took to make (s), reported as the
     /// control stage's.
     pub control_time_s: f64,
+    /// The barrier certificates that filter the step: the scene's, or the
+    /// testbed's own (its drive-in and return between experiments).
+    pub safety: SafetyLayer,
 }
 
 impl Default for StepOptions {
@@ -101,6 +109,7 @@ impl Default for StepOptions {
             checked: true,
             counted: true,
             control_time_s: 0.0,
+            safety: SafetyLayer::Scene,
         }
     }
 }
@@ -194,6 +203,8 @@ impl Twin {
             controller,
             // The filter knows the nominal robot, not this run's gap.
             safety: SafetyStage::new(scene, &scene.model)?,
+            testbed_safety: SafetyStage::testbed(scene, &scene.model)?,
+            testbed_used: false,
             damage: DamageMeter::new(scene.model.mass_kg, &vec![0.0; n]),
             checker: Checker::new(CheckSettings::for_scene(scene)),
             wall_push: WallPush::default(),
@@ -371,9 +382,8 @@ impl Twin {
         self.advance(
             commands,
             StepOptions {
-                checked: true,
-                counted: true,
                 control_time_s,
+                ..StepOptions::default()
             },
         )
     }
@@ -518,7 +528,14 @@ impl Twin {
         r.modified.resize(n, false);
         r.deviation_mps.resize(n, 0.0);
         r.braked.resize(n, false);
-        let status = self.safety.filter(
+        let stage = match options.safety {
+            SafetyLayer::Scene => &mut self.safety,
+            SafetyLayer::Testbed => {
+                self.testbed_used = true;
+                &mut self.testbed_safety
+            }
+        };
+        let status = stage.filter(
             &r.observed_poses,
             &r.nominal,
             SafetyOut {
@@ -743,6 +760,11 @@ impl Twin {
                 profile: scene.safety.profile,
                 mode: scene.safety.mode,
                 settings: self.safety.effective().cloned(),
+                testbed: if self.testbed_used {
+                    self.testbed_safety.effective().cloned()
+                } else {
+                    None
+                },
                 status_steps: t.status_counts.clone(),
             },
             stage_time_s: t.stage_time_s,

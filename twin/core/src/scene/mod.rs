@@ -10,6 +10,7 @@ mod types;
 mod values;
 
 pub use error::SceneError;
+pub use load::{DEFAULT_PROJECTION_DISTANCE_M, RPS_PROJECTION_DISTANCE_M};
 pub use raw::{BarrierMode, BarrierProfile, BarrierSolver, ProfileName, RobotKind};
 pub use types::{
     Arena, BatterySettings, Charger, ControllerSpec, DEFAULT_CHARGER_TOLERANCE_M, DamageThresholds,

@@ -163,6 +163,11 @@ pub struct SafetyInfo {
     /// barriers off): what the video and rerun draw.
     #[serde(default)]
     pub effective: Option<EffectiveSafety>,
+    /// The testbed's own settings, which filter the steps between
+    /// experiments (a maintenance cycle's drive-in and return, the steps
+    /// the end-of-run checks do not count).
+    #[serde(default)]
+    pub testbed: Option<EffectiveSafety>,
 }
 
 /// The end-of-run checks' thresholds.
@@ -284,6 +289,9 @@ impl RunInfo {
                 // The filter the twin builds for this scene (its nominal
                 // robot), so every reader draws the distance the run used.
                 effective: SafetyStage::new(scene, &scene.model)
+                    .ok()
+                    .and_then(|s| s.effective().cloned()),
+                testbed: SafetyStage::testbed(scene, &scene.model)
                     .ok()
                     .and_then(|s| s.effective().cloned()),
             },
