@@ -138,6 +138,9 @@ pub struct EmulatedPad {
     /// How far off its centre a robot still charges (m).
     #[serde(default = "default_pad_radius")]
     pub radius_m: f64,
+    /// A broken pad: a robot on it reports "charging failed" (default false).
+    #[serde(default)]
+    pub faulty: bool,
 }
 
 /// The twin's default pad alignment tolerance (m).
@@ -396,13 +399,31 @@ mod tests {
             "listen = \"127.0.0.1:0\"\nadvertise_ip = \"10.0.0.2\"\npace = false\n{ONE}\
              [pose]\nsource = \"tracker\"\nlisten = \"127.0.0.1:0\"\n\
              [failsafe]\npose_stale_s = 0.3\nprobe_hz = 0\nlink_timeout_s = 2.5\n\
-             [emulator]\nseed = 3\n"
+             [emulator]\nseed = 3\n\
+             [[emulator.chargers]]\nposition = [-1.2, -0.9]\n\
+             [[emulator.chargers]]\nposition = [-0.9, -0.9]\nradius_m = 0.03\nfaulty = true\n"
         ))
         .unwrap();
         assert!(!c.pace);
         assert_eq!(c.host_ip(c.listen), Ipv4Addr::new(10, 0, 0, 2));
         assert_eq!(c.failsafe.pose_stale_s, 0.3);
-        assert_eq!(c.emulator.unwrap().seed, 3);
+        let e = c.emulator.unwrap();
+        assert_eq!(e.seed, 3);
+        assert_eq!(
+            e.chargers,
+            [
+                EmulatedPad {
+                    position: [-1.2, -0.9],
+                    radius_m: 0.02,
+                    faulty: false
+                },
+                EmulatedPad {
+                    position: [-0.9, -0.9],
+                    radius_m: 0.03,
+                    faulty: true
+                }
+            ]
+        );
     }
 
     #[test]

@@ -79,6 +79,7 @@ fn emulator_config(
                 x_m: c.position[0],
                 y_m: c.position[1],
                 radius_m: c.radius_m,
+                faulty: c.faulty,
             })
             .collect(),
         ..EmulatorConfig::default()

@@ -36,6 +36,9 @@ pub struct ChargerPad {
     pub y_m: f64,
     /// Metres.
     pub radius_m: f64,
+    /// A broken pad: a robot on it gets power, and its charger reports a
+    /// fault ("charging failed") instead of charging.
+    pub faulty: bool,
 }
 
 /// How the simulated robot departs from the commanded motion.
@@ -266,16 +269,43 @@ impl FromStr for Pose2 {
 
 impl FromStr for ChargerPad {
     type Err = String;
-    /// `x,y,radius` in metres.
+    /// `x,y,radius` in metres, then `,faulty` for a broken pad.
     fn from_str(s: &str) -> Result<Self, String> {
-        let [x_m, y_m, radius_m] = parse_triple(s)?;
-        Ok(ChargerPad { x_m, y_m, radius_m })
+        let (numbers, faulty) = match s.rsplit_once(',') {
+            Some((rest, last)) if last.trim() == "faulty" => (rest, true),
+            _ => (s, false),
+        };
+        let [x_m, y_m, radius_m] = parse_triple(numbers)?;
+        Ok(ChargerPad {
+            x_m,
+            y_m,
+            radius_m,
+            faulty,
+        })
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_pad_is_three_numbers_then_maybe_faulty() {
+        let good: ChargerPad = "-1.2, 0.8, 0.02".parse().unwrap();
+        assert_eq!(
+            good,
+            ChargerPad {
+                x_m: -1.2,
+                y_m: 0.8,
+                radius_m: 0.02,
+                faulty: false
+            }
+        );
+        let broken: ChargerPad = "-1.2,0.8,0.02, faulty".parse().unwrap();
+        assert!(broken.faulty && broken.x_m == -1.2);
+        assert!("-1.2,0.8,0.02,broken".parse::<ChargerPad>().is_err());
+        assert!("-1.2,0.8".parse::<ChargerPad>().is_err());
+    }
 
     #[test]
     fn macs_are_deterministic_and_distinct() {

@@ -89,9 +89,10 @@ impl EmuRobot {
         // power
         io.motors.step_thermal(dt);
         let p = self.plant.pose();
-        let on_pad = chargers
+        let pad = chargers
             .iter()
-            .any(|c| (p.x_m - c.x_m).hypot(p.y_m - c.y_m) <= c.radius_m);
+            .find(|c| (p.x_m - c.x_m).hypot(p.y_m - c.y_m) <= c.radius_m);
+        let on_pad = pad.is_some();
         let asleep = self.firmware.is_asleep();
         let io = self.firmware.peripherals_mut();
         let load_amps = if self.powered {
@@ -99,6 +100,9 @@ impl EmuRobot {
         } else {
             0.0
         };
+        // A broken pad's charger reports its fault while the robot is on it
+        // (the model latches it until the robot leaves).
+        io.battery.model.set_fault(pad.is_some_and(|c| c.faulty));
         io.battery.model.step(dt, load_amps, on_pad);
         io.battery.load_amps = load_amps;
         io.clock.now = self.at;

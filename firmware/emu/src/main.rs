@@ -51,7 +51,8 @@ struct Args {
     /// Initial battery state of charge, 0..=1.
     #[arg(long, default_value_t = 1.0)]
     soc: f64,
-    /// A charging pad "x,y,radius" (m); repeatable.
+    /// A charging pad "x,y,radius" (m), "x,y,radius,faulty" for a broken one
+    /// (its robot reports "charging failed"); repeatable.
     #[arg(long = "charger", allow_hyphen_values = true)]
     chargers: Vec<ChargerPad>,
     /// Threads that run the robots (0: one per 50 robots, at most one per core).

@@ -5,7 +5,7 @@ use std::time::Duration as StdDuration;
 
 use firmware::Command;
 use firmware::time::Duration;
-use gritsbot_emu::{ChargerPad, EmulatorConfig, Fleet, PlantConfig, RefServer};
+use gritsbot_emu::{ChargerPad, EmulatorConfig, Fleet, PlantConfig, Pose2, RefServer};
 
 const TICK: Duration = Duration::from_millis(5);
 
@@ -158,6 +158,7 @@ fn charges_on_a_pad_in_about_45_minutes() {
             x_m: -1.35,
             y_m: -0.75,
             radius_m: 0.05,
+            faulty: false,
         }],
         ..EmulatorConfig::default()
     });
@@ -312,4 +313,40 @@ fn a_robot_served_between_steps_drives_on_its_old_speed_until_then() {
     );
     // Serving an unknown robot does nothing.
     assert!(!f.serve(7, served_at));
+}
+
+#[test]
+fn a_robot_on_a_broken_pad_reports_charging_failed() {
+    let pad = |x_m, faulty| ChargerPad {
+        x_m,
+        y_m: -0.75,
+        radius_m: 0.05,
+        faulty,
+    };
+    let on = |x_m| Pose2 {
+        x_m,
+        y_m: -0.75,
+        theta_rad: 0.0,
+    };
+    let (mut f, mut server) = fleet(EmulatorConfig {
+        robots: 2,
+        initial_soc: 0.5,
+        poses: vec![on(-1.0), on(-0.5)],
+        chargers: vec![pad(-1.0, true), pad(-0.5, false)],
+        ..EmulatorConfig::default()
+    });
+    register(&mut f, &mut server);
+    for _ in 0..200 {
+        f.step(TICK);
+        server.poll_pending().unwrap();
+    }
+    let statuses = |i: usize| -> Vec<String> {
+        let mac = f.robots()[i].mac;
+        let rec = server.robot(&mac).unwrap();
+        rec.statuses.iter().map(|s| s.msg.to_string()).collect()
+    };
+    assert_eq!(statuses(0), ["charging failed"], "the broken pad's robot");
+    assert_eq!(statuses(1), ["charging"], "the good pad's robot");
+    let truth = f.truth().robots;
+    assert!(!truth[0].charging && truth[1].charging, "{truth:?}");
 }

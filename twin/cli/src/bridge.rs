@@ -79,6 +79,7 @@ pub fn start(
             .map(|c| hwbridge::config::EmulatedPad {
                 position: c.position,
                 radius_m: c.tolerance_m,
+                faulty: c.faulty,
             })
             .collect();
     }
