@@ -104,6 +104,7 @@ fn fleet_and_bridge(n: usize, seed: u64) -> (Fleet, Bridge, Vec<Charger>) {
                 .map(|p| EmulatedPad {
                     position: p.position,
                     radius_m: p.tolerance_m,
+                    faulty: p.faulty,
                 })
                 .collect(),
             ..EmulatorSettings::default()
