@@ -371,7 +371,14 @@ impl Session<'_> {
                         checked: !step.initializing,
                         counted: true,
                         control_time_s: 0.0,
-                        safety: SafetyLayer::Scene,
+                        // V2's drive-in from the charger slots runs under
+                        // the testbed's own certificates, as rps's does
+                        // (its default unicycle barrier), not the world's.
+                        safety: if step.initializing {
+                            SafetyLayer::Testbed
+                        } else {
+                            SafetyLayer::Scene
+                        },
                     },
                 );
                 self.outcome.iterations = want;
