@@ -115,8 +115,12 @@ fn taken(out: &[Read], quad: &[[f64; 2]; 4]) -> bool {
     })
 }
 
-/// Reads an outline scaled about its centre by each of `scales` in turn (1: as it is,
-/// with sub-pixel edges first, and read quickly if it is sharp), until one reads.
+/// Reads an outline scaled about its centre by each of `scales` in turn, until one reads:
+/// each scaled outline on sub-pixel edges where they fit (the quick reading of a sharp
+/// marker first, then the model from there; the model from the outline itself if the
+/// edges do not fit or the reading from them fails). An outline brighter just inside than
+/// just outside (a quiet zone's, traced on what is around it) is read at its other scales
+/// first: as it is, no code explains it.
 fn read_outline(
     view: &GrayView<'_>,
     detector: &Detector,
@@ -126,21 +130,14 @@ fn read_outline(
 ) -> Option<Read> {
     let codes = detector.codes(pass);
     let centre = mean4(quad);
-    // The outline as it is, on sub-pixel edges (once: the quick reading and the model's
-    // start share them).
-    let edges = if scales.first() == Some(&1.0) {
-        refine_corners(view, quad)
-    } else {
-        None
-    };
-    if let Some(corners_px) = edges
-        && let Some((id, corners_px)) = codes.read_sharp(view, &corners_px)
-    {
-        return Some((RawMarker { id, corners_px }, true, None));
+    let cells = codes.cells() as f64;
+    let mut order: Vec<f64> = scales.to_vec();
+    if order.len() > 1 && order[0] == 1.0 && brighter_inside(view, quad, cells) {
+        order.rotate_left(1);
     }
-    let r = scales.iter().find_map(|&k| {
-        let start = if k == 1.0 {
-            edges.unwrap_or(*quad)
+    order.into_iter().find_map(|k| {
+        let outline = if k == 1.0 {
+            *quad
         } else {
             quad.map(|p| {
                 [
@@ -149,16 +146,54 @@ fn read_outline(
                 ]
             })
         };
-        codes.read(view, &start)
-    })?;
-    Some((
-        RawMarker {
-            id: r.id,
-            corners_px: r.corners_px,
-        },
-        true,
-        Some(r.hint),
-    ))
+        let edges = refine_corners(view, &outline);
+        if let Some(corners_px) = edges {
+            if let Some((id, corners_px)) = codes.read_sharp(view, &corners_px) {
+                return Some((RawMarker { id, corners_px }, true, None));
+            }
+        }
+        let r = edges
+            .and_then(|e| codes.read(view, &e))
+            .or_else(|| codes.read(view, &outline))?;
+        Some((
+            RawMarker {
+                id: r.id,
+                corners_px: r.corners_px,
+            },
+            true,
+            Some(r.hint),
+        ))
+    })
+}
+
+/// Whether the band just inside the outline (its outermost cell: a marker's black border)
+/// is brighter, in the mean, than the band just outside (a marker's white quiet zone):
+/// then the outline is not a marker's own (a quiet zone's, traced on what is around it).
+/// 96 samples, a few hundredths of a reading's cost.
+fn brighter_inside(view: &GrayView<'_>, quad: &[[f64; 2]; 4], cells: f64) -> bool {
+    let centre = mean4(quad);
+    let (mut inside, mut outside, mut count) = (0.0f64, 0.0f64, 0usize);
+    for i in 0..4 {
+        let (a, b) = (quad[i], quad[(i + 1) % 4]);
+        for t in [1.5, 2.5, 3.5, 4.5] {
+            let f = t / cells;
+            let edge = [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])];
+            let out = [edge[0] - centre[0], edge[1] - centre[1]];
+            let half = 0.5 * cells;
+            for d in [0.25, 0.5, 0.75] {
+                let (ki, ko) = (1.0 - d / half, 1.0 + d / half);
+                let pi = [centre[0] + ki * out[0], centre[1] + ki * out[1]];
+                let po = [centre[0] + ko * out[0], centre[1] + ko * out[1]];
+                if let (Some(vi), Some(vo)) = (view.sample(pi[0], pi[1]), view.sample(po[0], po[1]))
+                {
+                    inside += f64::from(vi);
+                    outside += f64::from(vo);
+                    count += 1;
+                }
+            }
+        }
+    }
+    count > 0 && inside > outside
 }
 
 pub fn mean4(c: &[[f64; 2]; 4]) -> [f64; 2] {

@@ -238,8 +238,7 @@ impl Axis {
         // Boundary k is at k - 1: those in (x - reach, x + reach) are computed, those above
         // are 1.
         let reach = Axis::REACH_BLURS * s;
-        let first = (x - reach + 1.0).ceil().clamp(0.0, bounds as f64) as usize;
-        let end = ((x + reach + 1.0).floor() + 1.0).clamp(first as f64, bounds as f64) as usize;
+        let (first, end) = reach_range(x, reach, bounds);
         let table = normal_table();
         for k in first..end {
             let z = (k as f64 - 1.0 - x) * inv;
@@ -259,8 +258,7 @@ impl Axis {
         let bounds = cells + 3;
         let inv = 1.0 / s;
         let reach = Axis::REACH_BLURS * s;
-        let first = (x - reach + 1.0).ceil().clamp(0.0, bounds as f64) as usize;
-        let end = ((x + reach + 1.0).floor() + 1.0).clamp(first as f64, bounds as f64) as usize;
+        let (first, end) = reach_range(x, reach, bounds);
         let table = normal_table();
         for (k, c) in cdf.iter_mut().enumerate().take(end).skip(first) {
             *c = normal_in(table, (k as f64 - 1.0 - x) * inv).0;
@@ -280,6 +278,29 @@ impl Axis {
             self.d_ds[j] - self.d_ds[i],
         ]
     }
+}
+
+/// The boundaries `first..end` (indices, boundary `k` at `k - 1`) within `reach` of `x`:
+/// `first = ceil(x - reach + 1)`, `end = floor(x + reach + 1) + 1`, clamped to `0..=bounds`
+/// (`end` no lower than `first`). In integers: without SSE4.1 `f64::floor` and `ceil` are
+/// calls into libm, and this runs for every pixel of every evaluation of a fit.
+#[inline]
+fn reach_range(x: f64, reach: f64, bounds: usize) -> (usize, usize) {
+    if x.is_nan() || reach.is_nan() {
+        return (0, 0);
+    }
+    let (lo, hi) = (x - reach + 1.0, x + reach + 1.0);
+    let clamp = |v: f64| v.clamp(-1.0, bounds as f64 + 1.0);
+    // `as i64` truncates towards zero: one up for a positive fraction (ceil), one down for
+    // a negative one (floor).
+    let (lo, hi) = (clamp(lo), clamp(hi));
+    let t = lo as i64;
+    let ceil = if (t as f64) < lo { t + 1 } else { t };
+    let t = hi as i64;
+    let floor = if (t as f64) > hi { t - 1 } else { t };
+    let first = ceil.clamp(0, bounds as i64);
+    let end = (floor + 1).clamp(first, bounds as i64);
+    (first as usize, end as usize)
 }
 
 /// The standard normal CDF and density at `z`: a table of `1/64` steps over `-7..7`,
