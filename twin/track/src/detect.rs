@@ -4,7 +4,11 @@
 //! family (DICT_4X4_50 and DICT_4X4_100), one pass with the larger finds both, since the
 //! smaller is its prefix and both correct one bit error. The detector is tuned for small
 //! markers (12 px): one adaptive-threshold window, small minimum perimeter, no corner
-//! refinement (the crate's own edge fit does that, see `refine`).
+//! refinement (the crate's own edge fit does that, see `refine`). That is the search of a
+//! band of rows or a mosaic of windows (a tracked frame); a full search of a frame
+//! ([`Detector::outlines`]) runs OpenCV's candidate search without its reading of the bits,
+//! on a local mean shared by the dark and the bright outlines, and leaves every outline to
+//! the crate's readings.
 
 use opencv::aruco::{self, DetectorParameters, PREDEFINED_DICTIONARY_NAME as Name};
 use opencv::core::{self, Mat, Point2f, Ptr, Rect, Scalar, Vector};
@@ -134,7 +138,8 @@ impl Detector {
     /// into one small mosaic with white gaps, searched in one pass per dictionary, and the
     /// corners moved back. About a twentieth of the pixels of a 1280 x 720 frame for 24
     /// markers. `bright`: the mosaic of the windows' negatives (still with white gaps) is
-    /// searched instead, as [`Detector::detect_bright_searched`] searches a frame. `noisy`: whether
+    /// searched instead, for the quiet zones (what it reads is returned as rejected, as
+    /// [`Detector::outlines`] returns a frame's bright outlines). `noisy`: whether
     /// the frame is (from a search of real rows: the mosaic's white gaps hide the noise
     /// from [`noise_level`]), which decides the smoothing.
     pub fn detect_near(
@@ -211,9 +216,9 @@ impl Detector {
     }
 
     /// The markers and outlines in the rows `band` of `gray` (the rolling search's band
-    /// of this frame): the band searched as [`Detector::detect_searched`] searches a frame, and its
-    /// negative as [`Detector::detect_bright_searched`] does (those outlines after the band's own,
-    /// as rejected); corners in the frame's pixels. Also whether the band is noisy (see
+    /// of this frame): OpenCV's search of the band (smoothed when noisy) and of its negative
+    /// (those outlines after the band's own, as rejected: OpenCV's readings of the negative
+    /// mean nothing); corners in the frame's pixels. Also whether the band is noisy (see
     /// [`noise_level`]).
     pub fn detect_band(&self, gray: &Mat, band: Rect) -> Result<(Detections, bool)> {
         // A copy, continuous for the noise estimate; a seventh of the frame by default.
@@ -246,30 +251,153 @@ impl Detector {
         Ok((found, noisy))
     }
 
-    /// Every marker found in a frame (8-bit grey) and the rejected outlines, unsorted,
-    /// `searched` being the frame smoothed as it should be ([`Detector::smoothed`], by
-    /// `smoothing_px` when noisy, see [`Detector::is_noisy`]): a full search and its
-    /// negative ([`Detector::detect_bright_searched`]) smooth it once.
-    pub fn detect_searched(&self, searched: &Mat) -> Result<Detections> {
-        self.detect_in(searched, frame_side(searched))
+    /// The local mean a full search thresholds against: `searched` (the frame smoothed as it
+    /// should be, [`Detector::smoothed`]) box-filtered over the threshold window, as
+    /// OpenCV's adaptive threshold means it. Computed once for both of
+    /// [`Detector::outlines`]'s polarities.
+    pub fn local_mean(&self, searched: &Mat) -> Result<Mat> {
+        let mut mean = Mat::default();
+        imgproc::box_filter(
+            searched,
+            &mut mean,
+            -1,
+            core::Size::new(self.window_px, self.window_px),
+            core::Point::new(-1, -1),
+            true,
+            core::BORDER_REPLICATE,
+        )?;
+        Ok(mean)
     }
 
-    /// The outlines of bright squares in a frame (`searched`, smoothed as for
-    /// [`Detector::detect_searched`]): the search run on the negative image.
-    /// Under blur a small marker's thin black border rarely closes into an outline, while
-    /// its white margin (paper on the robot or the floor) still does. Everything found
-    /// here is returned as rejected (OpenCV's readings of the negative mean nothing).
-    pub fn detect_bright_searched(&self, searched: &Mat) -> Result<Detections> {
-        let mut negative = Mat::default();
-        core::bitwise_not(searched, &mut negative, &core::no_array())?;
-        let mut found = self.detect_in(&negative, frame_side(searched))?;
-        let read: Vec<(usize, [[f64; 2]; 4])> = found
-            .accepted
-            .drain(..)
-            .map(|(pass, m)| (pass, m.corners_px))
-            .collect();
-        found.rejected.extend(read);
-        Ok(found)
+    /// The full search's outlines of a frame: OpenCV's candidate search without its
+    /// reading of the bits. The pixels darker than their local mean (`mean`, from
+    /// [`Detector::local_mean`]) by the threshold constant (OpenCV's adaptive threshold, one
+    /// window), or with `bright` those brighter by as much (the threshold of the negative
+    /// image: a marker's white quiet zone; under blur a small marker's thin black border
+    /// rarely closes into an outline, while its white margin still does), traced as
+    /// contours and kept as OpenCV keeps a candidate: a perimeter within the limits, four
+    /// corners after the polygon fit, convex, corners apart, off the image's border, in
+    /// clockwise order, the larger of two outlines at one place. Every outline is returned
+    /// as rejected, for each pass: the readings (`candidates`) read the quick way what is
+    /// sharp and by the model what is not, so OpenCV's reading of the bits (a fifth of its
+    /// search, and it reads none of the independent frames' blurred markers) is not run, nor
+    /// its adaptive threshold, which costs twice the box filter and its comparison here.
+    pub fn outlines(&self, searched: &Mat, mean: &Mat, bright: bool) -> Result<Detections> {
+        let mut diff = Mat::default();
+        if bright {
+            core::subtract(searched, mean, &mut diff, &core::no_array(), -1)?;
+        } else {
+            core::subtract(mean, searched, &mut diff, &core::no_array(), -1)?;
+        }
+        // OpenCV's adaptive threshold marks `src - mean <= -ceil(constant)` (saturating
+        // differences: at least `ceil(constant)`).
+        let least = self.threshold_constant.ceil().max(0.0);
+        let mut binary = Mat::default();
+        imgproc::threshold(
+            &diff,
+            &mut binary,
+            least - 1.0,
+            255.0,
+            imgproc::THRESH_BINARY,
+        )?;
+        let mut contours = Vector::<Vector<core::Point>>::new();
+        imgproc::find_contours(
+            &binary,
+            &mut contours,
+            imgproc::RETR_LIST,
+            imgproc::CHAIN_APPROX_NONE,
+            core::Point::new(0, 0),
+        )?;
+        let (cols, rows) = (searched.cols(), searched.rows());
+        let side = f64::from(cols.max(rows));
+        let (min_perimeter, max_perimeter) = (
+            (OUTLINE_MIN_PERIMETER_RATE * side) as usize,
+            (OUTLINE_MAX_PERIMETER_RATE * side) as usize,
+        );
+        // (outline, contour length, area)
+        let mut kept: Vec<([[f64; 2]; 4], usize, f64)> = Vec::new();
+        let mut approx = Vector::<core::Point>::new();
+        for contour in contours.iter() {
+            let len = contour.len();
+            if len < min_perimeter || len > max_perimeter {
+                continue;
+            }
+            imgproc::approx_poly_dp(
+                &contour,
+                &mut approx,
+                len as f64 * OUTLINE_APPROX_RATE,
+                true,
+            )?;
+            if approx.len() != 4 || !imgproc::is_contour_convex(&approx)? {
+                continue;
+            }
+            let p: Vec<[f64; 2]> = approx
+                .iter()
+                .map(|q| [f64::from(q.x), f64::from(q.y)])
+                .collect();
+            let min_dist_sq = (0..4)
+                .map(|j| {
+                    let (a, b) = (p[j], p[(j + 1) % 4]);
+                    (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)
+                })
+                .fold(f64::INFINITY, f64::min);
+            let min_corner = len as f64 * OUTLINE_MIN_CORNER_RATE;
+            if min_dist_sq < min_corner * min_corner {
+                continue;
+            }
+            let border = f64::from(OUTLINE_MIN_BORDER_PX);
+            let near_border = p.iter().any(|q| {
+                q[0] < border
+                    || q[1] < border
+                    || q[0] > f64::from(cols - 1) - border
+                    || q[1] > f64::from(rows - 1) - border
+            });
+            if near_border {
+                continue;
+            }
+            let mut q = [p[0], p[1], p[2], p[3]];
+            // Clockwise in the image (y down), as OpenCV orders its candidates.
+            let (d1, d2) = (sub(q[1], q[0]), sub(q[2], q[0]));
+            if d1[0] * d2[1] - d1[1] * d2[0] < 0.0 {
+                q.swap(1, 3);
+            }
+            kept.push((q, len, quad_area(&q)));
+        }
+        // Two outlines at one place (the inside and the outside of one thin ring): the
+        // larger is kept, as OpenCV keeps it.
+        let mut dropped = vec![false; kept.len()];
+        for i in 0..kept.len() {
+            for j in i + 1..kept.len() {
+                if dropped[i] || dropped[j] {
+                    continue;
+                }
+                let least = kept[i].1.min(kept[j].1) as f64 * OUTLINE_MIN_DISTANCE_RATE;
+                let close = (0..4).any(|fc| {
+                    let d: f64 = (0..4)
+                        .map(|c| {
+                            let (a, b) = (kept[i].0[(c + fc) % 4], kept[j].0[c]);
+                            (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)
+                        })
+                        .sum();
+                    d / 4.0 < least * least
+                });
+                if close {
+                    if kept[i].2 >= kept[j].2 {
+                        dropped[j] = true;
+                    } else {
+                        dropped[i] = true;
+                    }
+                }
+            }
+        }
+        let mut out = Detections::default();
+        for ((q, _, _), gone) in kept.iter().zip(&dropped) {
+            if !gone {
+                out.rejected
+                    .extend((0..self.passes.len()).map(|pass| (pass, *q)));
+            }
+        }
+        Ok(out)
     }
 
     /// Whether `gray` is noisy enough to be smoothed before the outline search (see
@@ -327,6 +455,33 @@ impl Detector {
         }
         Ok(out)
     }
+}
+
+/// The full search's outline limits ([`Detector::outlines`]), as [`tuned_params`] sets
+/// OpenCV's for the bands and windows: perimeter (contour pixels) as rates of the frame's
+/// larger side; the polygon fit's accuracy, the least side and the least distance between
+/// two outlines as rates of the perimeter (OpenCV's defaults for the last two); the least
+/// distance of a corner from the image's border, pixels.
+const OUTLINE_MIN_PERIMETER_RATE: f64 = 0.015;
+const OUTLINE_MAX_PERIMETER_RATE: f64 = 0.5;
+const OUTLINE_APPROX_RATE: f64 = 0.05;
+const OUTLINE_MIN_CORNER_RATE: f64 = 0.05;
+const OUTLINE_MIN_DISTANCE_RATE: f64 = 0.05;
+const OUTLINE_MIN_BORDER_PX: i32 = 2;
+
+fn sub(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
+    [a[0] - b[0], a[1] - b[1]]
+}
+
+/// The area of a simple quadrilateral (shoelace).
+fn quad_area(q: &[[f64; 2]; 4]) -> f64 {
+    0.5 * (0..4)
+        .map(|i| {
+            let (a, b) = (q[i], q[(i + 1) % 4]);
+            a[0] * b[1] - a[1] * b[0]
+        })
+        .sum::<f64>()
+        .abs()
 }
 
 /// Frames noisier than this (grey levels) are smoothed before the outline search.
