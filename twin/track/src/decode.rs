@@ -7,10 +7,12 @@
 //! blur (`W0`, `F_d`, `O` and the pixels, with `1` and `O` projected out), and each of the
 //! `4 x len` hypotheses then costs a few dozen additions. A reading is:
 //!
-//! 1. rank the hypotheses on the outline as found, at a few blurs; keep the best;
+//! 1. rank the hypotheses on the outline as found, at one blur, on half the pixels (a
+//!    checkerboard), in linear light and in code values (one pass over the pixels for
+//!    both); keep the best and its domain;
 //! 2. fit the outline and the blur to the pixels under that hypothesis (`align`);
-//! 3. rank again on the fitted outline and blur; if another hypothesis now wins, fit
-//!    that one (once).
+//! 3. rank again on the fitted outline and blur, on every pixel; if another hypothesis
+//!    now wins, fit that one (at most twice).
 //!
 //! The winner is accepted if it explains the pixels well (weighted RMS residual under
 //! [`MAX_RELATIVE_RMS`] of its contrast, both in grey levels) and clearly better than every
@@ -232,21 +234,29 @@ impl Codes {
         let gathered = Samples::gather(img, &start, cells as f64, SAMPLE_MARGIN_CELLS)?;
         let mut stats = Stats::new(n * n);
         let s = FIRST_BLUR_PX * start.scale();
-        // The domain whose best first reading fits better.
-        let mut first: Option<(Samples, Ranking, f64)> = None;
-        // `gather` is in linear light: only the code values are a second copy.
-        let code = gathered.in_domain(Domain::Code);
-        for samples in [gathered, code] {
-            stats.accumulate(&samples, &start, n, s);
-            let rank = self.rank(&stats);
-            let Some((_, relative_rms)) = relative_fit(&samples, &rank.best) else {
+        // The domain whose best first reading fits better, ranked on half the pixels (a
+        // checkerboard: the ranking only picks the hypothesis to fit; the fitted one is
+        // ranked again on every pixel). `gather` is in linear light: the code values are a
+        // second copy; both domains' sums in one pass over the pixels.
+        let coarse = gathered.checkerboard(start.origin);
+        let coarse_code = coarse.in_domain(Domain::Code);
+        let mut code_stats = Stats::new(n * n);
+        stats.accumulate_both(&mut code_stats, &coarse, &coarse_code, &start, n, s);
+        let mut first: Option<(Domain, Ranking, f64)> = None;
+        for (part, st) in [(&coarse, &stats), (&coarse_code, &code_stats)] {
+            let rank = self.rank(st);
+            let Some((_, relative_rms)) = relative_fit(part, &rank.best) else {
                 continue;
             };
             if first.as_ref().is_none_or(|f| relative_rms < f.2) {
-                first = Some((samples, rank, relative_rms));
+                first = Some((part.domain, rank, relative_rms));
             }
         }
-        let (samples, rank, relative_rms) = first?;
+        let (domain, rank, relative_rms) = first?;
+        let samples = match domain {
+            Domain::Linear => gathered,
+            Domain::Code => gathered.in_domain(Domain::Code),
+        };
         if relative_rms > FIRST_MAX_RELATIVE_RMS {
             return None;
         }
@@ -610,9 +620,50 @@ impl Stats {
 
     /// The sums over `samples` for the outline `to_cells` and a blur of `s` cells.
     fn accumulate(&mut self, samples: &Samples, to_cells: &Affine, n: usize, s: f64) {
-        let cols = 1 + self.bits;
+        self.reset();
         let cells = n + 2;
-        let top = cells as i32;
+        let mut x = std::mem::take(&mut self.x);
+        for ((y, w), p) in samples
+            .values
+            .iter()
+            .zip(&samples.weights)
+            .zip(&samples.at_px)
+        {
+            let o = design_row(&mut x, to_cells.apply(*p), s, n, cells);
+            self.add(&x, o, *y, *w);
+        }
+        self.x = x;
+        self.finish();
+    }
+
+    /// [`Stats::accumulate`] of two copies of one set of pixels (`a` into `self`, `b`
+    /// into `other`: the same pixels in two domains), the model's terms computed once a
+    /// pixel for both. The same sums as two calls, in half the blurred-cell evaluations.
+    fn accumulate_both(
+        &mut self,
+        other: &mut Stats,
+        a: &Samples,
+        b: &Samples,
+        to_cells: &Affine,
+        n: usize,
+        s: f64,
+    ) {
+        debug_assert_eq!(a.at_px, b.at_px);
+        self.reset();
+        other.reset();
+        let cells = n + 2;
+        let mut x = std::mem::take(&mut self.x);
+        for (i, p) in a.at_px.iter().enumerate() {
+            let o = design_row(&mut x, to_cells.apply(*p), s, n, cells);
+            self.add(&x, o, a.values[i], a.weights[i]);
+            other.add(&x, o, b.values[i], b.weights[i]);
+        }
+        self.x = x;
+        self.finish();
+        other.finish();
+    }
+
+    fn reset(&mut self) {
         self.zz = [[0.0; 2]; 2];
         self.zy = [0.0; 2];
         self.yy = 0.0;
@@ -620,47 +671,37 @@ impl Stats {
         for v in [z0, z1, &mut self.xx, &mut self.xy] {
             v.iter_mut().for_each(|x| *x = 0.0);
         }
-        for ((y, w), p) in samples
-            .values
-            .iter()
-            .zip(&samples.weights)
-            .zip(&samples.at_px)
-        {
-            let (y, w) = (*y, *w);
-            let q = to_cells.apply(*p);
-            let (ax, ay) = (Axis::cdf_at(q[0], s, cells), Axis::cdf_at(q[1], s, cells));
-            // Boundary b is at index b + 1.
-            let t = top as usize;
-            let (qx, qy) = (ax[t + 2] - ax[0], ay[t + 2] - ay[0]);
-            let (mx, my) = (ax[t + 1] - ax[1], ay[t + 1] - ay[1]);
-            let o = 1.0 - qx * qy;
-            self.x[0] = qx * qy - mx * my;
-            for r in 0..n {
-                let dy = ay[r + 3] - ay[r + 2];
-                for c in 0..n {
-                    self.x[1 + r * n + c] = dy * (ax[c + 3] - ax[c + 2]);
-                }
+    }
+
+    /// One pixel's terms: the model's row `x` (`W0`, then the data cells), the outside `o`,
+    /// the value `y` and weight `w`.
+    #[inline]
+    fn add(&mut self, x: &[f64], o: f64, y: f64, w: f64) {
+        let cols = 1 + self.bits;
+        self.zz[0][0] += w;
+        self.zz[0][1] += w * o;
+        self.zz[1][1] += w * o * o;
+        self.zy[0] += w * y;
+        self.zy[1] += w * o * y;
+        self.yy += w * y * y;
+        for i in 0..cols {
+            let wx = w * x[i];
+            if wx == 0.0 {
+                continue;
             }
-            self.zz[0][0] += w;
-            self.zz[0][1] += w * o;
-            self.zz[1][1] += w * o * o;
-            self.zy[0] += w * y;
-            self.zy[1] += w * o * y;
-            self.yy += w * y * y;
-            for i in 0..cols {
-                let wx = w * self.x[i];
-                if wx == 0.0 {
-                    continue;
-                }
-                self.zx[0][i] += wx;
-                self.zx[1][i] += wx * o;
-                self.xy[i] += wx * y;
-                let row = &mut self.xx[i * cols..(i + 1) * cols];
-                for (g, xj) in row.iter_mut().zip(&self.x).skip(i) {
-                    *g += wx * xj;
-                }
+            self.zx[0][i] += wx;
+            self.zx[1][i] += wx * o;
+            self.xy[i] += wx * y;
+            let row = &mut self.xx[i * cols..(i + 1) * cols];
+            for (g, xj) in row.iter_mut().zip(x).skip(i) {
+                *g += wx * xj;
             }
         }
+    }
+
+    /// The projections and tables from the raw sums.
+    fn finish(&mut self) {
+        let cols = 1 + self.bits;
         self.zz[1][0] = self.zz[0][1];
         let det = self.zz[0][0] * self.zz[1][1] - self.zz[0][1] * self.zz[1][0];
         let inv = if det.abs() > 1e-12 * self.zz[0][0].powi(2) {
@@ -747,6 +788,26 @@ impl Stats {
         }
         (sxx, sxy, bw)
     }
+}
+
+/// The ranking regression's row of the pixel at cell coordinates `q` for a blur of `s`
+/// cells, into `x` (`W0`: the quiet zone ring, then one column per data cell), and its
+/// outside `O`.
+#[inline]
+fn design_row(x: &mut [f64], q: [f64; 2], s: f64, n: usize, cells: usize) -> f64 {
+    let (ax, ay) = (Axis::cdf_at(q[0], s, cells), Axis::cdf_at(q[1], s, cells));
+    // Boundary b is at index b + 1.
+    let t = cells;
+    let (qx, qy) = (ax[t + 2] - ax[0], ay[t + 2] - ay[0]);
+    let (mx, my) = (ax[t + 1] - ax[1], ay[t + 1] - ay[1]);
+    x[0] = qx * qy - mx * my;
+    for r in 0..n {
+        let dy = ay[r + 3] - ay[r + 2];
+        for c in 0..n {
+            x[1 + r * n + c] = dy * (ax[c + 3] - ax[c + 2]);
+        }
+    }
+    1.0 - qx * qy
 }
 
 /// Data cell `(r, c)` of a marker read with corner `k` as its top-left -> the cell of
