@@ -7,9 +7,8 @@
 //! blur (`W0`, `F_d`, `O` and the pixels, with `1` and `O` projected out), and each of the
 //! `4 x len` hypotheses then costs a few dozen additions. A reading is:
 //!
-//! 1. rank the hypotheses on the outline as found, at one blur, on half the pixels (a
-//!    checkerboard), in linear light and in code values (one pass over the pixels for
-//!    both); keep the best and its domain;
+//! 1. rank the hypotheses on the outline as found, at one blur, in linear light and in
+//!    code values (one pass over the pixels for both); keep the best and its domain;
 //! 2. fit the outline and the blur to the pixels under that hypothesis (`align`);
 //! 3. rank again on the fitted outline and blur, on every pixel; if another hypothesis
 //!    now wins, fit that one (at most twice).
@@ -234,29 +233,22 @@ impl Codes {
         let gathered = Samples::gather(img, &start, cells as f64, SAMPLE_MARGIN_CELLS)?;
         let mut stats = Stats::new(n * n);
         let s = FIRST_BLUR_PX * start.scale();
-        // The domain whose best first reading fits better, ranked on half the pixels (a
-        // checkerboard: the ranking only picks the hypothesis to fit; the fitted one is
-        // ranked again on every pixel). `gather` is in linear light: the code values are a
-        // second copy; both domains' sums in one pass over the pixels.
-        let coarse = gathered.checkerboard(start.origin);
-        let coarse_code = coarse.in_domain(Domain::Code);
+        // The domain whose best first reading fits better. `gather` is in linear light: the
+        // code values are a second copy; both domains' sums in one pass over the pixels.
+        let code = gathered.in_domain(Domain::Code);
         let mut code_stats = Stats::new(n * n);
-        stats.accumulate_both(&mut code_stats, &coarse, &coarse_code, &start, n, s);
-        let mut first: Option<(Domain, Ranking, f64)> = None;
-        for (part, st) in [(&coarse, &stats), (&coarse_code, &code_stats)] {
-            let rank = self.rank(st);
-            let Some((_, relative_rms)) = relative_fit(part, &rank.best) else {
+        stats.accumulate_both(&mut code_stats, &gathered, &code, &start, n, s);
+        let ranks = [self.rank(&stats), self.rank(&code_stats)];
+        let mut first: Option<(Samples, Ranking, f64)> = None;
+        for (samples, rank) in [gathered, code].into_iter().zip(ranks) {
+            let Some((_, relative_rms)) = relative_fit(&samples, &rank.best) else {
                 continue;
             };
             if first.as_ref().is_none_or(|f| relative_rms < f.2) {
-                first = Some((part.domain, rank, relative_rms));
+                first = Some((samples, rank, relative_rms));
             }
         }
-        let (domain, rank, relative_rms) = first?;
-        let samples = match domain {
-            Domain::Linear => gathered,
-            Domain::Code => gathered.in_domain(Domain::Code),
-        };
+        let (samples, rank, relative_rms) = first?;
         if relative_rms > FIRST_MAX_RELATIVE_RMS {
             return None;
         }

@@ -108,45 +108,6 @@ impl Samples {
         (out.values.len() >= 16).then_some(out)
     }
 
-    /// Every other pixel, as on a checkerboard (those whose column and row, `at_px +
-    /// origin`, add up to an even number): half the pixels, spread evenly over the marker.
-    #[must_use]
-    pub fn checkerboard(&self, origin: [f64; 2]) -> Samples {
-        let keep: Vec<bool> = self
-            .at_px
-            .iter()
-            .map(|p| {
-                ((p[0] + origin[0]).round() as i64 + (p[1] + origin[1]).round() as i64) % 2 == 0
-            })
-            .collect();
-        let pick = |v: &[f64]| -> Vec<f64> {
-            v.iter()
-                .zip(&keep)
-                .filter(|(_, k)| **k)
-                .map(|(x, _)| *x)
-                .collect()
-        };
-        Samples {
-            domain: self.domain,
-            values: pick(&self.values),
-            weights: pick(&self.weights),
-            codes: self
-                .codes
-                .iter()
-                .zip(&keep)
-                .filter(|(_, k)| **k)
-                .map(|(c, _)| *c)
-                .collect(),
-            at_px: self
-                .at_px
-                .iter()
-                .zip(&keep)
-                .filter(|(_, k)| **k)
-                .map(|(p, _)| *p)
-                .collect(),
-        }
-    }
-
     /// The same pixels in `domain`.
     #[must_use]
     pub fn in_domain(&self, domain: Domain) -> Samples {
