@@ -224,8 +224,11 @@ pub struct Axis {
 
 impl Axis {
     /// Boundaries further than this many blurs from `x` are taken as exactly 0 or 1 (the
-    /// normal CDF is within 3e-7 of them there), with no derivatives.
-    const REACH_BLURS: f64 = 5.0;
+    /// normal CDF is within 3.2e-5 of them there), with no derivatives. From 5 blurs
+    /// (3e-7) the independent frames' errors did not change (found counts, worst position,
+    /// heading RMS to the thousandth of a degree but for one case's 0.315 -> 0.307) and
+    /// the readings took about 7 % less CPU.
+    const REACH_BLURS: f64 = 4.0;
 
     pub fn at(x: f64, s: f64, cells: usize) -> Axis {
         let mut out = Axis {
