@@ -1,12 +1,15 @@
 //! From candidate outlines to markers: which outlines are read, and how.
 //!
-//! OpenCV's markers keep OpenCV's id, on sub-pixel corners from the marker's edges
-//! (`refine`; one whose edges do not fit is read as a rejected outline). Every outline OpenCV rejected is read quickly if its cells are clear
-//! (`Codes::read_sharp`, on sub-pixel corners), else by the model of the blurred marker
-//! (`decode`, which also fits the outline), as the marker's own outline or as its quiet
-//! zone's (a cell wider each side: under blur the white margin is often the only closed
-//! outline); outlines of neither size are read again at the side of the markers found.
-//! An outline is skipped where a marker was already read.
+//! OpenCV's markers (a band's or a window's search) keep OpenCV's id, on sub-pixel corners
+//! from the marker's edges (`refine`; one whose edges do not fit is read as a rejected
+//! outline). Every other outline (OpenCV's rejected ones, and all of a full search's,
+//! `Detector::outlines`) is read quickly if its cells are clear (`Codes::read_sharp`, on
+//! sub-pixel corners), else by the model of the blurred marker (`decode`, which also fits
+//! the outline), as the marker's own outline or as its quiet zone's (a cell wider each
+//! side: under blur the white margin is often the only closed outline; one brighter just
+//! inside than just outside is read as a quiet zone's first), each scaled outline from its
+//! sub-pixel edges where they fit; outlines of neither size are read again at the side of
+//! the markers found. An outline is skipped where a marker was already read.
 
 use crate::config::TrackerConfig;
 use crate::decode::Hint;
@@ -147,10 +150,10 @@ fn read_outline(
             })
         };
         let edges = refine_corners(view, &outline);
-        if let Some(corners_px) = edges {
-            if let Some((id, corners_px)) = codes.read_sharp(view, &corners_px) {
-                return Some((RawMarker { id, corners_px }, true, None));
-            }
+        if let Some(corners_px) = edges
+            && let Some((id, corners_px)) = codes.read_sharp(view, &corners_px)
+        {
+            return Some((RawMarker { id, corners_px }, true, None));
         }
         let r = edges
             .and_then(|e| codes.read(view, &e))

@@ -23,10 +23,12 @@
 //! - [`calib`]: [`CameraCalibration`], FileStorage `camera_calib.yml` in and out; the
 //!   published 1280 x 720 calibration in `data/camera_calib_1280x720.yml`.
 //! - [`config`]: [`TrackerConfig`], [`Dictionary`], [`ReferenceMarker`].
-//! - `detect`: OpenCV ArUco detection (ids, rough corners, rejected outlines), on the
-//!   frame smoothed first when it is noisy ([`noise_level`]), and a search of the negative
-//!   for bright outlines (quiet zones) when a full search misses something; of a band of
-//!   rows or a mosaic of windows for a tracked frame (the rolling search, see [`Tracker`]); `refine`:
+//! - `detect`: candidate outlines, on the frame smoothed first when it is noisy
+//!   ([`noise_level`]): for a full search OpenCV's candidate search without its reading
+//!   of the bits (dark outlines, and bright ones, quiet zones, when it misses something);
+//!   for a tracked frame OpenCV ArUco detection (ids, rough corners, rejected outlines) of
+//!   a band of rows or a mosaic of windows and of their negatives (the rolling search, see
+//!   [`Tracker`]); `refine`:
 //!   sub-pixel corners from the marker's edges; `candidates`: which outlines are read and
 //!   how; `model`: the blurred marker `a + c W + e O` in cell coordinates; `decode`: the
 //!   id of a rejected outline as the code (and rotation) whose blurred pattern explains its

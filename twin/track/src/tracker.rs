@@ -414,8 +414,9 @@ impl Tracker {
                 .any(|f| !refined.iter().any(|(m, _, _)| m.id == f.id));
         }
         if full {
-            // OpenCV's search of the whole frame, then of its negative when something
-            // expected is still missing; outlines where a marker was read are skipped.
+            // The whole frame's dark outlines, then its bright ones (the negative's: quiet
+            // zones) when something expected is still missing (`Detector::outlines`);
+            // outlines where a marker was read are skipped.
             self.noisy = self.detector.is_noisy(gray)?;
             // Smoothed once for both searches.
             let smoothed = self.detector.smoothed(gray, self.noisy)?;
