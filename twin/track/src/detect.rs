@@ -271,7 +271,7 @@ impl Detector {
 
     /// The full search's outlines of a frame: OpenCV's candidate search without its
     /// reading of the bits. The pixels darker than their local mean (`mean`, from
-    /// [`Detector::local_mean`]) by the threshold constant (OpenCV's adaptive threshold, one
+    /// [`Detector::local_mean`]) by the threshold constant ([`Detector::threshold`]: OpenCV's adaptive threshold, one
     /// window), or with `bright` those brighter by as much (the threshold of the negative
     /// image: a marker's white quiet zone; under blur a small marker's thin black border
     /// rarely closes into an outline, while its white margin still does), traced as
@@ -283,23 +283,7 @@ impl Detector {
     /// search, and it reads none of the independent frames' blurred markers) is not run, nor
     /// its adaptive threshold, which costs twice the box filter and its comparison here.
     pub fn outlines(&self, searched: &Mat, mean: &Mat, bright: bool) -> Result<Detections> {
-        let mut diff = Mat::default();
-        if bright {
-            core::subtract(searched, mean, &mut diff, &core::no_array(), -1)?;
-        } else {
-            core::subtract(mean, searched, &mut diff, &core::no_array(), -1)?;
-        }
-        // OpenCV's adaptive threshold marks `src - mean <= -ceil(constant)` (saturating
-        // differences: at least `ceil(constant)`).
-        let least = self.threshold_constant.ceil().max(0.0);
-        let mut binary = Mat::default();
-        imgproc::threshold(
-            &diff,
-            &mut binary,
-            least - 1.0,
-            255.0,
-            imgproc::THRESH_BINARY,
-        )?;
+        let binary = self.threshold(searched, mean, bright)?;
         let mut contours = Vector::<Vector<core::Point>>::new();
         imgproc::find_contours(
             &binary,
@@ -398,6 +382,38 @@ impl Detector {
             }
         }
         Ok(out)
+    }
+
+    /// 255 where `searched` is darker than its local mean `mean` ([`Detector::local_mean`])
+    /// by the threshold constant or more, or with `bright` brighter by as much, 0
+    /// elsewhere: OpenCV's inverted adaptive threshold (`src - mean <= -floor(constant)`)
+    /// of the image, or of its negative, exactly
+    /// (`the_thresholds_are_opencvs_adaptive_threshold`).
+    fn threshold(&self, searched: &Mat, mean: &Mat, bright: bool) -> Result<Mat> {
+        let least = self.threshold_constant.floor().max(0.0);
+        let mut binary = Mat::default();
+        if least < 1.0 {
+            // No margin: `src <= mean` (`>=` for the negative), which a saturating
+            // difference cannot tell from `src > mean`.
+            let op = if bright { core::CMP_GE } else { core::CMP_LE };
+            core::compare(searched, mean, &mut binary, op)?;
+            return Ok(binary);
+        }
+        let mut diff = Mat::default();
+        if bright {
+            core::subtract(searched, mean, &mut diff, &core::no_array(), -1)?;
+        } else {
+            core::subtract(mean, searched, &mut diff, &core::no_array(), -1)?;
+        }
+        // Saturating differences of at least `least`.
+        imgproc::threshold(
+            &diff,
+            &mut binary,
+            least - 1.0,
+            255.0,
+            imgproc::THRESH_BINARY,
+        )?;
+        Ok(binary)
     }
 
     /// Whether `gray` is noisy enough to be smoothed before the outline search (see
@@ -525,4 +541,78 @@ fn quad_of(quad: &Vector<Point2f>) -> Option<[[f64; 2]; 4]> {
         out[k] = [f64::from(p.x), f64::from(p.y)];
     }
     Some(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_thresholds_are_opencvs_adaptive_threshold() {
+        // A noisy image with edges (random blocks plus noise), odd sizes, for windows 3, 5
+        // and 7 and constants 0, 5, 4.5 (rounded down) and 12: the dark threshold equals OpenCV's
+        // adaptive threshold of the image, the bright one that of its negative, pixel for
+        // pixel.
+        let (w, h) = (53i32, 41i32);
+        let mut state = 987_654_321u32;
+        let mut img =
+            Mat::new_rows_cols_with_default(h, w, core::CV_8UC1, Scalar::all(0.0)).unwrap();
+        for y in 0..h {
+            let row = img.at_row_mut::<u8>(y).unwrap();
+            for (x, v) in row.iter_mut().enumerate() {
+                state = state.wrapping_mul(1_103_515_245).wrapping_add(12_345);
+                let base: u32 = if (x / 5 + y as usize / 7) % 2 == 0 {
+                    60
+                } else {
+                    190
+                };
+                *v = (base + (state >> 16) % 40) as u8;
+            }
+        }
+        let mut negative = Mat::default();
+        core::bitwise_not(&img, &mut negative, &core::no_array()).unwrap();
+        for (window, constant) in [(7u32, 5.0), (3, 0.0), (7, 4.5), (5, 12.0)] {
+            let config = TrackerConfig {
+                threshold_window_px: window,
+                threshold_constant: constant,
+                ..TrackerConfig::robotarium(0.06)
+            };
+            let detector = Detector::new(&config).unwrap();
+            let mean = detector.local_mean(&img).unwrap();
+            let dark = detector.threshold(&img, &mean, false).unwrap();
+            let bright = detector.threshold(&img, &mean, true).unwrap();
+            for (ours, src) in [(&dark, &img), (&bright, &negative)] {
+                let mut theirs = Mat::default();
+                imgproc::adaptive_threshold(
+                    src,
+                    &mut theirs,
+                    255.0,
+                    imgproc::ADAPTIVE_THRESH_MEAN_C,
+                    imgproc::THRESH_BINARY_INV,
+                    window as i32,
+                    constant,
+                )
+                .unwrap();
+                let mut differ = 0;
+                for y in 0..h {
+                    let (a, b) = (
+                        ours.at_row::<u8>(y).unwrap(),
+                        theirs.at_row::<u8>(y).unwrap(),
+                    );
+                    differ += a.iter().zip(b).filter(|(p, q)| p != q).count();
+                }
+                let marked = (0..h)
+                    .map(|y| {
+                        ours.at_row::<u8>(y)
+                            .unwrap()
+                            .iter()
+                            .filter(|v| **v == 255)
+                            .count()
+                    })
+                    .sum::<usize>();
+                assert_eq!(differ, 0, "window {window}, constant {constant}");
+                assert!(marked > 0 && marked < (w * h) as usize, "{marked}");
+            }
+        }
+    }
 }
