@@ -414,18 +414,21 @@ impl Tracker {
                 .any(|f| !refined.iter().any(|(m, _, _)| m.id == f.id));
         }
         if full {
-            // OpenCV's search of the whole frame, then of its negative when something
-            // expected is still missing; outlines where a marker was read are skipped.
+            // The whole frame's dark outlines, then its bright ones (the negative's: quiet
+            // zones) when something expected is still missing (`Detector::outlines`);
+            // outlines where a marker was read are skipped.
             self.noisy = self.detector.is_noisy(gray)?;
             // Smoothed once for both searches.
             let smoothed = self.detector.smoothed(gray, self.noisy)?;
             let searched = smoothed.as_ref().unwrap_or(gray);
-            let found = self.detector.detect_searched(searched)?;
+            // One local mean for both polarities' thresholds.
+            let mean = self.detector.local_mean(searched)?;
+            let found = self.detector.outlines(searched, &mean, false)?;
             lap(&mut times.detect_s);
             read_candidates(&view, &self.detector, &self.config, found, &mut refined);
             lap(&mut times.refine_s);
             if self.needs_bright_search(&refined) {
-                let bright = self.detector.detect_bright_searched(searched)?;
+                let bright = self.detector.outlines(searched, &mean, true)?;
                 lap(&mut times.detect_s);
                 read_candidates(&view, &self.detector, &self.config, bright, &mut refined);
                 lap(&mut times.refine_s);
