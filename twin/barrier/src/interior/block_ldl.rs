@@ -11,8 +11,11 @@
 //! `K >= I` each is `>= I` in exact arithmetic: rounding has taken over).
 //! Working on blocks makes one index load serve 8 multiply-adds: about
 //! three times faster than the scalar factorisation of the same matrix.
-//! The symbolic part (`analyse`) runs once per pattern, the numeric part
-//! (`factor`) once per iteration.
+//! The symbolic part (`analyse`) runs once per pattern: the elimination
+//! tree, the column pointers and row indices of `L`, and the pattern of
+//! each row of `L` (the reach) in the order the numeric part visits it, so
+//! that the numeric part (`factor`, once per iteration) only follows fixed
+//! index lists.
 
 const NONE: usize = usize::MAX;
 
@@ -52,6 +55,10 @@ pub(super) struct BlockLdl {
     dinv: Vec<Block>,
     flag: Vec<usize>,
     pattern: Vec<usize>,
+    /// Row `k`'s pattern in `L` (its reach, in the order the up-looking
+    /// solve visits it): `reach[reach_ptr[k]..reach_ptr[k + 1]]`.
+    reach_ptr: Vec<usize>,
+    reach: Vec<usize>,
     y: Vec<Block>,
     fill: Vec<usize>,
 }
@@ -98,6 +105,41 @@ impl BlockLdl {
         self.y.resize(n, [0.0; 4]);
         self.pattern.clear();
         self.pattern.resize(n, 0);
+        // The pattern of each row of L (the reach of column k of the upper
+        // triangle in the elimination tree, in topological order) and the
+        // row indices of L's columns, fixed by the pattern: the numeric
+        // part only follows them.
+        self.reach_ptr.clear();
+        self.reach.clear();
+        self.reach_ptr.push(0);
+        self.fill.clear();
+        self.fill.extend_from_slice(&self.lp[..n]);
+        self.flag.fill(NONE);
+        for k in 0..n {
+            let mut top = n;
+            self.flag[k] = k;
+            for &row in &rowval[colptr[k]..colptr[k + 1]] {
+                let mut i = row;
+                let mut len = 0;
+                while self.flag[i] != k {
+                    self.pattern[len] = i;
+                    len += 1;
+                    self.flag[i] = k;
+                    i = self.parent[i];
+                }
+                while len > 0 {
+                    top -= 1;
+                    len -= 1;
+                    self.pattern[top] = self.pattern[len];
+                }
+            }
+            for &i in &self.pattern[top..n] {
+                self.li[self.fill[i]] = k;
+                self.fill[i] += 1;
+            }
+            self.reach.extend_from_slice(&self.pattern[top..n]);
+            self.reach_ptr.push(self.reach.len());
+        }
     }
 
     /// Factor new values `nzval` on the pattern given to [`Self::analyse`].
@@ -114,43 +156,28 @@ impl BlockLdl {
         let n = self.n;
         self.fill.clear();
         self.fill.extend_from_slice(&self.lp[..n]);
-        self.flag.fill(NONE);
         for k in 0..n {
-            let mut top = n;
-            self.flag[k] = k;
             let mut d = [0.0; 4];
             for p in colptr[k]..colptr[k + 1] {
-                let mut i = rowval[p];
+                let i = rowval[p];
                 if i == k {
                     d = nzval[p];
-                    continue;
-                }
-                self.y[i] = nzval[p];
-                let mut len = 0;
-                while self.flag[i] != k {
-                    self.pattern[len] = i;
-                    len += 1;
-                    self.flag[i] = k;
-                    i = self.parent[i];
-                }
-                while len > 0 {
-                    top -= 1;
-                    len -= 1;
-                    self.pattern[top] = self.pattern[len];
+                } else {
+                    self.y[i] = nzval[p];
                 }
             }
-            for t in top..n {
-                let i = self.pattern[t];
-                let yi = self.y[i];
-                self.y[i] = [0.0; 4];
-                for p in self.lp[i]..self.fill[i] {
-                    let j = self.li[p];
-                    let s = mul(&self.lx[p], &yi);
+            for &i in &self.reach[self.reach_ptr[k]..self.reach_ptr[k + 1]] {
+                let yi = std::mem::replace(&mut self.y[i], [0.0; 4]);
+                let (start, end) = (self.lp[i], self.fill[i]);
+                // y_j -= L_ji y_i over column i so far, as two rows of
+                // two: (y_j0, y_j1) -= l0 (y_i0, y_i1) + l1 (y_i2, y_i3),
+                // (y_j2, y_j3) -= l2 (y_i0, y_i1) + l3 (y_i2, y_i3).
+                for (l, &j) in self.lx[start..end].iter().zip(&self.li[start..end]) {
                     let yj = &mut self.y[j];
-                    yj[0] -= s[0];
-                    yj[1] -= s[1];
-                    yj[2] -= s[2];
-                    yj[3] -= s[3];
+                    yj[0] -= l[0] * yi[0] + l[1] * yi[2];
+                    yj[1] -= l[0] * yi[1] + l[1] * yi[3];
+                    yj[2] -= l[2] * yi[0] + l[3] * yi[2];
+                    yj[3] -= l[2] * yi[1] + l[3] * yi[3];
                 }
                 // L_ki = y_i^T D_i^{-1}; D_k -= L_ki y_i.
                 let l = tmul(&yi, &self.dinv[i]);
@@ -158,10 +185,8 @@ impl BlockLdl {
                 for (dk, sk) in d.iter_mut().zip(s) {
                     *dk -= sk;
                 }
-                let p = self.fill[i];
-                self.li[p] = k;
-                self.lx[p] = l;
-                self.fill[i] += 1;
+                self.lx[end] = l;
+                self.fill[i] = end + 1;
             }
             // Symmetrise, then invert the 2 x 2 pivot through its own
             // L D L^T (as the scalar factorisation would: the determinant
@@ -243,6 +268,81 @@ mod tests {
                 (p[0] - q[0]).abs() < 1e-14 && (p[1] - q[1]).abs() < 1e-14,
                 "{x:?}"
             );
+        }
+    }
+
+    /// A pseudo-random SPD block matrix on a sparse pattern (a ring plus
+    /// chords, so that elimination fills in), factored twice with
+    /// different values on one analysis and checked against a dense
+    /// Gaussian elimination.
+    #[test]
+    fn refactoring_one_analysis_matches_a_dense_solve() {
+        let n = 30;
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        // Upper-triangle pattern by column: (i, k), i < k.
+        let mut pairs: Vec<(usize, usize)> = (1..n).map(|k| (k - 1, k)).collect();
+        pairs.extend([(0, n - 1), (3, 17), (5, 22), (9, 28), (12, 19), (2, 26)]);
+        pairs.sort_by_key(|&(i, k)| (k, i));
+        let mut colptr = vec![0];
+        let mut rowval = Vec::new();
+        for k in 0..n {
+            rowval.extend(pairs.iter().filter(|p| p.1 == k).map(|p| p.0));
+            rowval.push(k);
+            colptr.push(rowval.len());
+        }
+        let mut f = BlockLdl::default();
+        f.analyse(n, &colptr, &rowval);
+        for _ in 0..2 {
+            // Off-diagonal blocks at random; diagonal blocks dominant.
+            let mut nzval = vec![[0.0; 4]; rowval.len()];
+            let mut dense = vec![vec![0.0; 2 * n]; 2 * n];
+            for k in 0..n {
+                for p in colptr[k]..colptr[k + 1] {
+                    let i = rowval[p];
+                    let b = if i == k {
+                        let o = next();
+                        [8.0 + next(), o, o, 8.0 + next()]
+                    } else {
+                        [next(), next(), next(), next()]
+                    };
+                    nzval[p] = b;
+                    for (r, c, v) in [(0, 0, b[0]), (0, 1, b[1]), (1, 0, b[2]), (1, 1, b[3])] {
+                        dense[2 * i + r][2 * k + c] = v;
+                        dense[2 * k + c][2 * i + r] = v;
+                    }
+                }
+            }
+            assert!(f.factor(&colptr, &rowval, &nzval, 1e-3));
+            let b: Vec<f64> = (0..2 * n).map(|_| next()).collect();
+            let mut x: Vec<[f64; 2]> = (0..n).map(|k| [b[2 * k], b[2 * k + 1]]).collect();
+            f.solve(&mut x);
+            // Dense: Gaussian elimination without pivoting (SPD).
+            let mut a = dense.clone();
+            let mut y = b.clone();
+            for c in 0..2 * n {
+                for r in c + 1..2 * n {
+                    let m = a[r][c] / a[c][c];
+                    for q in c..2 * n {
+                        a[r][q] -= m * a[c][q];
+                    }
+                    y[r] -= m * y[c];
+                }
+            }
+            for c in (0..2 * n).rev() {
+                let s: f64 = (c + 1..2 * n).map(|q| a[c][q] * y[q]).sum();
+                y[c] = (y[c] - s) / a[c][c];
+            }
+            for k in 0..n {
+                for r in 0..2 {
+                    assert!((x[k][r] - y[2 * k + r]).abs() < 1e-12, "{k} {r}");
+                }
+            }
         }
     }
 
