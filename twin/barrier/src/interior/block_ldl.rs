@@ -328,8 +328,9 @@ mod tests {
             for c in 0..2 * n {
                 for r in c + 1..2 * n {
                     let m = a[r][c] / a[c][c];
-                    for q in c..2 * n {
-                        a[r][q] -= m * a[c][q];
+                    let pivot_row = a[c].clone();
+                    for (x, p) in a[r][c..].iter_mut().zip(&pivot_row[c..]) {
+                        *x -= m * p;
                     }
                     y[r] -= m * y[c];
                 }
