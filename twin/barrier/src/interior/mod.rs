@@ -513,20 +513,19 @@ impl InteriorPointQp {
             }
             // Predictor: r_c = s o lambda.
             let refine = mu <= REFINE_MU;
-            self.direction(None, refine);
-            let alpha = self.step_length();
+            let alpha = self.direction(None, refine);
             let t = Instant::now();
+            std::mem::swap(&mut self.ds, &mut self.ds_aff);
+            std::mem::swap(&mut self.dl, &mut self.dl_aff);
             let mut gap_aff = 0.0;
             for r in 0..self.rows.len() {
-                self.ds_aff[r] = self.ds[r];
-                self.dl_aff[r] = self.dl[r];
-                gap_aff += (self.s[r] + alpha * self.ds[r]) * (self.lambda[r] + alpha * self.dl[r]);
+                gap_aff += (self.s[r] + alpha * self.ds_aff[r])
+                    * (self.lambda[r] + alpha * self.dl_aff[r]);
             }
             let sigma = (gap_aff / gap).powi(3).clamp(0.0, 1.0);
             self.timings.rows_s += t.elapsed().as_secs_f64();
             // Corrector.
-            self.direction(Some(sigma * mu), refine);
-            let alpha = (STEP_FRACTION * self.step_length()).min(1.0);
+            let alpha = (STEP_FRACTION * self.direction(Some(sigma * mu), refine)).min(1.0);
             let t = Instant::now();
             for (u, du) in self.u.iter_mut().zip(&self.du) {
                 add(u, *du, alpha);
@@ -542,8 +541,10 @@ impl InteriorPointQp {
 
     /// The Newton direction into `du, ds, dl`: the predictor (`target`
     /// `None`, `r_c = s o lambda`) or the corrector (`r_c = s o lambda +
-    /// ds_aff o dl_aff - target`), with `rp`, `rd` and `w` current.
-    fn direction(&mut self, target: Option<f64>, refine: bool) {
+    /// ds_aff o dl_aff - target`), with `rp`, `rd` and `w` current. Returns
+    /// the largest step keeping `s` and `lambda` nonnegative along it, capped
+    /// at `1 / STEP_FRACTION` (the caller caps the step at 1).
+    fn direction(&mut self, target: Option<f64>, refine: bool) -> f64 {
         let t = Instant::now();
         // rhs = -r_d - A^T ((lambda o r_p - r_c) / s).
         for (h, d) in self.rhs.iter_mut().zip(&self.rd) {
@@ -564,17 +565,27 @@ impl InteriorPointQp {
             self.refine_direction();
         }
         let t = Instant::now();
+        let mut alpha = f64::INFINITY;
         for (r, row) in self.rows.iter().enumerate() {
             let rc = self.rc(r, target);
             let mut adu = dot(row.a_i, self.du[row.i]);
             if let Some(j) = row.j {
                 adu += dot(row.a_j, self.du[j]);
             }
+            let (s, l) = (self.s[r], self.lambda[r]);
             let ds = -self.rp[r] - adu;
+            let dl = -(rc + l * ds) / s;
             self.ds[r] = ds;
-            self.dl[r] = -(rc + self.lambda[r] * ds) / self.s[r];
+            self.dl[r] = dl;
+            if ds < 0.0 {
+                alpha = alpha.min(-s / ds);
+            }
+            if dl < 0.0 {
+                alpha = alpha.min(-l / dl);
+            }
         }
         self.timings.rows_s += t.elapsed().as_secs_f64();
+        alpha.min(1.0 / STEP_FRACTION)
     }
 
     /// One step of iterative refinement of `du` against `K du = rhs`:
@@ -613,21 +624,6 @@ impl InteriorPointQp {
             None => sl,
             Some(t) => sl + self.ds_aff[r] * self.dl_aff[r] - t,
         }
-    }
-
-    /// The largest step in `(0, 1]` keeping `s` and `lambda` nonnegative,
-    /// for `ds, dl`; may exceed 1 (the caller caps it).
-    fn step_length(&self) -> f64 {
-        let mut alpha = f64::INFINITY;
-        for r in 0..self.rows.len() {
-            if self.ds[r] < 0.0 {
-                alpha = alpha.min(-self.s[r] / self.ds[r]);
-            }
-            if self.dl[r] < 0.0 {
-                alpha = alpha.min(-self.lambda[r] / self.dl[r]);
-            }
-        }
-        alpha.min(1.0 / STEP_FRACTION)
     }
 
     /// The exact finish (see the module docs); on success `u` is the
