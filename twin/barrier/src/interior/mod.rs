@@ -31,7 +31,10 @@
 //! (`normal`): 2 x 2 blocks, one per robot; the ordering (minimum degree
 //! on the robot graph, `crate::ldl::minimum_degree`; nested dissection
 //! for clusters of more than [`MIN_DEGREE_MAX_ROBOTS`]) and the
-//! elimination tree are found once per working set, and each iteration
+//! elimination tree are found once per working set (the minimum-degree
+//! ordering is kept from the last working set, of this call or the last,
+//! while the robot graph it was found for holds the new one and has at
+//! most a third more pairs), and each iteration
 //! refactors the values (`block_ldl`). Each iteration factors `K` once and
 //! solves twice: the *predictor* (affine) step with `r_c = s o lambda`, the
 //! step length `alpha_aff` to the boundary and `mu_aff` there give
@@ -58,8 +61,8 @@
 //!
 //! # Start
 //! From the previous call's answer (robots move millimetres per step) and
-//! its multipliers, pushed into the interior: `s = max(b - A u, theta)`,
-//! `lambda = max(lambda_warm, theta)`, `theta` [`START_THETA`].
+//! its multipliers, pushed into the interior: `s = max(b - A u, theta_s)`,
+//! `lambda = max(lambda_warm, theta_l)` ([`START_SLACK`], [`START_MULTIPLIER`]).
 //!
 //! # Stop
 //! When the residuals are below [`IPM_TOL`] and `mu` below [`MU_TOL`]; or,
@@ -67,7 +70,13 @@
 //! (with `W` near `1e13` the normal equations lose digits, which one step
 //! of iterative refinement per direction below [`REFINE_MU`] delays); or when a
 //! factorisation is refused with `mu` below [`CROSSOVER_MU`]. The
-//! crossover makes the answer exact in every case, or hands over.
+//! crossover makes the answer exact in every case, or hands over. Before
+//! that, from `mu` below [`EARLY_CROSSOVER_MU`] on, its first try (the
+//! projection onto the rows with `lambda > 1e3 s`, accepted on the same
+//! KKT test) is made early, once per hundredfold fall of `mu`: where the
+//! active set is already plain it settles, and the last iterations
+//! (`mu` falls about tenfold per iteration there) are saved; where it does
+//! not, the iterations go on from the same iterate.
 //!
 //! # Finish (crossover)
 //! The rows with `lambda > 1e3 s` are taken as the active set `S` (then, if
@@ -120,8 +129,20 @@ const LOOSE_MU_TOL: f64 = 1e-10;
 const CROSSOVER_MU: f64 = 1e-8;
 /// The weights' cap when a factorisation fails farther out.
 const W_RETRY_CAP: f64 = 1e8;
-/// The smallest slack and multiplier of the start.
-pub(crate) const START_THETA: f64 = 1e-3;
+/// The smallest slack and the smallest multiplier of the start. Pushed
+/// this far in, the warm start is central enough that the first steps are
+/// not cut short at the boundary (from `1e-3` for both, the crowd's jams
+/// spent their first three to five iterations on steps of a few tenths).
+const START_SLACK: f64 = 1e-2;
+const START_MULTIPLIER: f64 = 0.1;
+/// Once `mu` is below this and the residuals below
+/// [`EARLY_CROSSOVER_RESIDUAL`], the crossover's projection (rows with
+/// `lambda > 1e3 s`) is tried before iterating on; if it does not settle,
+/// the iterations go on from where they were, and it is tried again once
+/// `mu` has shrunk by [`EARLY_CROSSOVER_RETRY`].
+const EARLY_CROSSOVER_MU: f64 = 1e-8;
+const EARLY_CROSSOVER_RESIDUAL: f64 = 1e-7;
+const EARLY_CROSSOVER_RETRY: f64 = 0.01;
 /// Iterations before giving up.
 pub(crate) const MAX_ITERATIONS: usize = 50;
 /// A multiplier this large means no central path (infeasible, in practice).
@@ -211,6 +232,11 @@ pub(crate) struct InteriorPointQp {
     /// Elimination ranks of the robots, and the ordering's work space.
     rank: Vec<usize>,
     md_work: Vec<u64>,
+    /// The robot pairs of `W` (sorted), and those the minimum-degree
+    /// `rank` was found for, over `ordered_nv` robots.
+    pairs: Vec<(usize, usize)>,
+    ordered_pairs: Vec<(usize, usize)>,
+    ordered_nv: usize,
     /// The rows of `W`; the iterates below are over them.
     rows: Vec<Row>,
     u_hat: Vec<[f64; 2]>,
@@ -233,6 +259,9 @@ pub(crate) struct InteriorPointQp {
     /// The last iterate's `u`, kept while the crossover tries.
     u_iterate: Vec<[f64; 2]>,
     normal: normal::Normal,
+    /// Whether the iterations ended with an early crossover that settled
+    /// (`u` the optimum over `W`, `lambda` its multipliers).
+    settled: bool,
     factorizations: usize,
     timings: InteriorPointTimings,
 }
@@ -298,7 +327,7 @@ impl InteriorPointQp {
                 }
             };
             iterations += its;
-            let polished = self.crossover();
+            let polished = self.settled || self.crossover();
             for (k, &r) in self.sel.iter().enumerate() {
                 self.lambda_all[r] = self.lambda[k];
             }
@@ -382,6 +411,7 @@ impl InteriorPointQp {
     }
 
     /// The rows of `W` into `rows`, and the ordering of `K` for them:
+    /// minimum degree (kept from the last graph that holds this one), or
     /// nested dissection with the band the longest pair row of `W` spans.
     fn gather(&mut self, points: &[[f64; 2]]) {
         let t = Instant::now();
@@ -400,8 +430,27 @@ impl InteriorPointQp {
         }
         let nv = self.u_hat.len();
         if nv <= MIN_DEGREE_MAX_ROBOTS {
-            let pairs = self.rows.iter().filter_map(|r| r.j.map(|j| (r.i, j)));
-            crate::ldl::minimum_degree(nv, pairs, &mut self.md_work, &mut self.rank);
+            // The robot graph of W; the last ordering serves again if it was
+            // found for a graph that holds this one (the fill of a subgraph
+            // in the same order is a subset) and not much larger.
+            self.pairs.clear();
+            self.pairs.extend(
+                self.rows
+                    .iter()
+                    .filter_map(|r| r.j.filter(|&j| j != r.i).map(|j| (r.i.min(j), r.i.max(j)))),
+            );
+            self.pairs.sort_unstable();
+            self.pairs.dedup();
+            let reuse = self.rank.len() == nv
+                && self.ordered_nv == nv
+                && 4 * self.pairs.len() >= 3 * self.ordered_pairs.len()
+                && is_sorted_subset(&self.pairs, &self.ordered_pairs);
+            if !reuse {
+                let pairs = self.pairs.iter().copied();
+                crate::ldl::minimum_degree(nv, pairs, &mut self.md_work, &mut self.rank);
+                self.ordered_nv = nv;
+                self.ordered_pairs.clone_from(&self.pairs);
+            }
         } else if points.len() == nv {
             crate::ldl::nested_dissection(points, band * (1.0 + 1e-9), &mut self.rank);
         } else {
@@ -430,8 +479,8 @@ impl InteriorPointQp {
         self.s.clear();
         self.lambda.clear();
         for (r, row) in self.rows.iter().enumerate() {
-            self.s.push((-row.excess(&self.u)).max(START_THETA));
-            self.lambda.push(warm[r].max(START_THETA));
+            self.s.push((-row.excess(&self.u)).max(START_SLACK));
+            self.lambda.push(warm[r].max(START_MULTIPLIER));
         }
         for v in [&mut self.w, &mut self.rp, &mut self.ds, &mut self.dl] {
             v.clear();
@@ -452,6 +501,8 @@ impl InteriorPointQp {
     fn iterate(&mut self) -> Result<usize, Stall> {
         let m = self.rows.len().max(1) as f64;
         let mut last_residual = f64::INFINITY;
+        self.settled = false;
+        let mut early_mu = EARLY_CROSSOVER_MU;
         for it in 0..MAX_ITERATIONS {
             let t = Instant::now();
             // Residuals.
@@ -491,6 +542,22 @@ impl InteriorPointQp {
             let worsening = mu <= LOOSE_MU_TOL && rd_max.max(rp_max) > last_residual;
             if done || worsening {
                 return Ok(it);
+            }
+            if mu <= early_mu && rd_max.max(rp_max) <= EARLY_CROSSOVER_RESIDUAL {
+                // Try the crossover now: settled, it is the same answer as
+                // at the end (the same KKT test), iterations earlier.
+                early_mu = mu * EARLY_CROSSOVER_RETRY;
+                self.u_iterate.clear();
+                self.u_iterate.extend_from_slice(&self.u);
+                if self.crossover_equality(ACTIVE_RATIOS[0]) {
+                    self.settled = true;
+                    return Ok(it);
+                }
+                // It left lambda alone; restore u and the weights it used.
+                self.u.copy_from_slice(&self.u_iterate);
+                for r in 0..self.rows.len() {
+                    self.w[r] = (self.lambda[r] / self.s[r]).min(1e13);
+                }
             }
             last_residual = rd_max.max(rp_max);
             if l_max > LAMBDA_MAX {
@@ -827,6 +894,12 @@ impl InteriorPointQp {
         }
         false
     }
+}
+
+/// Whether every element of `a` is in `b` (both sorted, no repeats).
+fn is_sorted_subset<T: Ord>(a: &[T], b: &[T]) -> bool {
+    let mut rest = b.iter();
+    a.iter().all(|x| rest.by_ref().any(|y| y == x))
 }
 
 fn add(u: &mut [f64; 2], a: [f64; 2], s: f64) {

@@ -256,3 +256,13 @@ fn large_crowds_agree_with_clarabel() {
     );
     assert!(solved >= CASES as usize / 4, "{:?}", tally.borrow());
 }
+
+#[test]
+fn sorted_subsets() {
+    use super::is_sorted_subset;
+    assert!(is_sorted_subset::<u8>(&[], &[]));
+    assert!(is_sorted_subset(&[1, 4], &[0, 1, 2, 4]));
+    assert!(!is_sorted_subset(&[1, 3], &[0, 1, 2, 4]));
+    assert!(!is_sorted_subset(&[5], &[0, 1, 2, 4]));
+    assert!(!is_sorted_subset(&[0, 1], &[1]));
+}
