@@ -39,7 +39,10 @@
 //! solves twice: the *predictor* (affine) step with `r_c = s o lambda`, the
 //! step length `alpha_aff` to the boundary and `mu_aff` there give
 //! `sigma = (mu_aff / mu)^3`; the *corrector* takes
-//! `r_c = s o lambda + ds_aff o dl_aff - sigma mu`. The step goes
+//! `r_c = s o lambda + ds_aff o dl_aff - sigma mu`; while `mu` is above
+//! [`CORRECTOR_MU`], one Gondzio centrality corrector follows (one more
+//! solve: the products `s o lambda` at a longer trial step are pulled into
+//! `[sigma mu / 10, 10 sigma mu]`; kept if it lengthens the step). The step goes
 //! [`STEP_FRACTION`] of the way to the boundary (one length for `s` and
 //! `lambda`, as the Hessian couples them), capped at 1.
 //!
@@ -184,6 +187,14 @@ const WORKING_SET_ROUNDS: usize = 4;
 const MIN_DEGREE_MAX_ROBOTS: usize = 2000;
 /// `mu` below which each direction gets a step of iterative refinement.
 const REFINE_MU: f64 = 1e-8;
+/// Gondzio's centrality correctors per iteration while `mu` is above
+/// [`CORRECTOR_MU`] (below, they made the crossover settle less often);
+/// each aims at a step [`CORRECTOR_REACH`] longer and is kept if it gains
+/// [`CORRECTOR_GAIN`] of that.
+const CORRECTORS: usize = 1;
+const CORRECTOR_MU: f64 = 1e-5;
+const CORRECTOR_REACH: f64 = 0.2;
+const CORRECTOR_GAIN: f64 = 0.1;
 /// Fraction of the way to the boundary a step goes.
 const STEP_FRACTION: f64 = 0.99;
 
@@ -258,6 +269,11 @@ pub(crate) struct InteriorPointQp {
     resid: Vec<[f64; 2]>,
     /// The last iterate's `u`, kept while the crossover tries.
     u_iterate: Vec<[f64; 2]>,
+    /// The centrality corrector's complementarity change and its combined
+    /// direction.
+    dv: Vec<f64>,
+    ds_c: Vec<f64>,
+    dl_c: Vec<f64>,
     normal: normal::Normal,
     /// Whether the iterations ended with an early crossover that settled
     /// (`u` the optimum over `W`, `lambda` its multipliers).
@@ -592,7 +608,18 @@ impl InteriorPointQp {
             let sigma = (gap_aff / gap).powi(3).clamp(0.0, 1.0);
             self.timings.rows_s += t.elapsed().as_secs_f64();
             // Corrector.
-            let alpha = (STEP_FRACTION * self.direction(Some(sigma * mu), refine)).min(1.0);
+            let mut alpha_max = self.direction(Some(sigma * mu), refine);
+            let correctors = if mu > CORRECTOR_MU { CORRECTORS } else { 0 };
+            for _ in 0..correctors {
+                if alpha_max * STEP_FRACTION >= 1.0 {
+                    break;
+                }
+                match self.centrality_corrector(alpha_max, sigma * mu) {
+                    Some(a) => alpha_max = a,
+                    None => break,
+                }
+            }
+            let alpha = (STEP_FRACTION * alpha_max).min(1.0);
             let t = Instant::now();
             for (u, du) in self.u.iter_mut().zip(&self.du) {
                 add(u, *du, alpha);
@@ -683,6 +710,76 @@ impl InteriorPointQp {
         for (d, e) in self.du.iter_mut().zip(&self.resid) {
             add(d, *e, 1.0);
         }
+    }
+
+    /// Gondzio's centrality corrector on the direction `du, ds, dl` (whose
+    /// step to the boundary is `alpha`), for the target `s o lambda = t`:
+    /// the complementarity products at a longer trial step are pulled into
+    /// `[t / 10, 10 t]` by a direction with zero residuals on the same
+    /// factorisation, added to the direction if that lengthens its step
+    /// enough. Returns the new step to the boundary, or `None` (the
+    /// direction unchanged).
+    fn centrality_corrector(&mut self, alpha: f64, target: f64) -> Option<f64> {
+        let t0 = Instant::now();
+        let trial = (alpha + CORRECTOR_REACH).min(1.0);
+        let (lo, hi) = (0.1 * target, 10.0 * target);
+        self.rhs.fill([0.0; 2]);
+        self.dv.clear();
+        for (r, row) in self.rows.iter().enumerate() {
+            let v = (self.s[r] + trial * self.ds[r]) * (self.lambda[r] + trial * self.dl[r]);
+            let dv = if v < lo {
+                lo - v
+            } else if v > hi {
+                (hi - v).max(-hi)
+            } else {
+                0.0
+            };
+            self.dv.push(dv);
+            if dv != 0.0 {
+                let y = dv / self.s[r];
+                add(&mut self.rhs[row.i], row.a_i, -y);
+                if let Some(j) = row.j {
+                    add(&mut self.rhs[j], row.a_j, -y);
+                }
+            }
+        }
+        self.timings.rows_s += t0.elapsed().as_secs_f64();
+        self.normal.solve(&mut self.rhs);
+        let t0 = Instant::now();
+        // The combined direction's step: ds' = ds - A du_c,
+        // dl' = dl + (dv - lambda o (ds' - ds)) / s.
+        let mut alpha_new = f64::INFINITY;
+        self.ds_c.clear();
+        self.dl_c.clear();
+        for (r, row) in self.rows.iter().enumerate() {
+            let mut adu = dot(row.a_i, self.rhs[row.i]);
+            if let Some(j) = row.j {
+                adu += dot(row.a_j, self.rhs[j]);
+            }
+            let (s, l) = (self.s[r], self.lambda[r]);
+            let dsc = -adu;
+            let dlc = (self.dv[r] - l * dsc) / s;
+            let (ds, dl) = (self.ds[r] + dsc, self.dl[r] + dlc);
+            self.ds_c.push(ds);
+            self.dl_c.push(dl);
+            if ds < 0.0 {
+                alpha_new = alpha_new.min(-s / ds);
+            }
+            if dl < 0.0 {
+                alpha_new = alpha_new.min(-l / dl);
+            }
+        }
+        let alpha_new = alpha_new.min(1.0 / STEP_FRACTION);
+        let accepted = alpha_new >= alpha + CORRECTOR_GAIN * CORRECTOR_REACH;
+        if accepted {
+            std::mem::swap(&mut self.ds, &mut self.ds_c);
+            std::mem::swap(&mut self.dl, &mut self.dl_c);
+            for (d, c) in self.du.iter_mut().zip(&self.rhs) {
+                add(d, *c, 1.0);
+            }
+        }
+        self.timings.rows_s += t0.elapsed().as_secs_f64();
+        accepted.then_some(alpha_new)
     }
 
     fn rc(&self, r: usize, target: Option<f64>) -> f64 {
