@@ -31,12 +31,18 @@
 //! (`normal`): 2 x 2 blocks, one per robot; the ordering (minimum degree
 //! on the robot graph, `crate::ldl::minimum_degree`; nested dissection
 //! for clusters of more than [`MIN_DEGREE_MAX_ROBOTS`]) and the
-//! elimination tree are found once per working set, and each iteration
+//! elimination tree are found once per working set (the minimum-degree
+//! ordering is kept from the last working set, of this call or the last,
+//! while the robot graph it was found for holds the new one and has at
+//! most a third more pairs), and each iteration
 //! refactors the values (`block_ldl`). Each iteration factors `K` once and
 //! solves twice: the *predictor* (affine) step with `r_c = s o lambda`, the
 //! step length `alpha_aff` to the boundary and `mu_aff` there give
 //! `sigma = (mu_aff / mu)^3`; the *corrector* takes
-//! `r_c = s o lambda + ds_aff o dl_aff - sigma mu`. The step goes
+//! `r_c = s o lambda + ds_aff o dl_aff - sigma mu`; while `mu` is above
+//! [`CORRECTOR_MU`], one Gondzio centrality corrector follows (one more
+//! solve: the products `s o lambda` at a longer trial step are pulled into
+//! `[sigma mu / 10, 10 sigma mu]`; kept if it lengthens the step). The step goes
 //! [`STEP_FRACTION`] of the way to the boundary (one length for `s` and
 //! `lambda`, as the Hessian couples them), capped at 1.
 //!
@@ -58,8 +64,8 @@
 //!
 //! # Start
 //! From the previous call's answer (robots move millimetres per step) and
-//! its multipliers, pushed into the interior: `s = max(b - A u, theta)`,
-//! `lambda = max(lambda_warm, theta)`, `theta` [`START_THETA`].
+//! its multipliers, pushed into the interior: `s = max(b - A u, theta_s)`,
+//! `lambda = max(lambda_warm, theta_l)` ([`START_SLACK`], [`START_MULTIPLIER`]).
 //!
 //! # Stop
 //! When the residuals are below [`IPM_TOL`] and `mu` below [`MU_TOL`]; or,
@@ -67,7 +73,13 @@
 //! (with `W` near `1e13` the normal equations lose digits, which one step
 //! of iterative refinement per direction below [`REFINE_MU`] delays); or when a
 //! factorisation is refused with `mu` below [`CROSSOVER_MU`]. The
-//! crossover makes the answer exact in every case, or hands over.
+//! crossover makes the answer exact in every case, or hands over. Before
+//! that, from `mu` below [`EARLY_CROSSOVER_MU`] on, its first try (the
+//! projection onto the rows with `lambda > 1e3 s`, accepted on the same
+//! KKT test) is made early, once per hundredfold fall of `mu`: where the
+//! active set is already plain it settles, and the last iterations
+//! (`mu` falls about tenfold per iteration there) are saved; where it does
+//! not, the iterations go on from the same iterate.
 //!
 //! # Finish (crossover)
 //! The rows with `lambda > 1e3 s` are taken as the active set `S` (then, if
@@ -120,8 +132,20 @@ const LOOSE_MU_TOL: f64 = 1e-10;
 const CROSSOVER_MU: f64 = 1e-8;
 /// The weights' cap when a factorisation fails farther out.
 const W_RETRY_CAP: f64 = 1e8;
-/// The smallest slack and multiplier of the start.
-pub(crate) const START_THETA: f64 = 1e-3;
+/// The smallest slack and the smallest multiplier of the start. Pushed
+/// this far in, the warm start is central enough that the first steps are
+/// not cut short at the boundary (from `1e-3` for both, the crowd's jams
+/// spent their first three to five iterations on steps of a few tenths).
+const START_SLACK: f64 = 1e-2;
+const START_MULTIPLIER: f64 = 0.1;
+/// Once `mu` is below this and the residuals below
+/// [`EARLY_CROSSOVER_RESIDUAL`], the crossover's projection (rows with
+/// `lambda > 1e3 s`) is tried before iterating on; if it does not settle,
+/// the iterations go on from where they were, and it is tried again once
+/// `mu` has shrunk by [`EARLY_CROSSOVER_RETRY`].
+const EARLY_CROSSOVER_MU: f64 = 1e-8;
+const EARLY_CROSSOVER_RESIDUAL: f64 = 1e-7;
+const EARLY_CROSSOVER_RETRY: f64 = 0.01;
 /// Iterations before giving up.
 pub(crate) const MAX_ITERATIONS: usize = 50;
 /// A multiplier this large means no central path (infeasible, in practice).
@@ -163,6 +187,14 @@ const WORKING_SET_ROUNDS: usize = 4;
 const MIN_DEGREE_MAX_ROBOTS: usize = 2000;
 /// `mu` below which each direction gets a step of iterative refinement.
 const REFINE_MU: f64 = 1e-8;
+/// Gondzio's centrality correctors per iteration while `mu` is above
+/// [`CORRECTOR_MU`] (below, they made the crossover settle less often);
+/// each aims at a step [`CORRECTOR_REACH`] longer and is kept if it gains
+/// [`CORRECTOR_GAIN`] of that.
+const CORRECTORS: usize = 1;
+const CORRECTOR_MU: f64 = 1e-5;
+const CORRECTOR_REACH: f64 = 0.2;
+const CORRECTOR_GAIN: f64 = 0.1;
 /// Fraction of the way to the boundary a step goes.
 const STEP_FRACTION: f64 = 0.99;
 
@@ -211,6 +243,11 @@ pub(crate) struct InteriorPointQp {
     /// Elimination ranks of the robots, and the ordering's work space.
     rank: Vec<usize>,
     md_work: Vec<u64>,
+    /// The robot pairs of `W` (sorted), and those the minimum-degree
+    /// `rank` was found for, over `ordered_nv` robots.
+    pairs: Vec<(usize, usize)>,
+    ordered_pairs: Vec<(usize, usize)>,
+    ordered_nv: usize,
     /// The rows of `W`; the iterates below are over them.
     rows: Vec<Row>,
     u_hat: Vec<[f64; 2]>,
@@ -232,7 +269,15 @@ pub(crate) struct InteriorPointQp {
     resid: Vec<[f64; 2]>,
     /// The last iterate's `u`, kept while the crossover tries.
     u_iterate: Vec<[f64; 2]>,
+    /// The centrality corrector's complementarity change and its combined
+    /// direction.
+    dv: Vec<f64>,
+    ds_c: Vec<f64>,
+    dl_c: Vec<f64>,
     normal: normal::Normal,
+    /// Whether the iterations ended with an early crossover that settled
+    /// (`u` the optimum over `W`, `lambda` its multipliers).
+    settled: bool,
     factorizations: usize,
     timings: InteriorPointTimings,
 }
@@ -298,7 +343,7 @@ impl InteriorPointQp {
                 }
             };
             iterations += its;
-            let polished = self.crossover();
+            let polished = self.settled || self.crossover();
             for (k, &r) in self.sel.iter().enumerate() {
                 self.lambda_all[r] = self.lambda[k];
             }
@@ -382,6 +427,7 @@ impl InteriorPointQp {
     }
 
     /// The rows of `W` into `rows`, and the ordering of `K` for them:
+    /// minimum degree (kept from the last graph that holds this one), or
     /// nested dissection with the band the longest pair row of `W` spans.
     fn gather(&mut self, points: &[[f64; 2]]) {
         let t = Instant::now();
@@ -400,8 +446,27 @@ impl InteriorPointQp {
         }
         let nv = self.u_hat.len();
         if nv <= MIN_DEGREE_MAX_ROBOTS {
-            let pairs = self.rows.iter().filter_map(|r| r.j.map(|j| (r.i, j)));
-            crate::ldl::minimum_degree(nv, pairs, &mut self.md_work, &mut self.rank);
+            // The robot graph of W; the last ordering serves again if it was
+            // found for a graph that holds this one (the fill of a subgraph
+            // in the same order is a subset) and not much larger.
+            self.pairs.clear();
+            self.pairs.extend(
+                self.rows
+                    .iter()
+                    .filter_map(|r| r.j.filter(|&j| j != r.i).map(|j| (r.i.min(j), r.i.max(j)))),
+            );
+            self.pairs.sort_unstable();
+            self.pairs.dedup();
+            let reuse = self.rank.len() == nv
+                && self.ordered_nv == nv
+                && 4 * self.pairs.len() >= 3 * self.ordered_pairs.len()
+                && is_sorted_subset(&self.pairs, &self.ordered_pairs);
+            if !reuse {
+                let pairs = self.pairs.iter().copied();
+                crate::ldl::minimum_degree(nv, pairs, &mut self.md_work, &mut self.rank);
+                self.ordered_nv = nv;
+                self.ordered_pairs.clone_from(&self.pairs);
+            }
         } else if points.len() == nv {
             crate::ldl::nested_dissection(points, band * (1.0 + 1e-9), &mut self.rank);
         } else {
@@ -430,8 +495,8 @@ impl InteriorPointQp {
         self.s.clear();
         self.lambda.clear();
         for (r, row) in self.rows.iter().enumerate() {
-            self.s.push((-row.excess(&self.u)).max(START_THETA));
-            self.lambda.push(warm[r].max(START_THETA));
+            self.s.push((-row.excess(&self.u)).max(START_SLACK));
+            self.lambda.push(warm[r].max(START_MULTIPLIER));
         }
         for v in [&mut self.w, &mut self.rp, &mut self.ds, &mut self.dl] {
             v.clear();
@@ -452,6 +517,8 @@ impl InteriorPointQp {
     fn iterate(&mut self) -> Result<usize, Stall> {
         let m = self.rows.len().max(1) as f64;
         let mut last_residual = f64::INFINITY;
+        self.settled = false;
+        let mut early_mu = EARLY_CROSSOVER_MU;
         for it in 0..MAX_ITERATIONS {
             let t = Instant::now();
             // Residuals.
@@ -492,6 +559,22 @@ impl InteriorPointQp {
             if done || worsening {
                 return Ok(it);
             }
+            if mu <= early_mu && rd_max.max(rp_max) <= EARLY_CROSSOVER_RESIDUAL {
+                // Try the crossover now: settled, it is the same answer as
+                // at the end (the same KKT test), iterations earlier.
+                early_mu = mu * EARLY_CROSSOVER_RETRY;
+                self.u_iterate.clear();
+                self.u_iterate.extend_from_slice(&self.u);
+                if self.crossover_equality(ACTIVE_RATIOS[0]) {
+                    self.settled = true;
+                    return Ok(it);
+                }
+                // It left lambda alone; restore u and the weights it used.
+                self.u.copy_from_slice(&self.u_iterate);
+                for r in 0..self.rows.len() {
+                    self.w[r] = (self.lambda[r] / self.s[r]).min(1e13);
+                }
+            }
             last_residual = rd_max.max(rp_max);
             if l_max > LAMBDA_MAX {
                 return Err(Stall::Diverged);
@@ -513,20 +596,30 @@ impl InteriorPointQp {
             }
             // Predictor: r_c = s o lambda.
             let refine = mu <= REFINE_MU;
-            self.direction(None, refine);
-            let alpha = self.step_length();
+            let alpha = self.direction(None, refine);
             let t = Instant::now();
+            std::mem::swap(&mut self.ds, &mut self.ds_aff);
+            std::mem::swap(&mut self.dl, &mut self.dl_aff);
             let mut gap_aff = 0.0;
             for r in 0..self.rows.len() {
-                self.ds_aff[r] = self.ds[r];
-                self.dl_aff[r] = self.dl[r];
-                gap_aff += (self.s[r] + alpha * self.ds[r]) * (self.lambda[r] + alpha * self.dl[r]);
+                gap_aff += (self.s[r] + alpha * self.ds_aff[r])
+                    * (self.lambda[r] + alpha * self.dl_aff[r]);
             }
             let sigma = (gap_aff / gap).powi(3).clamp(0.0, 1.0);
             self.timings.rows_s += t.elapsed().as_secs_f64();
             // Corrector.
-            self.direction(Some(sigma * mu), refine);
-            let alpha = (STEP_FRACTION * self.step_length()).min(1.0);
+            let mut alpha_max = self.direction(Some(sigma * mu), refine);
+            let correctors = if mu > CORRECTOR_MU { CORRECTORS } else { 0 };
+            for _ in 0..correctors {
+                if alpha_max * STEP_FRACTION >= 1.0 {
+                    break;
+                }
+                match self.centrality_corrector(alpha_max, sigma * mu) {
+                    Some(a) => alpha_max = a,
+                    None => break,
+                }
+            }
+            let alpha = (STEP_FRACTION * alpha_max).min(1.0);
             let t = Instant::now();
             for (u, du) in self.u.iter_mut().zip(&self.du) {
                 add(u, *du, alpha);
@@ -542,8 +635,10 @@ impl InteriorPointQp {
 
     /// The Newton direction into `du, ds, dl`: the predictor (`target`
     /// `None`, `r_c = s o lambda`) or the corrector (`r_c = s o lambda +
-    /// ds_aff o dl_aff - target`), with `rp`, `rd` and `w` current.
-    fn direction(&mut self, target: Option<f64>, refine: bool) {
+    /// ds_aff o dl_aff - target`), with `rp`, `rd` and `w` current. Returns
+    /// the largest step keeping `s` and `lambda` nonnegative along it, capped
+    /// at `1 / STEP_FRACTION` (the caller caps the step at 1).
+    fn direction(&mut self, target: Option<f64>, refine: bool) -> f64 {
         let t = Instant::now();
         // rhs = -r_d - A^T ((lambda o r_p - r_c) / s).
         for (h, d) in self.rhs.iter_mut().zip(&self.rd) {
@@ -564,17 +659,27 @@ impl InteriorPointQp {
             self.refine_direction();
         }
         let t = Instant::now();
+        let mut alpha = f64::INFINITY;
         for (r, row) in self.rows.iter().enumerate() {
             let rc = self.rc(r, target);
             let mut adu = dot(row.a_i, self.du[row.i]);
             if let Some(j) = row.j {
                 adu += dot(row.a_j, self.du[j]);
             }
+            let (s, l) = (self.s[r], self.lambda[r]);
             let ds = -self.rp[r] - adu;
+            let dl = -(rc + l * ds) / s;
             self.ds[r] = ds;
-            self.dl[r] = -(rc + self.lambda[r] * ds) / self.s[r];
+            self.dl[r] = dl;
+            if ds < 0.0 {
+                alpha = alpha.min(-s / ds);
+            }
+            if dl < 0.0 {
+                alpha = alpha.min(-l / dl);
+            }
         }
         self.timings.rows_s += t.elapsed().as_secs_f64();
+        alpha.min(1.0 / STEP_FRACTION)
     }
 
     /// One step of iterative refinement of `du` against `K du = rhs`:
@@ -607,27 +712,82 @@ impl InteriorPointQp {
         }
     }
 
+    /// Gondzio's centrality corrector on the direction `du, ds, dl` (whose
+    /// step to the boundary is `alpha`), for the target `s o lambda = t`:
+    /// the complementarity products at a longer trial step are pulled into
+    /// `[t / 10, 10 t]` by a direction with zero residuals on the same
+    /// factorisation, added to the direction if that lengthens its step
+    /// enough. Returns the new step to the boundary, or `None` (the
+    /// direction unchanged).
+    fn centrality_corrector(&mut self, alpha: f64, target: f64) -> Option<f64> {
+        let t0 = Instant::now();
+        let trial = (alpha + CORRECTOR_REACH).min(1.0);
+        let (lo, hi) = (0.1 * target, 10.0 * target);
+        self.rhs.fill([0.0; 2]);
+        self.dv.clear();
+        for (r, row) in self.rows.iter().enumerate() {
+            let v = (self.s[r] + trial * self.ds[r]) * (self.lambda[r] + trial * self.dl[r]);
+            let dv = if v < lo {
+                lo - v
+            } else if v > hi {
+                (hi - v).max(-hi)
+            } else {
+                0.0
+            };
+            self.dv.push(dv);
+            if dv != 0.0 {
+                let y = dv / self.s[r];
+                add(&mut self.rhs[row.i], row.a_i, -y);
+                if let Some(j) = row.j {
+                    add(&mut self.rhs[j], row.a_j, -y);
+                }
+            }
+        }
+        self.timings.rows_s += t0.elapsed().as_secs_f64();
+        self.normal.solve(&mut self.rhs);
+        let t0 = Instant::now();
+        // The combined direction's step: ds' = ds - A du_c,
+        // dl' = dl + (dv - lambda o (ds' - ds)) / s.
+        let mut alpha_new = f64::INFINITY;
+        self.ds_c.clear();
+        self.dl_c.clear();
+        for (r, row) in self.rows.iter().enumerate() {
+            let mut adu = dot(row.a_i, self.rhs[row.i]);
+            if let Some(j) = row.j {
+                adu += dot(row.a_j, self.rhs[j]);
+            }
+            let (s, l) = (self.s[r], self.lambda[r]);
+            let dsc = -adu;
+            let dlc = (self.dv[r] - l * dsc) / s;
+            let (ds, dl) = (self.ds[r] + dsc, self.dl[r] + dlc);
+            self.ds_c.push(ds);
+            self.dl_c.push(dl);
+            if ds < 0.0 {
+                alpha_new = alpha_new.min(-s / ds);
+            }
+            if dl < 0.0 {
+                alpha_new = alpha_new.min(-l / dl);
+            }
+        }
+        let alpha_new = alpha_new.min(1.0 / STEP_FRACTION);
+        let accepted = alpha_new >= alpha + CORRECTOR_GAIN * CORRECTOR_REACH;
+        if accepted {
+            std::mem::swap(&mut self.ds, &mut self.ds_c);
+            std::mem::swap(&mut self.dl, &mut self.dl_c);
+            for (d, c) in self.du.iter_mut().zip(&self.rhs) {
+                add(d, *c, 1.0);
+            }
+        }
+        self.timings.rows_s += t0.elapsed().as_secs_f64();
+        accepted.then_some(alpha_new)
+    }
+
     fn rc(&self, r: usize, target: Option<f64>) -> f64 {
         let sl = self.s[r] * self.lambda[r];
         match target {
             None => sl,
             Some(t) => sl + self.ds_aff[r] * self.dl_aff[r] - t,
         }
-    }
-
-    /// The largest step in `(0, 1]` keeping `s` and `lambda` nonnegative,
-    /// for `ds, dl`; may exceed 1 (the caller caps it).
-    fn step_length(&self) -> f64 {
-        let mut alpha = f64::INFINITY;
-        for r in 0..self.rows.len() {
-            if self.ds[r] < 0.0 {
-                alpha = alpha.min(-self.s[r] / self.ds[r]);
-            }
-            if self.dl[r] < 0.0 {
-                alpha = alpha.min(-self.lambda[r] / self.dl[r]);
-            }
-        }
-        alpha.min(1.0 / STEP_FRACTION)
     }
 
     /// The exact finish (see the module docs); on success `u` is the
@@ -831,6 +991,12 @@ impl InteriorPointQp {
         }
         false
     }
+}
+
+/// Whether every element of `a` is in `b` (both sorted, no repeats).
+fn is_sorted_subset<T: Ord>(a: &[T], b: &[T]) -> bool {
+    let mut rest = b.iter();
+    a.iter().all(|x| rest.by_ref().any(|y| y == x))
 }
 
 fn add(u: &mut [f64; 2], a: [f64; 2], s: f64) {
