@@ -19,6 +19,35 @@
 
 const NONE: usize = usize::MAX;
 
+/// One step of a row's reach in the elimination tree (`parent`): the path
+/// from `i` up to the first node already marked `k` is marked and put in
+/// `pattern[..top]`, ahead of what is there, in topological order; returns
+/// the new `top`. `pattern[..len]` is scratch for the path, so `top` must
+/// leave room for it (`pattern` as long as the matrix).
+#[inline]
+pub(crate) fn push_reach(
+    mut i: usize,
+    k: usize,
+    parent: &[usize],
+    flag: &mut [usize],
+    pattern: &mut [usize],
+    mut top: usize,
+) -> usize {
+    let mut len = 0;
+    while flag[i] != k {
+        pattern[len] = i;
+        len += 1;
+        flag[i] = k;
+        i = parent[i];
+    }
+    while len > 0 {
+        top -= 1;
+        len -= 1;
+        pattern[top] = pattern[len];
+    }
+    top
+}
+
 /// A factorisation and its reusable buffers.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct SparseLdl {
@@ -98,24 +127,13 @@ impl SparseLdl {
             self.flag[k] = k;
             let mut diag = 0.0;
             for p in colptr[k]..colptr[k + 1] {
-                let mut i = rowval[p];
+                let i = rowval[p];
                 if i == k {
                     diag = nzval[p];
                     continue;
                 }
                 self.y[i] += nzval[p];
-                let mut len = 0;
-                while self.flag[i] != k {
-                    self.pattern[len] = i;
-                    len += 1;
-                    self.flag[i] = k;
-                    i = self.parent[i];
-                }
-                while len > 0 {
-                    top -= 1;
-                    len -= 1;
-                    self.pattern[top] = self.pattern[len];
-                }
+                top = push_reach(i, k, &self.parent, &mut self.flag, &mut self.pattern, top);
             }
             let mut d = diag;
             for t in top..n {

@@ -17,6 +17,8 @@
 //! that the numeric part (`factor`, once per iteration) only follows fixed
 //! index lists.
 
+use crate::ldl::push_reach;
+
 const NONE: usize = usize::MAX;
 
 /// A 2 x 2 block, row-major: `[a00, a01, a10, a11]`.
@@ -119,19 +121,7 @@ impl BlockLdl {
             let mut top = n;
             self.flag[k] = k;
             for &row in &rowval[colptr[k]..colptr[k + 1]] {
-                let mut i = row;
-                let mut len = 0;
-                while self.flag[i] != k {
-                    self.pattern[len] = i;
-                    len += 1;
-                    self.flag[i] = k;
-                    i = self.parent[i];
-                }
-                while len > 0 {
-                    top -= 1;
-                    len -= 1;
-                    self.pattern[top] = self.pattern[len];
-                }
+                top = push_reach(row, k, &self.parent, &mut self.flag, &mut self.pattern, top);
             }
             for &i in &self.pattern[top..n] {
                 self.li[self.fill[i]] = k;
