@@ -9,7 +9,9 @@
 //! timestamp (`SO_TIMESTAMPNS`, as `ping` times its replies), elsewhere the moment
 //! it was read. A reply's round trip then ends when the reply reached this host,
 //! not when the I/O thread next got a core to read it; the wait in between is
-//! reported on its own ([`Datagram::read_delay`]).
+//! reported on its own ([`Datagram::read_delay`]). (Linux turns its receive
+//! timestamps on by deferred work when the first socket asks for them; a
+//! datagram that arrives before is stamped when it is read.)
 
 use std::net::{SocketAddr, UdpSocket};
 use std::time::{Duration, Instant};
@@ -301,11 +303,22 @@ mod tests {
     fn a_datagram_keeps_the_moment_it_arrived_not_the_moment_it_was_read() {
         let rx = bind_udp("127.0.0.1:0".parse().unwrap()).unwrap();
         let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
+        let mut batch = RecvBatch::new();
+        // Linux switches its receive timestamps on by deferred work when the
+        // first socket asks: until then a datagram is stamped when it is read.
+        // Wait (at most 10 tries) until one is stamped on arrival.
+        for _ in 0..10 {
+            tx.send_to(b"warm", rx.local_addr().unwrap()).unwrap();
+            std::thread::sleep(Duration::from_millis(10));
+            assert_eq!(batch.read(&rx).unwrap(), 1);
+            if batch.datagrams().next().unwrap().read_delay() >= Duration::from_millis(5) {
+                break;
+            }
+        }
         let before = Instant::now();
         tx.send_to(b"late", rx.local_addr().unwrap()).unwrap();
         let sent = Instant::now();
         std::thread::sleep(Duration::from_millis(40));
-        let mut batch = RecvBatch::new();
         assert_eq!(batch.read(&rx).unwrap(), 1);
         let d = batch.datagrams().next().unwrap();
         assert_eq!(d.bytes, b"late");
