@@ -14,17 +14,16 @@
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
-use std::f64::consts::FRAC_PI_2;
 use twin_core::RobotId;
 use twin_core::battery::PowerEvent;
 use twin_core::control::Controller;
 use twin_core::pipeline::{SafetyStage, StepRecord, TwinError};
-
-use twin_core::scene::{Charger, DEFAULT_CHARGER_TOLERANCE_M, RobotKind, Scene};
+use twin_core::scene::{Charger, RobotKind, Scene};
 
 use crate::cycle::{CycleFaults, CycleSettings, RobotOutcome, run_cycle};
 use crate::fleet::{Fleet, Service};
 use crate::select::{EnergyBudget, choose};
+use crate::slots::slot_chargers;
 
 /// How often faults happen.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
@@ -152,24 +151,18 @@ pub const PAD_COLUMNS: usize = crate::slots::COLUMNS - 1;
 /// reach it.
 #[must_use]
 pub fn pads(boundary: [f64; 4], n: usize, inset_m: f64) -> Vec<Charger> {
-    let [x_min, x_max, y_min, y_max] = boundary;
-    let spacing = (x_max - x_min - 2.0 * inset_m) / (crate::slots::COLUMNS - 1) as f64;
-    let cx = 0.5 * (x_min + x_max);
-    (0..n.min(MAX_PADS))
-        .map(|p| {
-            let (k, top) = (p / 2, p % 2 == 1);
-            let x = cx + (k as f64 - 0.5 * (PAD_COLUMNS - 1) as f64) * spacing;
-            let (y, heading_rad) = if top {
-                (y_max - inset_m, -FRAC_PI_2)
-            } else {
-                (y_min + inset_m, FRAC_PI_2)
-            };
-            Charger {
-                position: [x, y],
-                heading_rad,
-                tolerance_m: DEFAULT_CHARGER_TOLERANCE_M,
-                faulty: false,
-            }
+    // Pad `p` lies halfway between slots `p` and `p + 2` (the next column).
+    let slots = slot_chargers(boundary, 2.0 * inset_m, crate::slots::SLOTS);
+    slots
+        .iter()
+        .zip(&slots[2..])
+        .take(n)
+        .map(|(slot, next)| Charger {
+            position: [
+                0.5 * (slot.position[0] + next.position[0]),
+                slot.position[1],
+            ],
+            ..*slot
         })
         .collect()
 }
@@ -506,6 +499,7 @@ impl Trace {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f64::consts::FRAC_PI_2;
 
     #[test]
     fn the_pads_are_the_slots_off_the_walls() {
