@@ -19,6 +19,11 @@
 //! emulator's robots react when a datagram arrives and also poll at their tick
 //! rate; a row per tick rate shows what the ticks still cost.
 //!
+//! Two more baselines bound the `command()` call from below: the step's datagrams
+//! through the bridge's own batched send with nothing else in the process, read
+//! after the batch or by a thread as they arrive (on loopback the sender also does
+//! the receiving side's kernel work).
+//!
 //! After the table, each thread's CPU time and run-queue wait per step (Linux
 //! `schedstat`), over the measured seconds: on a shared machine the wait is where
 //! a long tail comes from.
@@ -132,6 +137,97 @@ fn raw_udp_round_trip(samples: usize) -> Row {
     }
 }
 
+/// The floor of a `command()` call: the step's datagrams (a command and a probe for
+/// each of `robots` sockets) through the bridge's own batched send, without the
+/// bridge's state, encoding or lock; `reader`: a thread takes them in as they arrive
+/// (as the emulator does), else nobody reads until the batch is out.
+fn send_floor(robots: usize, steps: usize, reader: bool) -> Row {
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let sockets: Vec<UdpSocket> = (0..robots)
+        .map(|_| {
+            let s = UdpSocket::bind("127.0.0.1:0").unwrap();
+            s.set_nonblocking(true).unwrap();
+            s
+        })
+        .collect();
+    let addrs: Vec<_> = sockets.iter().map(|s| s.local_addr().unwrap()).collect();
+    let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let command = br#"{"msgType":3,"v":0.05,"w":0.5}"#;
+    let probe = br#"{"msgType":22}"#;
+    let batch: Vec<(std::net::SocketAddr, &[u8])> = addrs
+        .iter()
+        .flat_map(|a| [(*a, &command[..]), (*a, &probe[..])])
+        .collect();
+    let drain = |sockets: &[UdpSocket]| {
+        let mut buf = [0u8; 600];
+        let mut n = 0u64;
+        for s in sockets {
+            while s.recv_from(&mut buf).is_ok() {
+                n += 1;
+            }
+        }
+        n
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    let taker = reader.then(|| {
+        let sockets: Vec<UdpSocket> = sockets.iter().map(|s| s.try_clone().unwrap()).collect();
+        let stop = Arc::clone(&stop);
+        std::thread::spawn(move || {
+            use rustix::event::{PollFd, PollFlags, Timespec, poll};
+            let timeout = Timespec {
+                tv_sec: 0,
+                tv_nsec: 50_000_000,
+            };
+            let mut got = 0;
+            while !stop.load(Ordering::Relaxed) {
+                let mut fds: Vec<PollFd<'_>> = sockets
+                    .iter()
+                    .map(|s| PollFd::new(s, PollFlags::IN))
+                    .collect();
+                let _ = poll(&mut fds, Some(&timeout));
+                let ready: Vec<bool> = fds.iter().map(|f| !f.revents().is_empty()).collect();
+                for (s, _) in sockets.iter().zip(ready).filter(|(_, r)| *r) {
+                    got += drain(std::slice::from_ref(s));
+                }
+            }
+            got
+        })
+    });
+    let mut h = Histogram::default();
+    let mut refused = 0;
+    let mut received = 0;
+    for _ in 0..steps {
+        let t0 = Instant::now();
+        refused += hwbridge::send_datagrams(&tx, &batch);
+        h.record(t0.elapsed().as_secs_f64());
+        std::thread::sleep(Duration::from_millis(10));
+        if !reader {
+            received += drain(&sockets);
+        }
+    }
+    stop.store(true, Ordering::Relaxed);
+    if let Some(t) = taker {
+        received += t.join().unwrap();
+    }
+    let sent = (steps * batch.len()) as u64;
+    Row {
+        name: format!(
+            "floor: {} datagrams to {robots} sockets, {}",
+            batch.len(),
+            if reader {
+                "read as they arrive"
+            } else {
+                "read after"
+            }
+        ),
+        latency: h.summary(),
+        sent,
+        lost: sent.saturating_sub(received) + refused,
+        note: "the bridge's send alone (no state, lock or encoding); cf. command() call".into(),
+    }
+}
+
 fn bridge_run(robots: usize, secs: f64, tick_hz: f64) -> (Vec<Row>, Vec<(&'static str, f64, f64)>) {
     let config = BridgeConfig {
         registry: Registry::for_emulator(&(0..robots as u32).collect::<Vec<_>>()).unwrap(),
@@ -235,7 +331,11 @@ fn main() {
         "hwbridge latency: {robots} robots at 30 Hz, {secs} s per row, loopback, \
          {cores} cores, load average {load}"
     );
-    let mut rows = vec![raw_udp_round_trip(3000)];
+    let mut rows = vec![
+        raw_udp_round_trip(3000),
+        send_floor(robots, 300, false),
+        send_floor(robots, 300, true),
+    ];
     let mut threads = Vec::new();
     for tick_hz in [2000.0, 200.0] {
         let (run_rows, t) = bridge_run(robots, secs, tick_hz);

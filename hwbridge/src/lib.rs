@@ -61,6 +61,7 @@ pub use bridge::{Bridge, BridgeError, Observed, RobotPower};
 pub use config::{BridgeConfig, ConfigError, DriveLimits, FailsafeLimits, PoseSettings};
 pub use events::{Condition, Event, EventKind};
 pub use link::{LinkHealth, LinkReport};
+pub use outbox::send_datagrams;
 pub use pose::{PoseKey, PoseObservation, PoseSource};
 pub use registry::{Registry, RegistryEntry, RegistryError};
 pub use report::{BridgeHandle, BridgeReport, RobotReport};

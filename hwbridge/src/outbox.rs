@@ -66,6 +66,16 @@ impl Outbox {
     }
 }
 
+/// Sends `datagrams` in order, as the bridge sends a step's batch (many per system
+/// call on Linux); returns how many the OS refused (each skipped, the rest still go).
+/// Public for the latency benchmark's floor: the same sends without the bridge.
+pub fn send_datagrams(socket: &UdpSocket, datagrams: &[(SocketAddr, &[u8])]) -> u64 {
+    datagrams
+        .chunks(SEND_CHUNK)
+        .map(|chunk| send_batch(socket, chunk))
+        .sum()
+}
+
 /// Sends `datagrams` in order; returns how many the OS refused.
 #[cfg(not(target_os = "linux"))]
 fn send_batch(socket: &UdpSocket, datagrams: &[(SocketAddr, &[u8])]) -> u64 {
