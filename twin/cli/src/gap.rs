@@ -279,10 +279,13 @@ struct RobotGap {
     error_m: f64,
 }
 
+/// Each robot's true positions, in order.
+type Paths = Vec<Vec<[f64; 2]>>;
+
 pub fn gap(args: &GapArgs) -> Result<(), Failure> {
     // Each robot's true path (finite positions only), in one pass per log.
-    let paths = |path: &Path| -> Result<(Log, Vec<Vec<[f64; 2]>>), Failure> {
-        let mut paths: Vec<Vec<[f64; 2]>> = Vec::new();
+    let paths = |path: &Path| -> Result<(Log, Paths), Failure> {
+        let mut paths: Paths = Vec::new();
         let log = each_frame(path, |info, f| {
             paths.resize_with(info.robots.len(), Vec::new);
             for (path, p) in paths.iter_mut().zip(&f.true_poses) {

@@ -436,7 +436,7 @@ pub fn sweep(
         &mut reporter_noting(shards, jobs),
     )
     .map_err(|e| driver_failure(e, &script))?;
-    crate::sweep::merge_and_write(&[out.clone()], &out)
+    crate::sweep::merge_and_write(std::slice::from_ref(&out), &out)
 }
 
 /// `twin run <scene|script> --slurm ...`: the run as a Slurm job of one

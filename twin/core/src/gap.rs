@@ -107,7 +107,8 @@ pub fn calibrate_tracks(tracks: &[&[CalibrationSample]]) -> Result<Calibration, 
             previous = None;
         }
         let dt = b.time_s - a.time_s;
-        if !(dt > 0.0) {
+        // Not after `a` (or not a number): no rate to compare.
+        if dt.is_nan() || dt <= 0.0 {
             previous = None;
             continue;
         }
@@ -293,8 +294,8 @@ mod tests {
         assert_eq!(c.iv_samples, c.samples - 1);
         // Without noise both are exact.
         let c = calibrate(&closed_loop(want, 3000, [0.0; 3])).unwrap();
-        for i in 0..3 {
-            assert!((c.alpha_iv.unwrap()[i] - want[i]).abs() < 1e-9);
+        for (got, want) in c.alpha_iv.unwrap().iter().zip(want) {
+            assert!((got - want).abs() < 1e-9);
         }
     }
 

@@ -271,7 +271,8 @@ impl ContactWorld {
                     .flat_map(|m| &m.points)
                     .any(|p| p.dist <= 0.0)
             };
-            if !(impulse > 0.0 || (!dynamic(c1) && !dynamic(c2) && touching())) {
+            let reported = impulse > 0.0 || (!dynamic(c1) && !dynamic(c2) && touching());
+            if !reported {
                 continue;
             }
             let (a, b) = (Body::from_tag(c1.user_data), Body::from_tag(c2.user_data));
@@ -298,8 +299,7 @@ impl ContactWorld {
             });
         }
         // The narrow phase iterates in its own order; report a stable one.
-        self.contacts
-            .sort_by(|x, y| (key(x.a), key(x.b)).cmp(&(key(y.a), key(y.b))));
+        self.contacts.sort_by_key(|c| (key(c.a), key(c.b)));
     }
 
     /// The contacts of the last step, sorted by body.

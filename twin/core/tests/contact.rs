@@ -57,6 +57,7 @@ fn into_wall(speed: f64) -> Scene {
 
 /// The kinetic energy lost by each robot over the steps it was in contact,
 /// computed from the recorded speeds alone.
+#[expect(clippy::needless_range_loop, reason = "robot i's speed in two records")]
 fn energy_lost_in_contact(records: &[StepRecord], mass_kg: f64) -> Vec<f64> {
     let n = records[0].true_poses.len();
     let mut lost = vec![0.0; n];

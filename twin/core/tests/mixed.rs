@@ -8,12 +8,15 @@ use twin_core::control::ControllerRegistry;
 use twin_core::pipeline::{Fleet, FleetRobot, Lost, TrackedPose, Twin};
 use twin_core::scene::Scene;
 
+/// The commands a fleet was sent, by step.
+type Commands = Arc<Mutex<Vec<(u64, [f64; 2])>>>;
+
 /// A scripted physical robot: at step k it is at `path(k)`, except during
 /// `lost_steps`; records every command it receives.
 struct Script {
     path: fn(u64) -> [f64; 3],
     lost_steps: std::ops::Range<u64>,
-    commands: Arc<Mutex<Vec<(u64, [f64; 2])>>>,
+    commands: Commands,
     finished: Arc<Mutex<bool>>,
 }
 

@@ -701,16 +701,16 @@ fn return_to_pads(
     let mut pad_of: Vec<Option<usize>> = vec![None; k];
     let mut taken = vec![false; fleet.pads().len()];
     for r in &fleet.robots {
-        if let Service::OnPad { pad } = r.service {
-            if !run.chosen.iter().any(|&i| fleet.robots[i].id == r.id) {
-                taken[pad] = true;
-            }
+        if let Service::OnPad { pad } = r.service
+            && !run.chosen.iter().any(|&i| fleet.robots[i].id == r.id)
+        {
+            taken[pad] = true;
         }
     }
     for round in 0..=settings.dock_retries {
-        for j in 0..k {
-            if outcome[j].is_none() && run.watch.is_out(j) {
-                outcome[j] = Some((out_reason(&run.watch, j), round));
+        for (j, o) in outcome.iter_mut().enumerate() {
+            if o.is_none() && run.watch.is_out(j) {
+                *o = Some((out_reason(&run.watch, j), round));
             }
         }
         let todo: Vec<usize> = (0..k).filter(|&j| outcome[j].is_none()).collect();

@@ -172,6 +172,10 @@ impl PhaseController for Docking {
         }
     }
 
+    #[expect(
+        clippy::needless_range_loop,
+        reason = "robot i's state is in parallel arrays"
+    )]
     fn command(&mut self, obs: &Observation<'_>, out: &mut Vec<[f64; 2]>) -> PhaseStep {
         let _ = self.approach.command(obs, out);
         let mut all = true;

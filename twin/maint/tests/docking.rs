@@ -82,11 +82,10 @@ fn docking_of_10_robots_to_10_pads_under_barriers_with_zero_damage() {
     let summary = twin.summary();
     assert_eq!(summary.damage_j, 0.0, "no collisions");
     let poses = twin.poses();
-    for i in 0..10 {
+    for (i, pose) in poses.iter().enumerate().take(10) {
         assert_eq!(docking.stage(i), DockStage::Docked, "robot {i}");
         let slot = if i < 5 { 2 * i } else { 2 * (i - 5) + 1 };
-        let off_m =
-            (poses[i][0] - pads[slot].position[0]).hypot(poses[i][1] - pads[slot].position[1]);
+        let off_m = (pose[0] - pads[slot].position[0]).hypot(pose[1] - pads[slot].position[1]);
         assert!(
             off_m <= pads[slot].tolerance_m,
             "robot {i} is {off_m} m off its pad"

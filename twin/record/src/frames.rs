@@ -202,10 +202,7 @@ impl<'r> Frames<'r> {
 
     fn next_frame(&mut self) -> Option<Result<Frame<'static>, ReadError>> {
         loop {
-            let Some(stream) = self.stream.as_mut() else {
-                return None;
-            };
-            let message = match stream.next() {
+            let message = match self.stream.as_mut()?.next() {
                 Some(Ok(m)) => m,
                 Some(Err(e)) => {
                     self.stream = None;

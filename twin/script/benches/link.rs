@@ -11,6 +11,7 @@
 //! - `link (Python rps)`: a real `rps` script in its own process, timed
 //!   inside the script (`get_poses`, `set_velocities`, `step`); V2 at
 //!   N = 10, v1 at N = 50 (V2 places robots from 22 charger slots).
+//!
 //! The link's overhead is each row minus the pipeline's.
 
 use std::io::Write;

@@ -291,21 +291,21 @@ pub fn run(job: &ScriptJob, observer: &mut dyn Observer) -> Result<ScriptRun, St
 
     // The log ends with the twin's word on how the run ended, unless the
     // script finished as it should.
-    if !outcome.ending.is_normal() || status.code() != Some(0) {
-        if let Some(path) = &job.log_path {
-            if let Ok(mut f) = fs::OpenOptions::new().append(true).open(path) {
-                let _ = writeln!(
-                    f,
-                    "\n[twin] {} ({})",
-                    crate::session::describe(&outcome.ending),
-                    ChildExit {
-                        code: status.code(),
-                        signal: status.signal()
-                    }
-                    .describe()
-                );
+    let ended_otherwise = !outcome.ending.is_normal() || status.code() != Some(0);
+    if ended_otherwise
+        && let Some(path) = &job.log_path
+        && let Ok(mut f) = fs::OpenOptions::new().append(true).open(path)
+    {
+        let _ = writeln!(
+            f,
+            "\n[twin] {} ({})",
+            crate::session::describe(&outcome.ending),
+            ChildExit {
+                code: status.code(),
+                signal: status.signal()
             }
-        }
+            .describe()
+        );
     }
 
     let (data_files, data_skipped) = match &job.data_dir {

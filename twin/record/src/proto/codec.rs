@@ -103,7 +103,7 @@ impl<const N: usize> OnWire for Cow<'_, [[f64; N]]> {
         self.as_flattened().to_vec()
     }
     fn from_wire(flat: Vec<f64>) -> Result<Self, String> {
-        if flat.len() % N != 0 {
+        if !flat.len().is_multiple_of(N) {
             return Err(format!("{} entries, not a multiple of {N}", flat.len()));
         }
         Ok(Cow::Owned(
