@@ -1,8 +1,9 @@
 //! `twin run <scene> --bridge <config>` end to end: the bundled mixed scene
 //! (3 physical, 7 virtual robots) against emulated GRITSBots behind a real bridge
-//! over loopback UDP, shortened to 12 s (it runs in real time).
+//! over loopback UDP, shortened to 12 s (it runs in real time); and an `rps`
+//! script whose robots are partly physical (`--physical`).
 
-use twin_tests::{root, scratch, twin};
+use twin_tests::{python, root, scratch, twin};
 
 /// The bundled mixed scene with a shorter duration, in `dir`.
 fn short_scene(dir: &std::path::Path, duration_s: f64) -> std::path::PathBuf {
@@ -86,4 +87,107 @@ fn a_bridge_without_physical_robots_is_bad_input() {
     let run = twin(&["run", "scenes/demo.toml", "--bridge", "nowhere.toml"]);
     assert_eq!(run.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&run.stderr).contains("nowhere.toml"));
+}
+
+#[test]
+fn a_script_drives_the_robots_it_names_physical_through_the_bridge() {
+    let out = scratch("mixed-script");
+    let python = python();
+    // Four robots to random goals for 200 iterations (6.7 s in real time).
+    let run = twin(&[
+        "run",
+        "tests/scripts/wander.py",
+        "--python",
+        python.to_str().unwrap(),
+        "--bridge",
+        "hwbridge/config/emulated.toml",
+        "--physical",
+        "0,2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "{stderr}");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(v["script"]["ending"]["kind"], "finished", "{}", v["script"]);
+    assert_eq!(v["script"]["iterations"], 200);
+    let robots = v["robots"].as_array().unwrap();
+    let kinds: Vec<&str> = robots.iter().map(|r| r["kind"].as_str().unwrap()).collect();
+    assert_eq!(kinds, ["physical", "virtual", "physical", "virtual"]);
+    for r in robots {
+        assert_eq!(r["lost_steps"], 0, "{r}");
+    }
+    assert_eq!(v["damage_j"], 0.0);
+    // The robots the script drives went to its goals: the emulated ones too.
+    let log = std::fs::read_to_string(out.join("log.txt")).unwrap();
+    let goals: Vec<Vec<f64>> = log
+        .lines()
+        .find_map(|l| l.strip_prefix("goals "))
+        .map(|g| serde_json::from_str(g).unwrap())
+        .unwrap_or_else(|| panic!("no goals in the log:\n{log}"));
+    let start = [-0.6, -0.2, 0.2, 0.6];
+    for (i, r) in robots.iter().enumerate() {
+        let p = r["final_pose"].as_array().unwrap();
+        let (x, y) = (p[0].as_f64().unwrap(), p[1].as_f64().unwrap());
+        let (gx, gy) = (goals[0][i], goals[1][i]);
+        let left = (x - gx).hypot(y - gy);
+        let was = (start[i] - gx).hypot(gy);
+        // 6.7 s at the certificate's pace: each closes 0.28 to 0.6 m.
+        assert!(
+            left < was - 0.2,
+            "robot {i}: {left} m from its goal, {was} m at the start"
+        );
+    }
+    // The bridge drove robots 0 and 2, every step.
+    let b: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("bridge.json")).unwrap()).unwrap();
+    let links = b["report"]["robots"].as_array().unwrap();
+    let ids: Vec<u64> = links.iter().map(|r| r["id"].as_u64().unwrap()).collect();
+    assert_eq!(ids, [0, 2]);
+    for r in links {
+        assert_eq!(r["link"]["registrations"], 1, "{r}");
+        assert!(r["link"]["commands_sent"].as_u64().unwrap() >= 200, "{r}");
+    }
+}
+
+#[test]
+fn physical_robots_a_script_does_not_have_or_a_scene_marks_itself_are_bad_input() {
+    let out = scratch("mixed-script-bad");
+    let python = python();
+    // The script creates 4 robots: robot 7 is not one of them.
+    let run = twin(&[
+        "run",
+        "tests/scripts/wander.py",
+        "--python",
+        python.to_str().unwrap(),
+        "--bridge",
+        "hwbridge/config/emulated.toml",
+        "--physical",
+        "1,7",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!run.status.success());
+    let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    assert!(
+        summary.contains("physical robot 7 named, but the script creates 4 robots"),
+        "{summary}"
+    );
+    // A scene says which robots are physical itself.
+    let run = twin(&[
+        "run",
+        "scenes/demo.toml",
+        "--bridge",
+        "hwbridge/config/emulated.toml",
+        "--physical",
+        "0",
+    ]);
+    assert_eq!(run.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(err.contains("kind = \"physical\""), "{err}");
+    // Without a bridge, nothing drives them.
+    let run = twin(&["run", "tests/scripts/wander.py", "--physical", "0"]);
+    assert_eq!(run.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&run.stderr).contains("--bridge"));
 }

@@ -1,5 +1,6 @@
-//! `twin run <scene> --bridge <config>`: a mixed experiment. The scene's robots of
-//! kind `physical` are driven through an `hwbridge` bridge (real GRITSBots, or
+//! `twin run <scene|script> --bridge <config>`: a mixed experiment. The scene's
+//! robots of kind `physical` (a script's: those `--physical` names, default all)
+//! are driven through an `hwbridge` bridge (real GRITSBots, or
 //! emulated ones when the config has an `[emulator]` table) and followed in the
 //! twin as kinematic bodies; the virtual ones are simulated as always. The bridge
 //! paces the run in real time. `<out>/bridge.json` holds the bridge's final report
@@ -24,6 +25,14 @@ pub fn attach(
     let Some(path) = config else {
         return Ok((twin, None));
     };
+    let (bridge, handle) = ready(scene, path)?;
+    Ok((twin.with_fleet(Box::new(bridge)), Some(handle)))
+}
+
+/// The bridge of the config at `path`, started for `scene`'s physical robots
+/// (emulated ones boot at their scene poses), each attached, registered and
+/// tracked; with its handle for the report.
+pub fn ready(scene: &Scene, path: &Path) -> Result<(Bridge, BridgeHandle), Failure> {
     let config = BridgeConfig::load(path).map_err(Failure::input)?;
     let physical = physical(scene, &|r| r.pose)?;
     let mut bridge = start(config, &scene.chargers, &physical)?;
@@ -36,7 +45,7 @@ pub fn attach(
     );
     bridge.wait_ready(None).map_err(Failure::run)?;
     let handle = bridge.handle();
-    Ok((twin.with_fleet(Box::new(bridge)), Some(handle)))
+    Ok((bridge, handle))
 }
 
 /// The scene's physical robots: `(id, where an emulated one boots)`, the id

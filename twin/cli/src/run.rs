@@ -45,9 +45,15 @@ pub struct RunArgs {
     #[arg(long, value_name = "ADDR", num_args = 0..=1,
           default_missing_value = twin_rerun::DEFAULT_VIEWER)]
     pub connect: Option<String>,
-    /// Drive the scene's physical robots through this hwbridge config (a mixed experiment).
+    /// Drive the scene's physical robots through this hwbridge config (a mixed
+    /// experiment); a script's robots are physical as `--physical` says.
     #[arg(long, value_name = "FILE")]
     pub bridge: Option<PathBuf>,
+    /// A script's robots (its ids, comma-separated) that the bridge drives; the
+    /// rest are simulated (default with `--bridge`: all of them, as on the
+    /// testbed). A scene says `kind = "physical"` instead.
+    #[arg(long, value_name = "IDS", value_delimiter = ',', requires = "bridge")]
+    pub physical: Option<Vec<u32>>,
     /// After the run, render its log as an H.264 MP4 video to this file
     /// (1280x720, 30 fps, top view; `twin render` for other options).
     #[arg(long, value_name = "FILE")]
@@ -75,12 +81,19 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         ));
     }
     if crate::script::is_script(&args.scene) {
-        if args.bridge.is_some() {
+        if args.bridge.is_some() && args.cycle {
             return Err(Failure::input(
-                "--bridge runs a scene's physical robots; scripts run virtual robots only (for now)",
+                "--bridge with --cycle: a script's run with physical robots does not run as a \
+                 maintenance cycle (yet); drop one of them",
             ));
         }
         return crate::script::run(args);
+    }
+    if args.physical.is_some() {
+        return Err(Failure::input(format!(
+            "--physical names a script's robots; the scene {} marks its own with kind = \"physical\"",
+            args.scene.display()
+        )));
     }
     let scene = Scene::load(&args.scene).map_err(Failure::input)?;
     if !scene.safety.enabled {

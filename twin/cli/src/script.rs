@@ -13,7 +13,7 @@ use twin_core::scene::Scene;
 use twin_rerun::RunRecorder;
 use twin_script::child::{ChildExit, Limits, LogInfo, ScriptJob};
 use twin_script::protocol::Figure;
-use twin_script::session::{Ending, Observer, SessionOptions, describe};
+use twin_script::session::{Ending, Observer, PhysicalRobots, SessionOptions, describe};
 use twin_script::world::World;
 
 use crate::Failure;
@@ -285,6 +285,8 @@ struct Recording<'a> {
     dt_s: f64,
     /// The run's seed (the scene keeps the world's).
     seed: u64,
+    /// The bridge driving the physical robots, once started.
+    bridge: Option<hwbridge::BridgeHandle>,
 }
 
 impl Observer for Recording<'_> {
@@ -302,6 +304,18 @@ impl Observer for Recording<'_> {
             Some(r) => r.record(record).map_err(|e| e.to_string()),
             None => Ok(()),
         }
+    }
+
+    fn fleet(
+        &mut self,
+        scene: &Scene,
+    ) -> Result<Option<Box<dyn twin_core::pipeline::Fleet>>, String> {
+        let Some(path) = &self.args.bridge else {
+            return Ok(None);
+        };
+        let (bridge, handle) = crate::bridge::ready(scene, path).map_err(|f| f.message)?;
+        self.bridge = Some(handle);
+        Ok(Some(Box::new(bridge)))
     }
 
     fn figure(&mut self, figure: &Figure) {
@@ -332,6 +346,12 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     let _ = std::fs::remove_dir_all(out.join("data"));
     let mut job = exp.job(o, seed, Some(&out))?;
     job.options.cycle = args.cycle;
+    if args.bridge.is_some() {
+        job.options.physical = match &args.physical {
+            Some(ids) => PhysicalRobots::Only(ids.clone()),
+            None => PhysicalRobots::All,
+        };
+    }
     let mut rec = Recording {
         args,
         out: &out,
@@ -340,6 +360,7 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         figures: 0,
         dt_s: 0.033,
         seed,
+        bridge: None,
     };
     let result = twin_script::child::run(&job, &mut rec).map_err(Failure::run)?;
     let outcome = result.outcome;
@@ -394,6 +415,7 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     }
     files.extend(report.log.path.clone());
     files.append(&mut rec.files);
+    files.extend(crate::bridge::write_report(rec.bridge.as_ref(), &out)?);
     let video = match (&args.video, &summary) {
         (Some(path), Some(_)) => {
             let log = out.join("run.mcap");

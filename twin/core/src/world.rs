@@ -217,6 +217,18 @@ impl ContactWorld {
         ));
     }
 
+    /// Puts kinematic robot `i` at `pose` now, at rest: where a physical robot
+    /// is first seen, however far from its scene pose (not a move).
+    pub fn place(&mut self, i: usize, pose: [f64; 3]) {
+        let b = &mut self.world.bodies[self.bodies[i]];
+        b.set_position(
+            Pose::new(Vector::new(pose[0] as f32, pose[1] as f32), pose[2] as f32),
+            true,
+        );
+        b.set_linvel(Vector::ZERO, true);
+        b.set_angvel(0.0, true);
+    }
+
     /// The motors: moves each robot's velocity towards `targets[i]`
     /// (`[vx_mps, vy_mps, omega_radps]`, world frame) by at most the change
     /// the bounded drive force (and torque) can make in one step. Kinematic

@@ -159,3 +159,43 @@ fn lost_robot_is_held_and_commanded_to_stop() {
     }
     assert_eq!(summary.robots[0].lost_steps, 30);
 }
+
+#[test]
+fn a_robot_first_seen_far_from_its_scene_pose_is_put_there_at_rest() {
+    // Expected at (0.3, 0.5); first seen at step 10 against the east wall
+    // (1 mm into it, as a tracker's noise puts it), where it stays.
+    let at_wall = |_k: u64| [1.6 - 0.054, 0.0, 0.0];
+    let fleet = Script {
+        path: at_wall,
+        lost_steps: 0..10,
+        commands: Arc::new(Mutex::new(Vec::new())),
+        finished: Arc::new(Mutex::new(false)),
+    };
+    let s = scene(false);
+    let mut twin = Twin::new(&s, &ControllerRegistry::builtin(), 1)
+        .unwrap()
+        .with_fleet(Box::new(fleet));
+    let mut records = Vec::new();
+    let summary = twin.run(|r| records.push(r.clone()));
+    let seen = &records[10];
+    assert!(!seen.lost[0]);
+    assert!(seen.in_contact[0], "it touches the wall");
+    for r in &records[10..] {
+        assert!(
+            (r.poses_after[0][0] - at_wall(0)[0]).abs() < 1e-5,
+            "step {}: {:?}",
+            r.step,
+            r.poses_after[0]
+        );
+        let v = twin_speed(r);
+        assert!(v < 1e-6, "step {}: moving at {v} m/s", r.step);
+    }
+    // Not a 1.4 m jump in one step into a wall.
+    assert_eq!(summary.robots[0].damage_j, 0.0, "{:?}", summary.robots[0]);
+}
+
+/// Robot 0's speed after a step, from its poses before and after.
+fn twin_speed(r: &twin_core::pipeline::StepRecord) -> f64 {
+    let (a, b) = (r.true_poses[0], r.poses_after[0]);
+    (b[0] - a[0]).hypot(b[1] - a[1]) / 0.033
+}

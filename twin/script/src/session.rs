@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 use serde::Serialize;
 use twin_core::checks::ApiGeneration;
 use twin_core::control::{Commands, Controller, Observation};
-use twin_core::pipeline::{SafetyLayer, StepOptions, StepRecord, Twin};
+use twin_core::pipeline::{Fleet as PhysicalFleet, SafetyLayer, StepOptions, StepRecord, Twin};
 use twin_core::scene::Scene;
 use twin_maint::cycle::{Cycle, CycleFaults, CycleRest, CycleSettings};
 use twin_maint::fleet::Fleet;
@@ -60,6 +60,40 @@ pub struct SessionOptions {
     /// its first observation, and return to free pads and dock after it
     /// ends (twin-maint's cycle). The script sees its own clock, from zero.
     pub cycle: bool,
+    /// The script's robots that are physical: the observer's
+    /// [`fleet`](Observer::fleet) drives them (a mixed experiment); the rest
+    /// are simulated.
+    pub physical: PhysicalRobots,
+}
+
+/// Which of a script's robots are physical.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub enum PhysicalRobots {
+    /// None: every robot is simulated.
+    #[default]
+    None,
+    /// Every robot the script creates, as on the testbed.
+    All,
+    /// These robots (the script's ids, 0 to N - 1).
+    Only(Vec<u32>),
+}
+
+impl PhysicalRobots {
+    /// The ids of `n` robots that are physical; an error naming an id the
+    /// script does not create.
+    pub fn ids(&self, n: u32) -> Result<Vec<u32>, String> {
+        match self {
+            PhysicalRobots::None => Ok(Vec::new()),
+            PhysicalRobots::All => Ok((0..n).collect()),
+            PhysicalRobots::Only(ids) => match ids.iter().find(|&&id| id >= n) {
+                Some(id) => Err(format!(
+                    "physical robot {id} named, but the script creates {n} robots (ids 0 to {})",
+                    n - 1
+                )),
+                None => Ok(ids.clone()),
+            },
+        }
+    }
 }
 
 impl SessionOptions {
@@ -81,6 +115,7 @@ impl SessionOptions {
             real_time: false,
             barriers: None,
             cycle: false,
+            physical: PhysicalRobots::None,
         }
     }
 }
@@ -97,6 +132,13 @@ pub trait Observer {
     }
     /// The script sent its figure.
     fn figure(&mut self, _figure: &Figure) {}
+    /// The scene has physical robots ([`SessionOptions::physical`]): the fleet
+    /// that drives them, ready (its robots registered and tracked). `Ok(None)`:
+    /// there is none; the session refuses the script. An error is refused
+    /// with its message.
+    fn fleet(&mut self, _scene: &Scene) -> Result<Option<Box<dyn PhysicalFleet>>, String> {
+        Ok(None)
+    }
 }
 
 /// An observer that does nothing.
@@ -484,6 +526,21 @@ impl Session<'_> {
         if let Some(on) = o.barriers {
             scene.safety.enabled = on;
         }
+        let physical = match o.physical.ids(n as u32) {
+            Ok(ids) => ids,
+            Err(message) => return self.refuse(message),
+        };
+        if !physical.is_empty() && o.cycle {
+            return self.refuse(
+                "a run with physical robots does not run as a maintenance cycle (yet): drop one of them"
+                    .into(),
+            );
+        }
+        for r in &mut scene.robots {
+            if physical.contains(&r.id.get()) {
+                r.kind = twin_core::scene::RobotKind::Physical;
+            }
+        }
         let twin = if o.cycle {
             match self.drive_in(&scene, observer) {
                 Ok(twin) => twin,
@@ -491,10 +548,21 @@ impl Session<'_> {
                 Err(Err(ending)) => return Err(ending),
             }
         } else {
-            let twin = match Twin::with_controller(&scene, Box::new(ScriptDriven), o.seed) {
+            let mut twin = match Twin::with_controller(&scene, Box::new(ScriptDriven), o.seed) {
                 Ok(t) => t,
                 Err(e) => return self.refuse(e.to_string()),
             };
+            if !physical.is_empty() {
+                match observer.fleet(&scene) {
+                    Ok(Some(fleet)) => twin = twin.with_fleet(fleet),
+                    Ok(None) => {
+                        return self.refuse(
+                            "the script's robots are physical, but no bridge drives them".into(),
+                        );
+                    }
+                    Err(message) => return self.refuse(message),
+                }
+            }
             if let Err(message) = observer.started(&scene, &twin) {
                 let ending = Ending::Recorder { message };
                 self.end("recorder", &describe(&ending));

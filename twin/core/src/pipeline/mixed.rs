@@ -13,6 +13,8 @@ pub(super) struct Mixed {
     state: Vec<FleetRobot>,
     /// Last pose each physical robot was tracked at.
     last_pose: Vec<[f64; 3]>,
+    /// Whether each has been tracked yet (its body was placed there).
+    seen: Vec<bool>,
     commands: Vec<[f64; 2]>,
     power: Vec<Option<ReportedPower>>,
     pub(super) lost_steps: Vec<u64>,
@@ -35,6 +37,7 @@ impl Mixed {
             fleet,
             state: vec![FleetRobot::Lost(Lost::NeverSeen); n],
             last_pose,
+            seen: vec![false; n],
             commands: vec![[0.0; 2]; n],
             power: vec![None; n],
             lost_steps: vec![0; n],
@@ -50,7 +53,9 @@ impl Mixed {
     /// The sense stage for physical robots: their tracked pose is both the
     /// twin's truth and what the controller observes (the tracker's own
     /// noise is real). Lost robots stay where they were last seen. Their
-    /// bodies are set to move to these poses during the physics step.
+    /// bodies are set to move to these poses during the physics step; where a
+    /// robot is first seen its body is put, at rest (the scene's pose is
+    /// where it was expected, not where it came from).
     pub(super) fn sense(
         &mut self,
         step: u64,
@@ -66,6 +71,10 @@ impl Mixed {
                 FleetRobot::Tracked(t) if t.pose.iter().all(|v| v.is_finite()) => {
                     self.last_pose[k] = t.pose;
                     lost[i] = false;
+                    if !self.seen[k] {
+                        self.seen[k] = true;
+                        world.place(i, t.pose);
+                    }
                 }
                 _ => {
                     lost[i] = true;
