@@ -107,6 +107,9 @@ fn testbed_steps_use_the_testbeds_certificates() {
         ),
         (0.12, 150.0, 0.03, 0.2)
     );
+    // Its D_s is below the checks' too-close distance, but the values are not
+    // the user's and the checks do not count its steps: no warning.
+    assert!(t.warnings.is_empty(), "{:?}", t.warnings);
     // The scene's own settings are still the run's.
     assert_eq!(summary.settings.unwrap().safety_distance_m, 0.8);
 }

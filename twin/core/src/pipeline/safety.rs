@@ -139,9 +139,15 @@ impl SafetyStage {
     /// The testbed's own safety layer, which filters the steps between
     /// experiments (the drive-in from the chargers and the return to them):
     /// [`testbed_settings`] in `scene`'s arena, whatever the scene's
-    /// `[safety]` says.
+    /// `[safety]` says. Its settings carry no warnings: the values are the
+    /// testbed's, not the user's, and the end-of-run checks do not count the
+    /// steps it filters.
     pub fn testbed(scene: &Scene, model: &RobotModel) -> Result<Self, ConfigError> {
-        Self::with_settings(scene, &testbed_settings(scene), model)
+        let mut stage = Self::with_settings(scene, &testbed_settings(scene), model)?;
+        if let Some(e) = &mut stage.effective {
+            e.warnings.clear();
+        }
+        Ok(stage)
     }
 
     /// The filter `settings` ask for in `scene`'s arena (its obstacles and
