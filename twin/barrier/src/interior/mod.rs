@@ -255,6 +255,12 @@ pub(crate) struct InteriorPointQp {
     s: Vec<f64>,
     lambda: Vec<f64>,
     w: Vec<f64>,
+    /// `1 / s` and `1 / lambda` of the current iterate (divisions are the
+    /// row loops' main cost: one of each per row and iteration), and the
+    /// complementarity target `r_c` of the direction being found.
+    inv_s: Vec<f64>,
+    inv_l: Vec<f64>,
+    rc: Vec<f64>,
     rp: Vec<f64>,
     rd: Vec<[f64; 2]>,
     rhs: Vec<[f64; 2]>,
@@ -498,7 +504,15 @@ impl InteriorPointQp {
             self.s.push((-row.excess(&self.u)).max(START_SLACK));
             self.lambda.push(warm[r].max(START_MULTIPLIER));
         }
-        for v in [&mut self.w, &mut self.rp, &mut self.ds, &mut self.dl] {
+        for v in [
+            &mut self.w,
+            &mut self.inv_s,
+            &mut self.inv_l,
+            &mut self.rc,
+            &mut self.rp,
+            &mut self.ds,
+            &mut self.dl,
+        ] {
             v.clear();
             v.resize(m, 0.0);
         }
@@ -540,7 +554,10 @@ impl InteriorPointQp {
                 if let Some(j) = row.j {
                     add(&mut self.rd[j], row.a_j, l);
                 }
-                self.w[r] = (l / s).min(1e13);
+                let inv_s = 1.0 / s;
+                self.inv_s[r] = inv_s;
+                self.inv_l[r] = 1.0 / l;
+                self.w[r] = (l * inv_s).min(1e13);
             }
             let rd_max = self
                 .rd
@@ -572,7 +589,7 @@ impl InteriorPointQp {
                 // It left lambda alone; restore u and the weights it used.
                 self.u.copy_from_slice(&self.u_iterate);
                 for r in 0..self.rows.len() {
-                    self.w[r] = (self.lambda[r] / self.s[r]).min(1e13);
+                    self.w[r] = (self.lambda[r] * self.inv_s[r]).min(1e13);
                 }
             }
             last_residual = rd_max.max(rp_max);
@@ -644,9 +661,26 @@ impl InteriorPointQp {
         for (h, d) in self.rhs.iter_mut().zip(&self.rd) {
             *h = [-d[0], -d[1]];
         }
+        match target {
+            None => {
+                for (rc, (s, l)) in self.rc.iter_mut().zip(self.s.iter().zip(&self.lambda)) {
+                    *rc = s * l;
+                }
+            }
+            Some(target_mu) => {
+                let aff = self.ds_aff.iter().zip(&self.dl_aff);
+                for ((rc, (s, l)), (ds, dl)) in self
+                    .rc
+                    .iter_mut()
+                    .zip(self.s.iter().zip(&self.lambda))
+                    .zip(aff)
+                {
+                    *rc = s * l + ds * dl - target_mu;
+                }
+            }
+        }
         for (r, row) in self.rows.iter().enumerate() {
-            let rc = self.rc(r, target);
-            let y = (self.lambda[r] * self.rp[r] - rc) / self.s[r];
+            let y = (self.lambda[r] * self.rp[r] - self.rc[r]) * self.inv_s[r];
             add(&mut self.rhs[row.i], row.a_i, -y);
             if let Some(j) = row.j {
                 add(&mut self.rhs[j], row.a_j, -y);
@@ -659,27 +693,24 @@ impl InteriorPointQp {
             self.refine_direction();
         }
         let t = Instant::now();
-        let mut alpha = f64::INFINITY;
+        // The step to the boundary as its inverse, the largest of
+        // -ds / s and -dl / lambda (no division per row).
+        let mut ratio = STEP_FRACTION;
         for (r, row) in self.rows.iter().enumerate() {
-            let rc = self.rc(r, target);
             let mut adu = dot(row.a_i, self.du[row.i]);
             if let Some(j) = row.j {
                 adu += dot(row.a_j, self.du[j]);
             }
-            let (s, l) = (self.s[r], self.lambda[r]);
+            let l = self.lambda[r];
+            let inv_s = self.inv_s[r];
             let ds = -self.rp[r] - adu;
-            let dl = -(rc + l * ds) / s;
+            let dl = -(self.rc[r] + l * ds) * inv_s;
             self.ds[r] = ds;
             self.dl[r] = dl;
-            if ds < 0.0 {
-                alpha = alpha.min(-s / ds);
-            }
-            if dl < 0.0 {
-                alpha = alpha.min(-l / dl);
-            }
+            ratio = ratio.max(-ds * inv_s).max(-dl * self.inv_l[r]);
         }
         self.timings.rows_s += t.elapsed().as_secs_f64();
-        alpha.min(1.0 / STEP_FRACTION)
+        1.0 / ratio
     }
 
     /// One step of iterative refinement of `du` against `K du = rhs`:
@@ -736,7 +767,7 @@ impl InteriorPointQp {
             };
             self.dv.push(dv);
             if dv != 0.0 {
-                let y = dv / self.s[r];
+                let y = dv * self.inv_s[r];
                 add(&mut self.rhs[row.i], row.a_i, -y);
                 if let Some(j) = row.j {
                     add(&mut self.rhs[j], row.a_j, -y);
@@ -748,7 +779,7 @@ impl InteriorPointQp {
         let t0 = Instant::now();
         // The combined direction's step: ds' = ds - A du_c,
         // dl' = dl + (dv - lambda o (ds' - ds)) / s.
-        let mut alpha_new = f64::INFINITY;
+        let mut ratio = STEP_FRACTION;
         self.ds_c.clear();
         self.dl_c.clear();
         for (r, row) in self.rows.iter().enumerate() {
@@ -756,20 +787,15 @@ impl InteriorPointQp {
             if let Some(j) = row.j {
                 adu += dot(row.a_j, self.rhs[j]);
             }
-            let (s, l) = (self.s[r], self.lambda[r]);
+            let inv_s = self.inv_s[r];
             let dsc = -adu;
-            let dlc = (self.dv[r] - l * dsc) / s;
+            let dlc = (self.dv[r] - self.lambda[r] * dsc) * inv_s;
             let (ds, dl) = (self.ds[r] + dsc, self.dl[r] + dlc);
             self.ds_c.push(ds);
             self.dl_c.push(dl);
-            if ds < 0.0 {
-                alpha_new = alpha_new.min(-s / ds);
-            }
-            if dl < 0.0 {
-                alpha_new = alpha_new.min(-l / dl);
-            }
+            ratio = ratio.max(-ds * inv_s).max(-dl * self.inv_l[r]);
         }
-        let alpha_new = alpha_new.min(1.0 / STEP_FRACTION);
+        let alpha_new = 1.0 / ratio;
         let accepted = alpha_new >= alpha + CORRECTOR_GAIN * CORRECTOR_REACH;
         if accepted {
             std::mem::swap(&mut self.ds, &mut self.ds_c);
@@ -780,14 +806,6 @@ impl InteriorPointQp {
         }
         self.timings.rows_s += t0.elapsed().as_secs_f64();
         accepted.then_some(alpha_new)
-    }
-
-    fn rc(&self, r: usize, target: Option<f64>) -> f64 {
-        let sl = self.s[r] * self.lambda[r];
-        match target {
-            None => sl,
-            Some(t) => sl + self.ds_aff[r] * self.dl_aff[r] - t,
-        }
     }
 
     /// The exact finish (see the module docs); on success `u` is the

@@ -139,6 +139,7 @@ impl Normal {
         ok
     }
 
+    #[inline]
     fn add_diagonal(&mut self, robot: usize, a: [f64; 2], w: f64) {
         let p = self.pos[robot];
         let d = &mut self.nzval[self.colptr[p + 1] - 1];
