@@ -94,7 +94,14 @@
 //! are no obstacle). The answer is accepted when the KKT conditions hold to
 //! [`crate::active_set::KKT_TOL`] (every row of `W`, `z >= 0`, the rows of
 //! `S` tight to [`EQUALITY_TOL`]); rows that break them join or leave `S`
-//! for up to [`CROSSOVER_ROUNDS`] rounds. Last, the method of multipliers
+//! for up to [`CROSSOVER_ROUNDS`] rounds. Where the equalities stall short of
+//! [`EQUALITY_TOL`] (no `u` holds them all: in the jammed crowd some of
+//! the ~785 rows taken for 800 unknowns have a slack of `1e-9`-`1e-8` at
+//! the optimum, and with `mu ~ 1e-12` their `lambda / s` is above `1e3`),
+//! the residual `e = A_S u - b_S` of the least-squares point certifies
+//! that a row with `e_r < 0` has slack at the optimum: the one with the
+//! smallest `lambda / s` leaves `S` and the projection starts again (up
+//! to [`CROSSOVER_DROPS`] times). Last, the method of multipliers
 //! for the inequalities, `z <- max(0, z + rho (A u - b))` with `u`
 //! minimising the augmented Lagrangian over the rows it holds (one
 //! factorisation per change of those rows, at most
@@ -164,6 +171,11 @@ const RHO: f64 = 1e6;
 const AL_STEPS: usize = 15;
 /// Active-set corrections of the crossover's projection.
 const CROSSOVER_ROUNDS: usize = 4;
+/// Rows the crossover's last projections may drop where the equalities
+/// are inconsistent (per active ratio; see
+/// [`InteriorPointQp::drop_inconsistent`]). The early tries drop none:
+/// there they cost a factorisation each and saved no iteration.
+const CROSSOVER_DROPS: usize = 3;
 /// Multiplier steps (solves) of the crossover's method of multipliers.
 const CROSSOVER_STEPS: usize = 20;
 /// Factorisations of the crossover (one per change of `S`).
@@ -582,7 +594,7 @@ impl InteriorPointQp {
                 early_mu = mu * EARLY_CROSSOVER_RETRY;
                 self.u_iterate.clear();
                 self.u_iterate.extend_from_slice(&self.u);
-                if self.crossover_equality(ACTIVE_RATIOS[0]) {
+                if self.crossover_equality(ACTIVE_RATIOS[0], 0) {
                     self.settled = true;
                     return Ok(it);
                 }
@@ -815,7 +827,7 @@ impl InteriorPointQp {
         self.u_iterate.clear();
         self.u_iterate.extend_from_slice(&self.u);
         for ratio in ACTIVE_RATIOS {
-            if self.crossover_equality(ratio) {
+            if self.crossover_equality(ratio, CROSSOVER_DROPS) {
                 return true;
             }
             self.u.copy_from_slice(&self.u_iterate);
@@ -827,7 +839,7 @@ impl InteriorPointQp {
     /// `lambda > ratio s` held with equality, corrected for a few rounds. On
     /// success `u` is the optimum and `lambda` its multipliers; otherwise
     /// `u` and `lambda` are left as they were.
-    fn crossover_equality(&mut self, ratio: f64) -> bool {
+    fn crossover_equality(&mut self, ratio: f64, max_drops: usize) -> bool {
         let m = self.rows.len();
         self.in_s.clear();
         self.in_s
@@ -835,10 +847,20 @@ impl InteriorPointQp {
         self.z.clear();
         self.z
             .extend((0..m).map(|r| if self.in_s[r] { self.lambda[r] } else { 0.0 }));
-        for _ in 0..CROSSOVER_ROUNDS {
-            if !self.project() {
-                break;
+        let (mut rounds, mut drops) = (0, 0);
+        while rounds < CROSSOVER_ROUNDS {
+            let ok = self.project();
+            if !ok {
+                // The equalities stalled: no u holds them all (the
+                // projection's residual stays); one of the rows it leaves
+                // slack is inactive at the optimum.
+                if drops == max_drops || !self.drop_inconsistent() {
+                    break;
+                }
+                drops += 1;
+                continue;
             }
+            rounds += 1;
             let mut changed = false;
             for r in 0..m {
                 if self.in_s[r] && self.z[r] < -KKT_TOL {
@@ -858,6 +880,35 @@ impl InteriorPointQp {
             }
         }
         false
+    }
+
+    /// `S` is inconsistent: `u` is (near) its least-squares point, and the
+    /// residual `e = A_S u - b_S` is in the left null space of `A_S` with
+    /// `e^T (A_S u* - b_S) = |e|^2 > 0` at the optimum `u*` (`A_S^T e = 0`),
+    /// so some row with `e_r < 0` has slack at `u*`. Drop the one of those
+    /// the iterate holds least firmly (smallest `lambda / s`) and start the
+    /// projection again from the iterate; `false` if there is none.
+    fn drop_inconsistent(&mut self) -> bool {
+        let mut best = None;
+        let mut best_ratio = f64::INFINITY;
+        for r in 0..self.rows.len() {
+            if self.in_s[r] && self.rows[r].excess(&self.u) < 0.0 {
+                let ratio = self.lambda[r] * self.inv_s[r];
+                if ratio < best_ratio {
+                    best_ratio = ratio;
+                    best = Some(r);
+                }
+            }
+        }
+        let Some(drop) = best else {
+            return false;
+        };
+        self.in_s[drop] = false;
+        for r in 0..self.rows.len() {
+            self.z[r] = if self.in_s[r] { self.lambda[r] } else { 0.0 };
+        }
+        self.u.copy_from_slice(&self.u_iterate);
+        true
     }
 
     /// One step towards the augmented Lagrangian's minimiser for `S` (the

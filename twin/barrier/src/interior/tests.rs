@@ -83,6 +83,34 @@ fn a_box_corner_and_a_duplicate_row() {
     assert!((l[4] - 2.0).abs() < 1e-9, "{l:?}");
 }
 
+/// The crossover's equalities can be inconsistent: a row with a slack of
+/// `1e-9` at the optimum keeps `lambda / s` far above `1e3` at the last
+/// iterates, and it cannot hold with equality together with the row it
+/// nearly repeats (the crossing crowd's jam, in one robot). The
+/// least-squares residual shows which to drop; the answer is exact
+/// (here the crossover's method of multipliers would also finish it).
+#[test]
+fn a_row_with_a_tiny_slack_leaves_the_crossover() {
+    let cfg = paper(1.0);
+    let lim = [LimitRows::new(&cfg, 0.0)];
+    let wall = |b| Row {
+        kind: ConstraintKind::Speed { robot: 0 },
+        i: 0,
+        a_i: [1.0, 0.0],
+        j: None,
+        a_j: [0.0; 2],
+        b,
+    };
+    let mut qp = InteriorPointQp::default();
+    let mut out = Vec::new();
+    let rows = [wall(0.5), wall(0.5 + 1e-9)];
+    let outcome = qp.solve(&[[2.0, 3.0]], &rows, &lim, &[], &[], &[], &mut out);
+    assert!(matches!(outcome, Outcome::Solved { .. }), "{outcome:?}");
+    assert!(gap(&out, &[[0.5, 1.0]]) < 1e-13, "{out:?}");
+    let l = qp.multipliers();
+    assert!((l[0] - 1.5).abs() < 1e-9 && l[1] == 0.0, "{l:?}");
+}
+
 #[test]
 fn an_infeasible_pair_does_not_converge() {
     // u_0x - u_1x <= -3 but the box allows at most -2.
