@@ -99,9 +99,16 @@ fn solve_active(cfg: &BarrierConfig, ws: &mut Workspace, c: usize) -> bool {
         ws.local_of[i] = NONE;
     }
     for (k, &i) in ws.local_members.iter().enumerate() {
-        for (l, &(_, _, drive)) in ws.local_limits[k].rows().iter().enumerate() {
-            let kind = limit_kind(i, drive);
-            ws.warm.push(prev_lambda(ws, kind, l as u8));
+        // The robot's entries, found once (most robots have none).
+        let speed = prev_entries(ws, limit_kind(i, false));
+        let drive = prev_entries(ws, limit_kind(i, true));
+        for (l, &(_, _, is_drive)) in ws.local_limits[k].rows().iter().enumerate() {
+            let entries = if is_drive { &drive } else { &speed };
+            let lambda = ws.prev_lambda[entries.clone()]
+                .iter()
+                .find(|e| e.1 == l as u8)
+                .map_or(0.0, |e| e.2);
+            ws.warm.push(lambda);
         }
     }
     let bound = cfg.speed_set.max_norm_mps();
@@ -229,6 +236,14 @@ fn prev_lambda(ws: &Workspace, kind: ConstraintKind, bit: u8) -> f64 {
     ws.prev_lambda
         .binary_search_by(|e| (e.0, e.1).cmp(&(kind, bit)))
         .map_or(0.0, |k| ws.prev_lambda[k].2)
+}
+
+/// The last call's multipliers of rows of `kind` (all bits): a range of
+/// `prev_lambda`.
+fn prev_entries(ws: &Workspace, kind: ConstraintKind) -> Range<usize> {
+    let start = ws.prev_lambda.partition_point(|e| e.0 < kind);
+    let len = ws.prev_lambda[start..].partition_point(|e| e.0 == kind);
+    start..start + len
 }
 
 /// Keep the positive multipliers of the solve just made for the next call.

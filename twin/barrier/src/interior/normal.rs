@@ -21,6 +21,29 @@ const NONE: usize = usize::MAX;
 /// Pivot blocks of `K >= I` are `>= I`; below this, rounding has taken over.
 const MIN_PIVOT: f64 = 1e-9;
 
+/// One row's terms of `K` for a unit weight: `a_i a_i^T` (upper triangle)
+/// at `nzval[di]`, `a_j a_j^T` at `nzval[dj]` and the off-diagonal block
+/// at `nzval[off]` (`NONE` for a single-robot row).
+#[derive(Clone, Copy, Debug)]
+struct Terms {
+    di: usize,
+    ii: [f64; 3],
+    dj: usize,
+    jj: [f64; 3],
+    off: usize,
+    ij: Block,
+}
+
+/// `d += w [p0 p1; p1 p2]`.
+#[inline]
+fn add_outer(d: &mut Block, p: [f64; 3], w: f64) {
+    let off = w * p[1];
+    d[0] += w * p[0];
+    d[1] += off;
+    d[2] += off;
+    d[3] += w * p[2];
+}
+
 /// The pattern, the values and the factor of `K`.
 #[derive(Clone, Debug, Default)]
 pub(super) struct Normal {
@@ -32,9 +55,10 @@ pub(super) struct Normal {
     colptr: Vec<usize>,
     rowval: Vec<usize>,
     nzval: Vec<Block>,
-    /// Per row: index in `nzval` of its off-diagonal block (NONE for
-    /// single-robot rows), and whether its robot `i` comes first in the order.
-    off: Vec<(usize, bool)>,
+    /// Per row, its terms of `K` for a unit weight, where they go in
+    /// `nzval` (found once per pattern: each factorisation only scales
+    /// and adds them).
+    terms: Vec<Terms>,
     /// Robots before each robot (in order) that share a row with it.
     neighbours: Vec<Vec<usize>>,
     ldl: BlockLdl,
@@ -81,20 +105,38 @@ impl Normal {
         }
         self.nzval.clear();
         self.nzval.resize(self.rowval.len(), [0.0; 4]);
-        self.off.clear();
+        self.terms.clear();
         for r in rows {
-            let entry = match r.j {
-                Some(j) if self.pos[r.i] != self.pos[j] => {
-                    let (p, q) = (self.pos[r.i], self.pos[j]);
+            let diagonal = |robot: usize| self.colptr[self.pos[robot] + 1] - 1;
+            let outer = |a: [f64; 2]| [a[0] * a[0], a[0] * a[1], a[1] * a[1]];
+            let mut t = Terms {
+                di: diagonal(r.i),
+                ii: outer(r.a_i),
+                dj: NONE,
+                jj: [0.0; 3],
+                off: NONE,
+                ij: [0.0; 4],
+            };
+            if let Some(j) = r.j {
+                t.dj = diagonal(j);
+                t.jj = outer(r.a_j);
+                let (p, q) = (self.pos[r.i], self.pos[j]);
+                if p != q {
                     let (hi, lo) = (p.max(q), p.min(q));
                     let k = self.neighbours[hi]
                         .binary_search(&lo)
                         .expect("the pattern holds every pair");
-                    (self.colptr[hi] + k, p < q)
+                    t.off = self.colptr[hi] + k;
+                    // Rows of the earlier robot, columns of the later.
+                    let (lo, hi) = if p < q {
+                        (r.a_i, r.a_j)
+                    } else {
+                        (r.a_j, r.a_i)
+                    };
+                    t.ij = [lo[0] * hi[0], lo[0] * hi[1], lo[1] * hi[0], lo[1] * hi[1]];
                 }
-                _ => (NONE, true),
-            };
-            self.off.push(entry);
+            }
+            self.terms.push(t);
         }
         self.ldl.analyse(nv, &self.colptr, &self.rowval);
         self.x.clear();
@@ -109,26 +151,19 @@ impl Normal {
         for p in 0..self.nv {
             self.nzval[self.colptr[p + 1] - 1] = [1.0, 0.0, 0.0, 1.0];
         }
-        for (k, (r, &w)) in rows.iter().zip(w).enumerate() {
+        debug_assert_eq!(rows.len(), self.terms.len());
+        for (t, &w) in self.terms.iter().zip(w) {
             if w == 0.0 {
                 continue;
             }
-            self.add_diagonal(r.i, r.a_i, w);
-            if let Some(j) = r.j {
-                self.add_diagonal(j, r.a_j, w);
-                let (off, i_first) = self.off[k];
-                if off != NONE {
-                    let (lo, hi) = if i_first {
-                        (r.a_i, r.a_j)
-                    } else {
-                        (r.a_j, r.a_i)
-                    };
-                    // Rows of the earlier robot, columns of the later: w lo hi^T.
-                    let b = &mut self.nzval[off];
-                    b[0] += w * lo[0] * hi[0];
-                    b[1] += w * lo[0] * hi[1];
-                    b[2] += w * lo[1] * hi[0];
-                    b[3] += w * lo[1] * hi[1];
+            add_outer(&mut self.nzval[t.di], t.ii, w);
+            if t.dj != NONE {
+                add_outer(&mut self.nzval[t.dj], t.jj, w);
+            }
+            if t.off != NONE {
+                let b = &mut self.nzval[t.off];
+                for (b, ij) in b.iter_mut().zip(t.ij) {
+                    *b += w * ij;
                 }
             }
         }
@@ -137,17 +172,6 @@ impl Normal {
             .factor(&self.colptr, &self.rowval, &self.nzval, MIN_PIVOT);
         self.factor_s += t.elapsed().as_secs_f64();
         ok
-    }
-
-    #[inline]
-    fn add_diagonal(&mut self, robot: usize, a: [f64; 2], w: f64) {
-        let p = self.pos[robot];
-        let d = &mut self.nzval[self.colptr[p + 1] - 1];
-        let off = w * a[0] * a[1];
-        d[0] += w * a[0] * a[0];
-        d[1] += off;
-        d[2] += off;
-        d[3] += w * a[1] * a[1];
     }
 
     /// Solve `K x = rhs` in place (robot order).
