@@ -115,7 +115,6 @@ fn solve_active(cfg: &BarrierConfig, ws: &mut Workspace, c: usize) -> bool {
     ws.planar_points.clear();
     ws.planar_points
         .extend(ws.local_members.iter().map(|&i| ws.points[i]));
-    crate::ldl::nested_dissection(&ws.planar_points, cfg.prune_radius_m, &mut ws.rank);
     let interior = cfg.interior_point && ws.local_members.len() >= INTERIOR_MIN_ROBOTS;
     if interior {
         ws.local_u_start.clear();
@@ -124,7 +123,7 @@ fn solve_active(cfg: &BarrierConfig, ws: &mut Workspace, c: usize) -> bool {
             ws.local_u_start.extend(start);
         }
     }
-    let mut outcome = solve_qp(ws, interior, bound);
+    let mut outcome = solve_qp(ws, interior, bound, cfg.prune_radius_m);
     let mut relaxed = false;
     if outcome == Outcome::Infeasible {
         // As `Workspace::solve_local`: relax the violated rows if allowed.
@@ -139,7 +138,7 @@ fn solve_active(cfg: &BarrierConfig, ws: &mut Workspace, c: usize) -> bool {
             r.b = r.b.max(0.0);
         }
         relaxed = true;
-        outcome = solve_qp(ws, interior, bound);
+        outcome = solve_qp(ws, interior, bound, cfg.prune_radius_m);
     }
     match outcome {
         Outcome::Solved { .. } => {
@@ -160,9 +159,10 @@ fn solve_active(cfg: &BarrierConfig, ws: &mut Workspace, c: usize) -> bool {
 /// method, finished by the active-set method from its multipliers if its
 /// crossover does not settle, and by the active-set method alone from the
 /// last call's multipliers if it does not converge; otherwise by the
-/// active-set method alone. Counts into the stats; on `Solved`,
+/// active-set method alone (its ordering, nested dissection with the band
+/// `band_m`, found only then). Counts into the stats; on `Solved`,
 /// `ws.lambda_of` says whose multipliers to keep.
-fn solve_qp(ws: &mut Workspace, interior: bool, bound: f64) -> Outcome {
+fn solve_qp(ws: &mut Workspace, interior: bool, bound: f64, band_m: f64) -> Outcome {
     ws.lambda_of = LambdaOf::ActiveSet;
     if interior {
         let outcome = ws.interior_qp.solve(
@@ -200,6 +200,7 @@ fn solve_qp(ws: &mut Workspace, interior: bool, bound: f64) -> Outcome {
             interior::Outcome::Failed(_) => ws.stats.interior_point_failures += 1,
         }
     }
+    crate::ldl::nested_dissection(&ws.planar_points, band_m, &mut ws.rank);
     let outcome = ws.active_qp.solve(
         &ws.local_u_hat,
         &ws.local_rows,
