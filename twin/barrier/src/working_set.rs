@@ -99,16 +99,22 @@ fn solve_active(cfg: &BarrierConfig, ws: &mut Workspace, c: usize) -> bool {
         ws.local_of[i] = NONE;
     }
     for (k, &i) in ws.local_members.iter().enumerate() {
-        for (l, &(_, _, drive)) in ws.local_limits[k].rows().iter().enumerate() {
-            let kind = limit_kind(i, drive);
-            ws.warm.push(prev_lambda(ws, kind, l as u8));
+        // The robot's entries, found once (most robots have none).
+        let speed = prev_entries(ws, limit_kind(i, false));
+        let drive = prev_entries(ws, limit_kind(i, true));
+        for (l, &(_, _, is_drive)) in ws.local_limits[k].rows().iter().enumerate() {
+            let entries = if is_drive { &drive } else { &speed };
+            let lambda = ws.prev_lambda[entries.clone()]
+                .iter()
+                .find(|e| e.1 == l as u8)
+                .map_or(0.0, |e| e.2);
+            ws.warm.push(lambda);
         }
     }
     let bound = cfg.speed_set.max_norm_mps();
     ws.planar_points.clear();
     ws.planar_points
         .extend(ws.local_members.iter().map(|&i| ws.points[i]));
-    crate::ldl::nested_dissection(&ws.planar_points, cfg.prune_radius_m, &mut ws.rank);
     let interior = cfg.interior_point && ws.local_members.len() >= INTERIOR_MIN_ROBOTS;
     if interior {
         ws.local_u_start.clear();
@@ -117,7 +123,7 @@ fn solve_active(cfg: &BarrierConfig, ws: &mut Workspace, c: usize) -> bool {
             ws.local_u_start.extend(start);
         }
     }
-    let mut outcome = solve_qp(ws, interior, bound);
+    let mut outcome = solve_qp(ws, interior, bound, cfg.prune_radius_m);
     let mut relaxed = false;
     if outcome == Outcome::Infeasible {
         // As `Workspace::solve_local`: relax the violated rows if allowed.
@@ -132,7 +138,7 @@ fn solve_active(cfg: &BarrierConfig, ws: &mut Workspace, c: usize) -> bool {
             r.b = r.b.max(0.0);
         }
         relaxed = true;
-        outcome = solve_qp(ws, interior, bound);
+        outcome = solve_qp(ws, interior, bound, cfg.prune_radius_m);
     }
     match outcome {
         Outcome::Solved { .. } => {
@@ -153,9 +159,10 @@ fn solve_active(cfg: &BarrierConfig, ws: &mut Workspace, c: usize) -> bool {
 /// method, finished by the active-set method from its multipliers if its
 /// crossover does not settle, and by the active-set method alone from the
 /// last call's multipliers if it does not converge; otherwise by the
-/// active-set method alone. Counts into the stats; on `Solved`,
+/// active-set method alone (its ordering, nested dissection with the band
+/// `band_m`, found only then). Counts into the stats; on `Solved`,
 /// `ws.lambda_of` says whose multipliers to keep.
-fn solve_qp(ws: &mut Workspace, interior: bool, bound: f64) -> Outcome {
+fn solve_qp(ws: &mut Workspace, interior: bool, bound: f64, band_m: f64) -> Outcome {
     ws.lambda_of = LambdaOf::ActiveSet;
     if interior {
         let outcome = ws.interior_qp.solve(
@@ -193,6 +200,7 @@ fn solve_qp(ws: &mut Workspace, interior: bool, bound: f64) -> Outcome {
             interior::Outcome::Failed(_) => ws.stats.interior_point_failures += 1,
         }
     }
+    crate::ldl::nested_dissection(&ws.planar_points, band_m, &mut ws.rank);
     let outcome = ws.active_qp.solve(
         &ws.local_u_hat,
         &ws.local_rows,
@@ -229,6 +237,14 @@ fn prev_lambda(ws: &Workspace, kind: ConstraintKind, bit: u8) -> f64 {
     ws.prev_lambda
         .binary_search_by(|e| (e.0, e.1).cmp(&(kind, bit)))
         .map_or(0.0, |k| ws.prev_lambda[k].2)
+}
+
+/// The last call's multipliers of rows of `kind` (all bits): a range of
+/// `prev_lambda`.
+fn prev_entries(ws: &Workspace, kind: ConstraintKind) -> Range<usize> {
+    let start = ws.prev_lambda.partition_point(|e| e.0 < kind);
+    let len = ws.prev_lambda[start..].partition_point(|e| e.0 == kind);
+    start..start + len
 }
 
 /// Keep the positive multipliers of the solve just made for the next call.

@@ -94,7 +94,14 @@
 //! are no obstacle). The answer is accepted when the KKT conditions hold to
 //! [`crate::active_set::KKT_TOL`] (every row of `W`, `z >= 0`, the rows of
 //! `S` tight to [`EQUALITY_TOL`]); rows that break them join or leave `S`
-//! for up to [`CROSSOVER_ROUNDS`] rounds. Last, the method of multipliers
+//! for up to [`CROSSOVER_ROUNDS`] rounds. Where the equalities stall short of
+//! [`EQUALITY_TOL`] (no `u` holds them all: in the jammed crowd some of
+//! the ~785 rows taken for 800 unknowns have a slack of `1e-9`-`1e-8` at
+//! the optimum, and with `mu ~ 1e-12` their `lambda / s` is above `1e3`),
+//! the residual `e = A_S u - b_S` of the least-squares point certifies
+//! that a row with `e_r < 0` has slack at the optimum: the one with the
+//! smallest `lambda / s` leaves `S` and the projection starts again (up
+//! to [`CROSSOVER_DROPS`] times). Last, the method of multipliers
 //! for the inequalities, `z <- max(0, z + rho (A u - b))` with `u`
 //! minimising the augmented Lagrangian over the rows it holds (one
 //! factorisation per change of those rows, at most
@@ -164,6 +171,11 @@ const RHO: f64 = 1e6;
 const AL_STEPS: usize = 15;
 /// Active-set corrections of the crossover's projection.
 const CROSSOVER_ROUNDS: usize = 4;
+/// Rows the crossover's last projections may drop where the equalities
+/// are inconsistent (per active ratio; see
+/// [`InteriorPointQp::drop_inconsistent`]). The early tries drop none:
+/// there they cost a factorisation each and saved no iteration.
+const CROSSOVER_DROPS: usize = 3;
 /// Multiplier steps (solves) of the crossover's method of multipliers.
 const CROSSOVER_STEPS: usize = 20;
 /// Factorisations of the crossover (one per change of `S`).
@@ -255,6 +267,12 @@ pub(crate) struct InteriorPointQp {
     s: Vec<f64>,
     lambda: Vec<f64>,
     w: Vec<f64>,
+    /// `1 / s` and `1 / lambda` of the current iterate (divisions are the
+    /// row loops' main cost: one of each per row and iteration), and the
+    /// complementarity target `r_c` of the direction being found.
+    inv_s: Vec<f64>,
+    inv_l: Vec<f64>,
+    rc: Vec<f64>,
     rp: Vec<f64>,
     rd: Vec<[f64; 2]>,
     rhs: Vec<[f64; 2]>,
@@ -498,7 +516,15 @@ impl InteriorPointQp {
             self.s.push((-row.excess(&self.u)).max(START_SLACK));
             self.lambda.push(warm[r].max(START_MULTIPLIER));
         }
-        for v in [&mut self.w, &mut self.rp, &mut self.ds, &mut self.dl] {
+        for v in [
+            &mut self.w,
+            &mut self.inv_s,
+            &mut self.inv_l,
+            &mut self.rc,
+            &mut self.rp,
+            &mut self.ds,
+            &mut self.dl,
+        ] {
             v.clear();
             v.resize(m, 0.0);
         }
@@ -540,7 +566,10 @@ impl InteriorPointQp {
                 if let Some(j) = row.j {
                     add(&mut self.rd[j], row.a_j, l);
                 }
-                self.w[r] = (l / s).min(1e13);
+                let inv_s = 1.0 / s;
+                self.inv_s[r] = inv_s;
+                self.inv_l[r] = 1.0 / l;
+                self.w[r] = (l * inv_s).min(1e13);
             }
             let rd_max = self
                 .rd
@@ -565,14 +594,14 @@ impl InteriorPointQp {
                 early_mu = mu * EARLY_CROSSOVER_RETRY;
                 self.u_iterate.clear();
                 self.u_iterate.extend_from_slice(&self.u);
-                if self.crossover_equality(ACTIVE_RATIOS[0]) {
+                if self.crossover_equality(ACTIVE_RATIOS[0], 0) {
                     self.settled = true;
                     return Ok(it);
                 }
                 // It left lambda alone; restore u and the weights it used.
                 self.u.copy_from_slice(&self.u_iterate);
                 for r in 0..self.rows.len() {
-                    self.w[r] = (self.lambda[r] / self.s[r]).min(1e13);
+                    self.w[r] = (self.lambda[r] * self.inv_s[r]).min(1e13);
                 }
             }
             last_residual = rd_max.max(rp_max);
@@ -644,9 +673,26 @@ impl InteriorPointQp {
         for (h, d) in self.rhs.iter_mut().zip(&self.rd) {
             *h = [-d[0], -d[1]];
         }
+        match target {
+            None => {
+                for (rc, (s, l)) in self.rc.iter_mut().zip(self.s.iter().zip(&self.lambda)) {
+                    *rc = s * l;
+                }
+            }
+            Some(target_mu) => {
+                let aff = self.ds_aff.iter().zip(&self.dl_aff);
+                for ((rc, (s, l)), (ds, dl)) in self
+                    .rc
+                    .iter_mut()
+                    .zip(self.s.iter().zip(&self.lambda))
+                    .zip(aff)
+                {
+                    *rc = s * l + ds * dl - target_mu;
+                }
+            }
+        }
         for (r, row) in self.rows.iter().enumerate() {
-            let rc = self.rc(r, target);
-            let y = (self.lambda[r] * self.rp[r] - rc) / self.s[r];
+            let y = (self.lambda[r] * self.rp[r] - self.rc[r]) * self.inv_s[r];
             add(&mut self.rhs[row.i], row.a_i, -y);
             if let Some(j) = row.j {
                 add(&mut self.rhs[j], row.a_j, -y);
@@ -659,27 +705,24 @@ impl InteriorPointQp {
             self.refine_direction();
         }
         let t = Instant::now();
-        let mut alpha = f64::INFINITY;
+        // The step to the boundary as its inverse, the largest of
+        // -ds / s and -dl / lambda (no division per row).
+        let mut ratio = STEP_FRACTION;
         for (r, row) in self.rows.iter().enumerate() {
-            let rc = self.rc(r, target);
             let mut adu = dot(row.a_i, self.du[row.i]);
             if let Some(j) = row.j {
                 adu += dot(row.a_j, self.du[j]);
             }
-            let (s, l) = (self.s[r], self.lambda[r]);
+            let l = self.lambda[r];
+            let inv_s = self.inv_s[r];
             let ds = -self.rp[r] - adu;
-            let dl = -(rc + l * ds) / s;
+            let dl = -(self.rc[r] + l * ds) * inv_s;
             self.ds[r] = ds;
             self.dl[r] = dl;
-            if ds < 0.0 {
-                alpha = alpha.min(-s / ds);
-            }
-            if dl < 0.0 {
-                alpha = alpha.min(-l / dl);
-            }
+            ratio = ratio.max(-ds * inv_s).max(-dl * self.inv_l[r]);
         }
         self.timings.rows_s += t.elapsed().as_secs_f64();
-        alpha.min(1.0 / STEP_FRACTION)
+        1.0 / ratio
     }
 
     /// One step of iterative refinement of `du` against `K du = rhs`:
@@ -736,7 +779,7 @@ impl InteriorPointQp {
             };
             self.dv.push(dv);
             if dv != 0.0 {
-                let y = dv / self.s[r];
+                let y = dv * self.inv_s[r];
                 add(&mut self.rhs[row.i], row.a_i, -y);
                 if let Some(j) = row.j {
                     add(&mut self.rhs[j], row.a_j, -y);
@@ -748,7 +791,7 @@ impl InteriorPointQp {
         let t0 = Instant::now();
         // The combined direction's step: ds' = ds - A du_c,
         // dl' = dl + (dv - lambda o (ds' - ds)) / s.
-        let mut alpha_new = f64::INFINITY;
+        let mut ratio = STEP_FRACTION;
         self.ds_c.clear();
         self.dl_c.clear();
         for (r, row) in self.rows.iter().enumerate() {
@@ -756,20 +799,15 @@ impl InteriorPointQp {
             if let Some(j) = row.j {
                 adu += dot(row.a_j, self.rhs[j]);
             }
-            let (s, l) = (self.s[r], self.lambda[r]);
+            let inv_s = self.inv_s[r];
             let dsc = -adu;
-            let dlc = (self.dv[r] - l * dsc) / s;
+            let dlc = (self.dv[r] - self.lambda[r] * dsc) * inv_s;
             let (ds, dl) = (self.ds[r] + dsc, self.dl[r] + dlc);
             self.ds_c.push(ds);
             self.dl_c.push(dl);
-            if ds < 0.0 {
-                alpha_new = alpha_new.min(-s / ds);
-            }
-            if dl < 0.0 {
-                alpha_new = alpha_new.min(-l / dl);
-            }
+            ratio = ratio.max(-ds * inv_s).max(-dl * self.inv_l[r]);
         }
-        let alpha_new = alpha_new.min(1.0 / STEP_FRACTION);
+        let alpha_new = 1.0 / ratio;
         let accepted = alpha_new >= alpha + CORRECTOR_GAIN * CORRECTOR_REACH;
         if accepted {
             std::mem::swap(&mut self.ds, &mut self.ds_c);
@@ -782,14 +820,6 @@ impl InteriorPointQp {
         accepted.then_some(alpha_new)
     }
 
-    fn rc(&self, r: usize, target: Option<f64>) -> f64 {
-        let sl = self.s[r] * self.lambda[r];
-        match target {
-            None => sl,
-            Some(t) => sl + self.ds_aff[r] * self.dl_aff[r] - t,
-        }
-    }
-
     /// The exact finish (see the module docs); on success `u` is the
     /// optimum and `lambda` its multipliers. Otherwise `lambda` keeps the
     /// interior multipliers of the rows with `lambda > 1e3 s` (0 elsewhere).
@@ -797,7 +827,7 @@ impl InteriorPointQp {
         self.u_iterate.clear();
         self.u_iterate.extend_from_slice(&self.u);
         for ratio in ACTIVE_RATIOS {
-            if self.crossover_equality(ratio) {
+            if self.crossover_equality(ratio, CROSSOVER_DROPS) {
                 return true;
             }
             self.u.copy_from_slice(&self.u_iterate);
@@ -809,7 +839,7 @@ impl InteriorPointQp {
     /// `lambda > ratio s` held with equality, corrected for a few rounds. On
     /// success `u` is the optimum and `lambda` its multipliers; otherwise
     /// `u` and `lambda` are left as they were.
-    fn crossover_equality(&mut self, ratio: f64) -> bool {
+    fn crossover_equality(&mut self, ratio: f64, max_drops: usize) -> bool {
         let m = self.rows.len();
         self.in_s.clear();
         self.in_s
@@ -817,10 +847,20 @@ impl InteriorPointQp {
         self.z.clear();
         self.z
             .extend((0..m).map(|r| if self.in_s[r] { self.lambda[r] } else { 0.0 }));
-        for _ in 0..CROSSOVER_ROUNDS {
-            if !self.project() {
-                break;
+        let (mut rounds, mut drops) = (0, 0);
+        while rounds < CROSSOVER_ROUNDS {
+            let ok = self.project();
+            if !ok {
+                // The equalities stalled: no u holds them all (the
+                // projection's residual stays); one of the rows it leaves
+                // slack is inactive at the optimum.
+                if drops == max_drops || !self.drop_inconsistent() {
+                    break;
+                }
+                drops += 1;
+                continue;
             }
+            rounds += 1;
             let mut changed = false;
             for r in 0..m {
                 if self.in_s[r] && self.z[r] < -KKT_TOL {
@@ -840,6 +880,35 @@ impl InteriorPointQp {
             }
         }
         false
+    }
+
+    /// `S` is inconsistent: `u` is (near) its least-squares point, and the
+    /// residual `e = A_S u - b_S` is in the left null space of `A_S` with
+    /// `e^T (A_S u* - b_S) = |e|^2 > 0` at the optimum `u*` (`A_S^T e = 0`),
+    /// so some row with `e_r < 0` has slack at `u*`. Drop the one of those
+    /// the iterate holds least firmly (smallest `lambda / s`) and start the
+    /// projection again from the iterate; `false` if there is none.
+    fn drop_inconsistent(&mut self) -> bool {
+        let mut best = None;
+        let mut best_ratio = f64::INFINITY;
+        for r in 0..self.rows.len() {
+            if self.in_s[r] && self.rows[r].excess(&self.u) < 0.0 {
+                let ratio = self.lambda[r] * self.inv_s[r];
+                if ratio < best_ratio {
+                    best_ratio = ratio;
+                    best = Some(r);
+                }
+            }
+        }
+        let Some(drop) = best else {
+            return false;
+        };
+        self.in_s[drop] = false;
+        for r in 0..self.rows.len() {
+            self.z[r] = if self.in_s[r] { self.lambda[r] } else { 0.0 };
+        }
+        self.u.copy_from_slice(&self.u_iterate);
+        true
     }
 
     /// One step towards the augmented Lagrangian's minimiser for `S` (the
