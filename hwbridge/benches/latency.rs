@@ -17,7 +17,9 @@
 //! row, so the sum is what a read sees. Losses compare what the bridge
 //! sent each robot with what the robot's firmware counted as received. The
 //! emulator's robots react when a datagram arrives and also poll at their tick
-//! rate; a row per tick rate shows what the ticks still cost.
+//! rate; a row per tick rate shows what the ticks still cost. A last row runs the
+//! bridge with `realtime_priority = 20` (its caller and I/O thread under
+//! `SCHED_FIFO`; the emulator stays at normal priority), or says why it was refused.
 //!
 //! Two more baselines bound the `command()` call from below: the step's datagrams
 //! through the bridge's own batched send with nothing else in the process, read
@@ -228,7 +230,12 @@ fn send_floor(robots: usize, steps: usize, reader: bool) -> Row {
     }
 }
 
-fn bridge_run(robots: usize, secs: f64, tick_hz: f64) -> (Vec<Row>, Vec<(&'static str, f64, f64)>) {
+fn bridge_run(
+    robots: usize,
+    secs: f64,
+    tick_hz: f64,
+    realtime: Option<u8>,
+) -> (Vec<Row>, Vec<(&'static str, f64, f64)>) {
     let config = BridgeConfig {
         registry: Registry::for_emulator(&(0..robots as u32).collect::<Vec<_>>()).unwrap(),
         listen: "127.0.0.1:0".parse().unwrap(),
@@ -242,9 +249,15 @@ fn bridge_run(robots: usize, secs: f64, tick_hz: f64) -> (Vec<Row>, Vec<(&'stati
             ready_timeout_s: 30.0,
             ..Default::default()
         },
+        realtime_priority: realtime,
         ..BridgeConfig::default()
     };
     let mut bridge = Bridge::start(&config).unwrap();
+    let priority = match (realtime, realtime_refused(&bridge)) {
+        (None, _) => String::new(),
+        (Some(p), None) => format!(", bridge SCHED_FIFO {p}"),
+        (Some(p), Some(why)) => format!(", real-time priority {p} refused ({why})"),
+    };
     let emu = Emulator::spawn(EmulatorConfig {
         robots,
         server: bridge.local_addr(),
@@ -286,7 +299,9 @@ fn bridge_run(robots: usize, secs: f64, tick_hz: f64) -> (Vec<Row>, Vec<(&'stati
     let answered: u64 = report.robots.iter().map(|r| r.link.probes_answered).sum();
     let lost_probes = probes_sent.saturating_sub(answered);
     let rtt = Row {
-        name: format!("command -> robot -> reply, {robots} robots, emulator {tick_hz} Hz"),
+        name: format!(
+            "command -> robot -> reply, {robots} robots, emulator {tick_hz} Hz{priority}"
+        ),
         latency: report.rtt,
         sent,
         lost: sent.saturating_sub(received),
@@ -296,20 +311,30 @@ fn bridge_run(robots: usize, secs: f64, tick_hz: f64) -> (Vec<Row>, Vec<(&'stati
         ),
     };
     let read_delay = Row {
-        name: format!("reply arrived -> read by the bridge ({tick_hz} Hz row)"),
+        name: format!("reply arrived -> read by the bridge ({tick_hz} Hz{priority})"),
         latency: report.reply_read_delay,
         sent: report.reply_read_delay.count,
         lost: 0,
         note: "not in the round trip above".into(),
     };
     let send = Row {
-        name: format!("command() call, {robots} robots ({tick_hz} Hz row)"),
+        name: format!("command() call, {robots} robots ({tick_hz} Hz{priority})"),
         latency: call.summary(),
         sent: call.summary().count,
         lost: 0,
         note: format!("{} datagrams per call", 2 * robots),
     };
     (vec![rtt, read_delay, send], threads)
+}
+
+/// Why the bridge's threads were not raised to real-time priority, if they were not.
+fn realtime_refused(bridge: &Bridge) -> Option<String> {
+    bridge.events().iter().find_map(|e| match &e.kind {
+        hwbridge::EventKind::Realtime {
+            refused: Some(why), ..
+        } => Some(why.clone()),
+        _ => None,
+    })
 }
 
 fn arg(args: &[String], name: &str, default: f64) -> f64 {
@@ -337,19 +362,19 @@ fn main() {
         send_floor(robots, 300, true),
     ];
     let mut threads = Vec::new();
-    for tick_hz in [2000.0, 200.0] {
-        let (run_rows, t) = bridge_run(robots, secs, tick_hz);
+    for (tick_hz, realtime) in [(2000.0, None), (200.0, None), (200.0, Some(20))] {
+        let (run_rows, t) = bridge_run(robots, secs, tick_hz, realtime);
         rows.extend(run_rows);
-        threads.push((tick_hz, t));
+        threads.push((tick_hz, realtime, t));
     }
     println!();
     println!(
-        "{:<60} {:>9} {:>9} {:>9} {:>8} {:>6}  note",
+        "{:<78} {:>9} {:>9} {:>9} {:>8} {:>6}  note",
         "path", "p50 ms", "p99 ms", "max ms", "sent", "lost"
     );
     for r in &rows {
         println!(
-            "{:<60} {:>9.3} {:>9.3} {:>9.3} {:>8} {:>6}  {}",
+            "{:<78} {:>9.3} {:>9.3} {:>9.3} {:>8} {:>6}  {}",
             r.name,
             r.latency.p50_s * 1e3,
             r.latency.p99_s * 1e3,
@@ -359,11 +384,12 @@ fn main() {
             r.note
         );
     }
-    for (tick_hz, t) in &threads {
+    for (tick_hz, realtime, t) in &threads {
         println!();
+        let priority = realtime.map_or(String::new(), |p| format!(", realtime_priority {p}"));
         println!(
             "{:<60} {:>9} {:>9}",
-            format!("per step, emulator {tick_hz} Hz"),
+            format!("per step, emulator {tick_hz} Hz{priority}"),
             "CPU ms",
             "wait ms"
         );

@@ -112,6 +112,8 @@ pub struct Bridge {
     local_addr: SocketAddr,
     pose_addr: Option<SocketAddr>,
     pub(crate) emulator: Option<Arc<gritsbot_emu::Emulator>>,
+    /// The caller's thread, raised to real-time priority (put back on drop).
+    raised: Option<crate::priority::Raised>,
 }
 
 impl Bridge {
@@ -162,15 +164,51 @@ impl Bridge {
         for r in &mut state.robots {
             r.attached = true;
         }
+        let realtime = config.realtime_priority;
+        let raised = realtime.and_then(|priority| {
+            let raised = crate::priority::Raised::current_thread(priority);
+            state.events.push(
+                0.0,
+                None,
+                EventKind::Realtime {
+                    thread: "caller".into(),
+                    priority,
+                    refused: raised.as_ref().err().cloned(),
+                },
+            );
+            raised.ok()
+        });
         let shared = Arc::new(Shared {
             stop: AtomicBool::new(false),
             state: std::sync::Mutex::new(state),
         });
         let thread_shared = Arc::clone(&shared);
+        // The I/O thread says when it has asked for its priority (the events hold
+        // both answers when `start` returns).
+        let (asked, asked_rx) = std::sync::mpsc::channel::<()>();
         let thread = std::thread::Builder::new()
             .name("hwbridge-io".into())
-            .spawn(move || io::run(&thread_shared, &thread_socket, source))
+            .spawn(move || {
+                if let Some(priority) = realtime {
+                    let refused = crate::priority::raise_current_thread(priority).err();
+                    let mut state = thread_shared.lock();
+                    let at_s = state.since_start_s(Instant::now());
+                    state.events.push(
+                        at_s,
+                        None,
+                        EventKind::Realtime {
+                            thread: "io".into(),
+                            priority,
+                            refused,
+                        },
+                    );
+                }
+                drop(asked);
+                io::run(&thread_shared, &thread_socket, source)
+            })
             .map_err(BridgeError::Thread)?;
+        // Returns when the thread dropped its end (or ended).
+        let _ = asked_rx.recv();
         Ok(Bridge {
             shared,
             socket,
@@ -183,6 +221,7 @@ impl Bridge {
             local_addr,
             pose_addr: None,
             emulator: None,
+            raised,
         })
     }
 
@@ -432,6 +471,9 @@ impl Drop for Bridge {
         self.shared.stop.store(true, Ordering::Relaxed);
         if let Some(t) = self.thread.take() {
             let _ = t.join();
+        }
+        if let Some(r) = self.raised.take() {
+            r.restore();
         }
     }
 }

@@ -182,6 +182,11 @@ pub struct BridgeConfig {
     pub failsafe: FailsafeLimits,
     /// Emulated robots instead of real ones.
     pub emulator: Option<EmulatorSettings>,
+    /// Run the command path (the thread that starts the bridge and calls
+    /// `command`, and the I/O thread) under `SCHED_FIFO` at this priority, 1 to
+    /// 99 (`None`: normal priority). Refused without the right to; the events
+    /// say so.
+    pub realtime_priority: Option<u8>,
 }
 
 impl Default for BridgeConfig {
@@ -196,6 +201,7 @@ impl Default for BridgeConfig {
             pose: PoseSettings::default(),
             failsafe: FailsafeLimits::default(),
             emulator: None,
+            realtime_priority: None,
         }
     }
 }
@@ -252,6 +258,7 @@ struct RawConfig {
     #[serde(default)]
     failsafe: FailsafeLimits,
     emulator: Option<EmulatorSettings>,
+    realtime_priority: Option<u8>,
 }
 
 impl BridgeConfig {
@@ -297,6 +304,7 @@ impl BridgeConfig {
             pose: raw.pose,
             failsafe: raw.failsafe,
             emulator: raw.emulator,
+            realtime_priority: raw.realtime_priority,
         };
         config
             .validate()
@@ -313,6 +321,14 @@ impl BridgeConfig {
                 Err((field, format!("{v} must be a finite number greater than 0")))
             }
         };
+        if let Some(p) = self.realtime_priority
+            && !(1..=99).contains(&p)
+        {
+            return Err((
+                "realtime_priority",
+                format!("{p} is not a SCHED_FIFO priority (1 to 99)"),
+            ));
+        }
         let l = &self.limits;
         positive("limits.v_max_mps", l.v_max_mps)?;
         positive("limits.w_max_degps", l.w_max_degps)?;
@@ -424,6 +440,17 @@ mod tests {
                 }
             ]
         );
+    }
+
+    #[test]
+    fn realtime_priority_is_a_fifo_priority() {
+        assert_eq!(parse(ONE).unwrap().realtime_priority, None);
+        let c = parse(&format!("realtime_priority = 20\n{ONE}")).unwrap();
+        assert_eq!(c.realtime_priority, Some(20));
+        for bad in ["0", "100"] {
+            let e = parse(&format!("realtime_priority = {bad}\n{ONE}")).unwrap_err();
+            assert!(e.to_string().contains("realtime_priority"), "{e}");
+        }
     }
 
     #[test]

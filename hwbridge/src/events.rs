@@ -87,6 +87,17 @@ pub enum EventKind {
     },
     /// The run ended: every robot was told to stop.
     Finished,
+    /// A thread of the command path asked for real-time priority
+    /// (`realtime_priority`): granted, or refused and why (it runs at normal
+    /// priority).
+    Realtime {
+        /// `caller` (the thread that started the bridge) or `io`.
+        thread: String,
+        /// The `SCHED_FIFO` priority asked for.
+        priority: u8,
+        /// Why it was refused (`None`: granted).
+        refused: Option<String>,
+    },
     /// A status message (90) from the robot.
     Status {
         /// Its text.

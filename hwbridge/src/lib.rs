@@ -21,6 +21,7 @@
 //! - [`latency`]: the round-trip histogram (p50, p99, max).
 //! - [`events`]: what happened and why (registrations, losses, stops, stalls).
 //! - `net`: UDP sockets with large receive buffers, batched reads, waiting on sockets.
+//! - [`priority`]: real-time scheduling of the command path (`realtime_priority`).
 //! - `outbox`: datagrams decided under the state's lock, encoded and sent after it is
 //!   released.
 //! - `state`, `io`: the shared state and the I/O thread that runs the failsafes.
@@ -52,6 +53,7 @@ pub mod link;
 mod net;
 mod outbox;
 pub mod pose;
+pub mod priority;
 pub mod registry;
 pub mod replay;
 pub mod report;

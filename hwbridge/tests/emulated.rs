@@ -128,3 +128,55 @@ fn junk_and_strangers_are_dropped_and_counted() {
         .count();
     assert_eq!(strangers, 1, "reported once per MAC");
 }
+
+#[test]
+fn a_realtime_bridge_raises_its_command_path_or_says_why_not_and_puts_the_caller_back() {
+    // Its own thread: the test harness's threads keep their policy.
+    std::thread::spawn(|| {
+        let mut config = test_config(registry(&[20], None));
+        config.realtime_priority = Some(20);
+        let mut bridge = Bridge::start(&config).unwrap();
+        let raised: Vec<(String, Option<String>)> = bridge
+            .events()
+            .into_iter()
+            .filter_map(|e| match e.kind {
+                EventKind::Realtime {
+                    thread,
+                    priority: 20,
+                    refused,
+                } => Some((thread, refused)),
+                _ => None,
+            })
+            .collect();
+        let threads: Vec<&str> = raised.iter().map(|(t, _)| t.as_str()).collect();
+        assert_eq!(threads, ["caller", "io"], "{raised:?}");
+        let granted = raised[0].1.is_none();
+        assert_eq!(
+            hwbridge::priority::current_fifo_priority(),
+            granted.then_some(20),
+            "{raised:?}"
+        );
+        // It still works: a robot registers and follows commands.
+        let emu = emulator(
+            1,
+            bridge.local_addr(),
+            bridge.pose_addr(),
+            &[[0.0, 0.0, 0.0]],
+        );
+        bridge.wait_ready(Some(Duration::from_secs(5))).unwrap();
+        for step in 0..10u64 {
+            bridge.observe(step as f64 * DT_S);
+            bridge.command(step, &[[0.1, 0.0]]);
+        }
+        assert_eq!(bridge.report().robots[0].link.commands_sent, 10);
+        drop(bridge);
+        drop(emu);
+        assert_eq!(
+            hwbridge::priority::current_fifo_priority(),
+            None,
+            "back to normal"
+        );
+    })
+    .join()
+    .unwrap();
+}
