@@ -89,12 +89,10 @@ fn a_bridge_without_physical_robots_is_bad_input() {
     assert!(String::from_utf8_lossy(&run.stderr).contains("nowhere.toml"));
 }
 
-#[test]
-fn a_script_drives_the_robots_it_names_physical_through_the_bridge() {
-    let out = scratch("mixed-script");
+/// `twin run tests/scripts/wander.py` with the emulated bridge driving `physical`.
+fn wander_with_physical(physical: &str, out: &std::path::Path) -> std::process::Output {
     let python = python();
-    // Four robots to random goals for 200 iterations (6.7 s in real time).
-    let run = twin(&[
+    twin(&[
         "run",
         "tests/scripts/wander.py",
         "--python",
@@ -102,10 +100,17 @@ fn a_script_drives_the_robots_it_names_physical_through_the_bridge() {
         "--bridge",
         "hwbridge/config/emulated.toml",
         "--physical",
-        "0,2",
+        physical,
         "--out",
         out.to_str().unwrap(),
-    ]);
+    ])
+}
+
+#[test]
+fn a_script_drives_the_robots_it_names_physical_through_the_bridge() {
+    let out = scratch("mixed-script");
+    // Four robots to random goals for 200 iterations (6.7 s in real time).
+    let run = wander_with_physical("0,2", &out);
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert!(run.status.success(), "{stderr}");
     let v: serde_json::Value =
@@ -154,20 +159,8 @@ fn a_script_drives_the_robots_it_names_physical_through_the_bridge() {
 #[test]
 fn physical_robots_a_script_does_not_have_or_a_scene_marks_itself_are_bad_input() {
     let out = scratch("mixed-script-bad");
-    let python = python();
     // The script creates 4 robots: robot 7 is not one of them.
-    let run = twin(&[
-        "run",
-        "tests/scripts/wander.py",
-        "--python",
-        python.to_str().unwrap(),
-        "--bridge",
-        "hwbridge/config/emulated.toml",
-        "--physical",
-        "1,7",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let run = wander_with_physical("1,7", &out);
     assert!(!run.status.success());
     let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
     assert!(
