@@ -135,6 +135,96 @@ pub fn align(
     })
 }
 
+/// The model's terms at one pixel: `[W, dW/dqx, dW/dqy, dW/ds]` and the same of `O`
+/// (`at`: the pixel relative to the outline's origin).
+#[inline(always)]
+fn pixel_terms(p: &Params, at: [f64; 2], n: usize, mask: u64) -> ([f64; 4], [f64; 4]) {
+    let cells = n + 2;
+    let top = cells as i32;
+    let s = p[6];
+    let q = [
+        p[0] * at[0] + p[1] * at[1] + p[4],
+        p[2] * at[0] + p[3] * at[1] + p[5],
+    ];
+    let (ax, ay) = (Axis::at(q[0], s, cells), Axis::at(q[1], s, cells));
+    // [value, d/dq (own axis), d/ds] per axis.
+    let (qx, qy) = (ax.mass(-1, top + 1), ay.mass(-1, top + 1));
+    let (mx, my) = (ax.mass(0, top), ay.mass(0, top));
+    let mut white = [
+        qx[0] * qy[0] - mx[0] * my[0],
+        qx[1] * qy[0] - mx[1] * my[0],
+        qx[0] * qy[1] - mx[0] * my[1],
+        qx[2] * qy[0] + qx[0] * qy[2] - mx[2] * my[0] - mx[0] * my[2],
+    ];
+    let mut m = mask;
+    while m != 0 {
+        let bit = m.trailing_zeros() as i32;
+        m &= m - 1;
+        let (r, col) = (bit / n as i32, bit % n as i32);
+        let dx = ax.mass(col + 1, col + 2);
+        let dy = ay.mass(r + 1, r + 2);
+        white[0] += dx[0] * dy[0];
+        white[1] += dx[1] * dy[0];
+        white[2] += dx[0] * dy[1];
+        white[3] += dx[2] * dy[0] + dx[0] * dy[2];
+    }
+    let outside = [
+        1.0 - qx[0] * qy[0],
+        -qx[1] * qy[0],
+        -qx[0] * qy[1],
+        -(qx[2] * qy[0] + qx[0] * qy[2]),
+    ];
+    (white, outside)
+}
+
+/// One pixel's residual and gradient (`d model / d params`) from its terms.
+#[inline(always)]
+fn residual_and_gradient(
+    p: &Params,
+    at: [f64; 2],
+    y: f64,
+    white: &[f64; 4],
+    outside: &[f64; 4],
+) -> (f64, Params) {
+    let (a, c, e) = (p[7], p[8], p[9]);
+    let model = a + c * white[0] + e * outside[0];
+    let dm_dx = c * white[1] + e * outside[1];
+    let dm_dy = c * white[2] + e * outside[2];
+    let g: Params = [
+        dm_dx * at[0],
+        dm_dx * at[1],
+        dm_dy * at[0],
+        dm_dy * at[1],
+        dm_dx,
+        dm_dy,
+        c * white[3] + e * outside[3],
+        1.0,
+        white[0],
+        outside[0],
+    ];
+    (y - model, g)
+}
+
+/// Adds one pixel's weighted terms to `J^T W J` (upper triangle) and `J^T W r`.
+#[inline(always)]
+fn add_normal(jtj: &mut [[f64; PARAMS]; PARAMS], jtr: &mut [f64; PARAMS], w: f64, r: f64, g: &Params) {
+    for i in 0..PARAMS {
+        let wg = w * g[i];
+        jtr[i] += wg * r;
+        for j in i..PARAMS {
+            jtj[i][j] += wg * g[j];
+        }
+    }
+}
+
+fn mirror(jtj: &mut [[f64; PARAMS]; PARAMS]) {
+    for i in 0..PARAMS {
+        for j in 0..i {
+            jtj[i][j] = jtj[j][i];
+        }
+    }
+}
+
 /// The weighted cost and Gauss-Newton's `J^T W J` and `J^T W r` at `p`.
 fn normal_equations(
     samples: &Samples,
@@ -142,9 +232,6 @@ fn normal_equations(
     n: usize,
     mask: u64,
 ) -> (f64, [[f64; PARAMS]; PARAMS], [f64; PARAMS]) {
-    let cells = n + 2;
-    let top = cells as i32;
-    let (s, a, c, e) = (p[6], p[7], p[8], p[9]);
     let mut jtj = [[0.0; PARAMS]; PARAMS];
     let mut jtr = [0.0; PARAMS];
     let mut cost = 0.0;
@@ -154,69 +241,117 @@ fn normal_equations(
         .zip(&samples.weights)
         .zip(&samples.at_px)
     {
-        let q = [
-            p[0] * at[0] + p[1] * at[1] + p[4],
-            p[2] * at[0] + p[3] * at[1] + p[5],
-        ];
-        let (ax, ay) = (Axis::at(q[0], s, cells), Axis::at(q[1], s, cells));
-        // [value, d/dq (own axis), d/ds] per axis.
-        let (qx, qy) = (ax.mass(-1, top + 1), ay.mass(-1, top + 1));
-        let (mx, my) = (ax.mass(0, top), ay.mass(0, top));
-        let mut white = [
-            qx[0] * qy[0] - mx[0] * my[0],
-            qx[1] * qy[0] - mx[1] * my[0],
-            qx[0] * qy[1] - mx[0] * my[1],
-            qx[2] * qy[0] + qx[0] * qy[2] - mx[2] * my[0] - mx[0] * my[2],
-        ];
-        let mut m = mask;
-        while m != 0 {
-            let bit = m.trailing_zeros() as i32;
-            m &= m - 1;
-            let (r, col) = (bit / n as i32, bit % n as i32);
-            let dx = ax.mass(col + 1, col + 2);
-            let dy = ay.mass(r + 1, r + 2);
-            white[0] += dx[0] * dy[0];
-            white[1] += dx[1] * dy[0];
-            white[2] += dx[0] * dy[1];
-            white[3] += dx[2] * dy[0] + dx[0] * dy[2];
-        }
-        let outside = [
-            1.0 - qx[0] * qy[0],
-            -qx[1] * qy[0],
-            -qx[0] * qy[1],
-            -(qx[2] * qy[0] + qx[0] * qy[2]),
-        ];
-        let model = a + c * white[0] + e * outside[0];
-        let r = y - model;
-        let dm_dx = c * white[1] + e * outside[1];
-        let dm_dy = c * white[2] + e * outside[2];
-        let g: Params = [
-            dm_dx * at[0],
-            dm_dx * at[1],
-            dm_dy * at[0],
-            dm_dy * at[1],
-            dm_dx,
-            dm_dy,
-            c * white[3] + e * outside[3],
-            1.0,
-            white[0],
-            outside[0],
-        ];
+        let (white, outside) = pixel_terms(p, *at, n, mask);
+        let (r, g) = residual_and_gradient(p, *at, *y, &white, &outside);
         cost += w * r * r;
-        for i in 0..PARAMS {
-            let wg = w * g[i];
-            jtr[i] += wg * r;
-            for j in i..PARAMS {
-                jtj[i][j] += wg * g[j];
+        add_normal(&mut jtj, &mut jtr, *w, r, &g);
+    }
+    mirror(&mut jtj);
+    (cost, jtj, jtr)
+}
+
+/// Most a polish may move a corner of the fit it starts from, pixels: it starts from a
+/// converged fit, and moves corners by a few hundredths of a pixel.
+const POLISH_MAX_MOVE_PX: f64 = 0.5;
+
+/// A fit refined on wider `samples` (the quiet zone whole and beyond: its outer edge, the
+/// longest edge of the marker's pattern, pulls on the outline too) from `fit`, converged
+/// on a narrower set: the levels solved for at `fit`'s outline and blur (least squares,
+/// linear: the outside's level is hardly seen by the narrower set), then one Gauss-Newton
+/// step of every parameter. `cost` is the weighted residual sum of squares before the
+/// step (at `fit`'s outline with the solved levels), for the caller to judge whether the
+/// wider pixels are the model's (a quiet zone with something else in it is not). `None`
+/// if the step is singular, not finite or moves a corner by more than
+/// [`POLISH_MAX_MOVE_PX`].
+pub fn polish(samples: &Samples, fit: &Fit, n: usize, mask: u64) -> Option<Fit> {
+    let cells = (n + 2) as f64;
+    let origin = fit.to_cells.origin;
+    let mut p = params_of(&fit.to_cells, fit.blur_cells, fit.levels);
+    // The terms once a pixel; the levels' least squares from them.
+    let mut terms = Vec::with_capacity(samples.values.len());
+    let (mut ata, mut atb) = ([[0.0; 3]; 3], [0.0; 3]);
+    for ((y, w), at) in samples
+        .values
+        .iter()
+        .zip(&samples.weights)
+        .zip(&samples.at_px)
+    {
+        let (white, outside) = pixel_terms(&p, *at, n, mask);
+        let g = [1.0, white[0], outside[0]];
+        for i in 0..3 {
+            atb[i] += w * g[i] * y;
+            for j in i..3 {
+                ata[i][j] += w * g[i] * g[j];
             }
         }
+        terms.push((white, outside));
     }
+    let levels = solve3(ata, atb)?;
+    p[7..10].copy_from_slice(&levels);
+    let mut jtj = [[0.0; PARAMS]; PARAMS];
+    let mut jtr = [0.0; PARAMS];
+    let mut cost = 0.0;
+    for (((y, w), at), (white, outside)) in samples
+        .values
+        .iter()
+        .zip(&samples.weights)
+        .zip(&samples.at_px)
+        .zip(&terms)
+    {
+        let (r, g) = residual_and_gradient(&p, *at, *y, white, outside);
+        cost += w * r * r;
+        add_normal(&mut jtj, &mut jtr, *w, r, &g);
+    }
+    mirror(&mut jtj);
+    // Gauss-Newton, damped by a millionth (as Levenberg-Marquardt's least damping).
+    for (i, row) in jtj.iter_mut().enumerate() {
+        row[i] += 1e-6 * row[i].max(1e-12);
+    }
+    let step = solve(jtj, jtr)?;
+    let mut q = p;
     for i in 0..PARAMS {
-        for j in 0..i {
-            jtj[i][j] = jtj[j][i];
-        }
+        q[i] += step[i];
     }
-    (cost, jtj, jtr)
+    q[6] = q[6].max(MIN_BLUR_CELLS);
+    let before = fit.to_cells.corners(cells, 0.0)?;
+    let to_cells = affine_of(&q, origin);
+    let after = to_cells.corners(cells, 0.0)?;
+    let moved = before
+        .iter()
+        .zip(&after)
+        .map(|(a, b)| (a[0] - b[0]).hypot(a[1] - b[1]))
+        .fold(0.0, f64::max);
+    let sane = q.iter().all(|v| v.is_finite()) && to_cells.scale() > 0.0;
+    (sane && moved <= POLISH_MAX_MOVE_PX).then_some(Fit {
+        to_cells,
+        blur_cells: q[6],
+        levels: [q[7], q[8], q[9]],
+        cost,
+    })
+}
+
+/// The symmetric 3 x 3 system `a x = b` (upper triangle of `a` given), by Cholesky; `None`
+/// if not positive definite.
+fn solve3(a: [[f64; 3]; 3], b: [f64; 3]) -> Option<[f64; 3]> {
+    let l00 = a[0][0].sqrt();
+    let l10 = a[0][1] / l00;
+    let l20 = a[0][2] / l00;
+    let d1 = a[1][1] - l10 * l10;
+    let l11 = d1.sqrt();
+    let l21 = (a[1][2] - l20 * l10) / l11;
+    let d2 = a[2][2] - l20 * l20 - l21 * l21;
+    let l22 = d2.sqrt();
+    if !(a[0][0] > 0.0 && d1 > 1e-12 * a[1][1] && d2 > 1e-12 * a[2][2]) {
+        return None;
+    }
+    let y0 = b[0] / l00;
+    let y1 = (b[1] - l10 * y0) / l11;
+    let y2 = (b[2] - l20 * y0 - l21 * y1) / l22;
+    let x2 = y2 / l22;
+    let x1 = (y1 - l21 * x2) / l11;
+    let x0 = (y0 - l10 * x1 - l20 * x2) / l00;
+    let x = [x0, x1, x2];
+    x.iter().all(|v| v.is_finite()).then_some(x)
 }
 
 /// Gaussian elimination with partial pivoting; `None` if singular.

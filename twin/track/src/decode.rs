@@ -22,7 +22,7 @@ use opencv::aruco;
 use opencv::core::Ptr;
 use opencv::prelude::*;
 
-use crate::align::{Fit, align};
+use crate::align::{Fit, align, polish};
 use crate::error::Result;
 use crate::geometry::Homography;
 use crate::model::{Affine, Axis, Domain, MAX_CELLS, Samples};
@@ -55,6 +55,18 @@ const SHARP_MIN_CONTRAST: f32 = 0.15;
 pub const SHARP_MIN_SEPARATION: f32 = 0.2;
 /// How far into the quiet zone pixels are used by a reading ([`Codes::read`]), cells.
 pub const SAMPLE_MARGIN_CELLS: f64 = 0.5;
+/// How far out pixels are used by a reading's last refinement of its outline
+/// ([`Codes::read`], `align::polish`), cells: the quiet zone whole (one cell) and half a
+/// cell of what is around it, so that the quiet zone's outer edge (the sticker's edge,
+/// two cells longer a side than the marker's own) pulls on the outline too. Under blur
+/// 1 px with noise 4 it took the independent frames' heading RMS (no prior, 480 poses a
+/// sequence) from 0.28-0.31 to 0.17 degrees and the worst from 1.2-1.85 to under 0.6.
+pub const POLISH_MARGIN_CELLS: f64 = 1.5;
+/// A polish is kept only if its wider pixels fit the model about as well as the reading's
+/// own (RMS residual at most this many times the reading's, each no lower than
+/// [`FLOOR_RELATIVE_RMS`] of the contrast): a quiet zone with something else in it (a
+/// marker's neighbour, a sticker cut short) is left to the reading's fit.
+const POLISH_MAX_RMS_RATIO: f64 = 1.5;
 /// How far into the quiet zone pixels are used by a follow ([`Codes::follow`]), cells:
 /// nearly all of it, so that its outer edge (the white margin against whatever is around
 /// it, longer than the marker's own) pulls on the outline too. From half a cell to 0.9 the
@@ -271,7 +283,47 @@ impl Codes {
                 rank.best.levels,
             )?;
         }
-        self.accept(&samples, &fit, &rank, cells as f64)
+        let reading = self.accept(&samples, &fit, &rank, cells as f64)?;
+        Some(self.polished(img, reading, &samples, &fit, rank.best))
+    }
+
+    /// `reading` with its outline refined on the pixels out to [`POLISH_MARGIN_CELLS`]
+    /// (`align::polish` from the reading's fit, `best` its hypothesis), where they fit the
+    /// model about as well as the reading's own ([`POLISH_MAX_RMS_RATIO`]); else as it
+    /// was.
+    fn polished(
+        &self,
+        img: &GrayView<'_>,
+        reading: Reading,
+        samples: &Samples,
+        fit: &Fit,
+        best: Hypothesis,
+    ) -> Reading {
+        let n = self.side_bits;
+        let cells = (n + 2) as f64;
+        let polished = Samples::gather(img, &fit.to_cells, cells, POLISH_MARGIN_CELLS)
+            .map(|wide| match samples.domain {
+                Domain::Linear => wide,
+                d => wide.in_domain(d),
+            })
+            .and_then(|wide| {
+                let p = polish(&wide, fit, n, best.mask)?;
+                let contrast = (samples.domain.to_code(fit.levels[0] + fit.levels[1])
+                    - samples.domain.to_code(fit.levels[0]))
+                .abs();
+                let floor = FLOOR_RELATIVE_RMS * contrast;
+                let rms = |cost: f64, count: usize| (cost / count as f64).sqrt().max(floor);
+                let fits = rms(p.cost, wide.values.len())
+                    <= POLISH_MAX_RMS_RATIO * rms(fit.cost, samples.values.len());
+                fits.then_some(p)
+            });
+        let Some(outline) = polished.and_then(|p| p.to_cells.corners(cells, 0.0)) else {
+            return reading;
+        };
+        Reading {
+            corners_px: std::array::from_fn(|i| outline[(i + best.k) % 4]),
+            ..reading
+        }
     }
 
     /// Follows marker `id` from the previous frame: its pattern (corner 0 of
