@@ -18,6 +18,7 @@ use opencv::prelude::*;
 use crate::config::{Dictionary, TrackerConfig};
 use crate::decode::Codes;
 use crate::error::{Result, TrackError};
+use crate::threshold::{Plane, dark_and_bright};
 
 /// A detected marker: id and corners in pixels, OpenCV order (the marker image's top-left,
 /// top-right, bottom-right, bottom-left).
@@ -251,39 +252,46 @@ impl Detector {
         Ok((found, noisy))
     }
 
-    /// The local mean a full search thresholds against: `searched` (the frame smoothed as it
-    /// should be, [`Detector::smoothed`]) box-filtered over the threshold window, as
-    /// OpenCV's adaptive threshold means it. Computed once for both of
-    /// [`Detector::outlines`]'s polarities.
-    pub fn local_mean(&self, searched: &Mat) -> Result<Mat> {
-        let mut mean = Mat::default();
-        imgproc::box_filter(
-            searched,
-            &mut mean,
-            -1,
-            core::Size::new(self.window_px, self.window_px),
-            core::Point::new(-1, -1),
-            true,
-            core::BORDER_REPLICATE,
-        )?;
-        Ok(mean)
+    /// The full search's two binaries of `searched` (the frame smoothed as it should be,
+    /// [`Detector::smoothed`]): `(dark, bright)`, 255 where a pixel is darker than its local
+    /// mean by the threshold constant or more (OpenCV's inverted adaptive threshold, one
+    /// window: `src - mean <= -floor(constant)`), or brighter by as much (the threshold of
+    /// the negative image), 0 elsewhere; one pass for both (`threshold`), exactly OpenCV's
+    /// (`the_thresholds_are_opencvs_adaptive_threshold`).
+    pub fn thresholds(&self, searched: &Mat) -> Result<(Mat, Mat)> {
+        let (rows, cols) = (searched.rows(), searched.cols());
+        let step = searched.mat_step().first().copied().unwrap_or(0);
+        let plane = Plane {
+            data: searched.data_bytes()?,
+            width: cols as usize,
+            height: rows as usize,
+            step,
+        };
+        let least = self.threshold_constant.floor().clamp(0.0, 255.0) as u8;
+        let blank = || Mat::new_rows_cols_with_default(rows, cols, core::CV_8UC1, Scalar::all(0.0));
+        let (mut dark, mut bright) = (blank()?, blank()?);
+        dark_and_bright(
+            &plane,
+            self.window_px as usize,
+            least,
+            dark.data_bytes_mut()?,
+            bright.data_bytes_mut()?,
+        );
+        Ok((dark, bright))
     }
 
-    /// The full search's outlines of a frame: OpenCV's candidate search without its
-    /// reading of the bits. The pixels darker than their local mean (`mean`, from
-    /// [`Detector::local_mean`]) by the threshold constant ([`Detector::threshold`]: OpenCV's adaptive threshold, one
-    /// window), or with `bright` those brighter by as much (the threshold of the negative
-    /// image: a marker's white quiet zone; under blur a small marker's thin black border
-    /// rarely closes into an outline, while its white margin still does), traced as
-    /// contours and kept as OpenCV keeps a candidate: a perimeter within the limits, four
-    /// corners after the polygon fit, convex, corners apart, off the image's border, in
-    /// clockwise order, the larger of two outlines at one place. Every outline is returned
-    /// as rejected, for each pass: the readings (`candidates`) read the quick way what is
-    /// sharp and by the model what is not, so OpenCV's reading of the bits (a fifth of its
-    /// search, and it reads none of the independent frames' blurred markers) is not run, nor
-    /// its adaptive threshold, which costs twice the box filter and its comparison here.
-    pub fn outlines(&self, searched: &Mat, mean: &Mat, bright: bool) -> Result<Detections> {
-        let binary = self.threshold(searched, mean, bright)?;
+    /// The full search's outlines of a frame from one of its binaries (`binary`, from
+    /// [`Detector::thresholds`]: the dark pixels, or the bright ones: a marker's white quiet
+    /// zone; under blur a small marker's thin black border rarely closes into an outline,
+    /// while its white margin still does): OpenCV's candidate search without its reading of
+    /// the bits, the binary traced as contours and kept as OpenCV keeps a candidate: a
+    /// perimeter within the limits, four corners after the polygon fit, convex, corners
+    /// apart, off the image's border, in clockwise order, the larger of two outlines at one
+    /// place. Every outline is returned as rejected, for each pass: the readings
+    /// (`candidates`) read the quick way what is sharp and by the model what is not, so
+    /// OpenCV's reading of the bits (a fifth of its search, and it reads none of the
+    /// independent frames' blurred markers) is not run, nor its adaptive threshold.
+    pub fn outlines(&self, binary: &Mat) -> Result<Detections> {
         let mut contours = Vector::<Vector<core::Point>>::new();
         imgproc::find_contours(
             &binary,
@@ -292,7 +300,7 @@ impl Detector {
             imgproc::CHAIN_APPROX_NONE,
             core::Point::new(0, 0),
         )?;
-        let (cols, rows) = (searched.cols(), searched.rows());
+        let (cols, rows) = (binary.cols(), binary.rows());
         let side = f64::from(cols.max(rows));
         let (min_perimeter, max_perimeter) = (
             (OUTLINE_MIN_PERIMETER_RATE * side) as usize,
@@ -382,38 +390,6 @@ impl Detector {
             }
         }
         Ok(out)
-    }
-
-    /// 255 where `searched` is darker than its local mean `mean` ([`Detector::local_mean`])
-    /// by the threshold constant or more, or with `bright` brighter by as much, 0
-    /// elsewhere: OpenCV's inverted adaptive threshold (`src - mean <= -floor(constant)`)
-    /// of the image, or of its negative, exactly
-    /// (`the_thresholds_are_opencvs_adaptive_threshold`).
-    fn threshold(&self, searched: &Mat, mean: &Mat, bright: bool) -> Result<Mat> {
-        let least = self.threshold_constant.floor().max(0.0);
-        let mut binary = Mat::default();
-        if least < 1.0 {
-            // No margin: `src <= mean` (`>=` for the negative), which a saturating
-            // difference cannot tell from `src > mean`.
-            let op = if bright { core::CMP_GE } else { core::CMP_LE };
-            core::compare(searched, mean, &mut binary, op)?;
-            return Ok(binary);
-        }
-        let mut diff = Mat::default();
-        if bright {
-            core::subtract(searched, mean, &mut diff, &core::no_array(), -1)?;
-        } else {
-            core::subtract(mean, searched, &mut diff, &core::no_array(), -1)?;
-        }
-        // Saturating differences of at least `least`.
-        imgproc::threshold(
-            &diff,
-            &mut binary,
-            least - 1.0,
-            255.0,
-            imgproc::THRESH_BINARY,
-        )?;
-        Ok(binary)
     }
 
     /// Whether `gray` is noisy enough to be smoothed before the outline search (see
@@ -549,10 +525,10 @@ mod tests {
 
     #[test]
     fn the_thresholds_are_opencvs_adaptive_threshold() {
-        // A noisy image with edges (random blocks plus noise), odd sizes, for windows 3, 5
-        // and 7 and constants 0, 5, 4.5 (rounded down) and 12: the dark threshold equals OpenCV's
-        // adaptive threshold of the image, the bright one that of its negative, pixel for
-        // pixel.
+        // A noisy image with edges (random blocks plus noise), odd sizes, for windows 3, 5,
+        // 7 and 11 (the fast path) and 13 (the plain one) and constants 0, 3, 5, 4.5 (rounded
+        // down) and 12: the dark threshold equals OpenCV's adaptive threshold of the image,
+        // the bright one that of its negative, pixel for pixel.
         let (w, h) = (53i32, 41i32);
         let mut state = 987_654_321u32;
         let mut img =
@@ -571,16 +547,21 @@ mod tests {
         }
         let mut negative = Mat::default();
         core::bitwise_not(&img, &mut negative, &core::no_array()).unwrap();
-        for (window, constant) in [(7u32, 5.0), (3, 0.0), (7, 4.5), (5, 12.0)] {
+        for (window, constant) in [
+            (7u32, 5.0),
+            (3, 0.0),
+            (7, 4.5),
+            (5, 12.0),
+            (11, 5.0),
+            (13, 3.0),
+        ] {
             let config = TrackerConfig {
                 threshold_window_px: window,
                 threshold_constant: constant,
                 ..TrackerConfig::robotarium(0.06)
             };
             let detector = Detector::new(&config).unwrap();
-            let mean = detector.local_mean(&img).unwrap();
-            let dark = detector.threshold(&img, &mean, false).unwrap();
-            let bright = detector.threshold(&img, &mean, true).unwrap();
+            let (dark, bright) = detector.thresholds(&img).unwrap();
             for (ours, src) in [(&dark, &img), (&bright, &negative)] {
                 let mut theirs = Mat::default();
                 imgproc::adaptive_threshold(

@@ -28,7 +28,8 @@
 //!   of the bits (dark outlines, and bright ones, quiet zones, when it misses something);
 //!   for a tracked frame OpenCV ArUco detection (ids, rough corners, rejected outlines) of
 //!   a band of rows or a mosaic of windows and of their negatives (the rolling search, see
-//!   [`Tracker`]); `refine`:
+//!   [`Tracker`]); `threshold`: the full search's dark and bright binaries (OpenCV's
+//!   adaptive threshold of the frame and of its negative) in one pass; `refine`:
 //!   sub-pixel corners from the marker's edges; `candidates`: which outlines are read and
 //!   how; `model`: the blurred marker `a + c W + e O` in cell coordinates; `decode`: the
 //!   id of a rejected outline as the code (and rotation) whose blurred pattern explains its
@@ -82,6 +83,7 @@ mod model;
 pub mod output;
 mod refine;
 pub mod source;
+mod threshold;
 mod tracker;
 
 #[cfg(feature = "hwbridge")]

@@ -421,14 +421,14 @@ impl Tracker {
             // Smoothed once for both searches.
             let smoothed = self.detector.smoothed(gray, self.noisy)?;
             let searched = smoothed.as_ref().unwrap_or(gray);
-            // One local mean for both polarities' thresholds.
-            let mean = self.detector.local_mean(searched)?;
-            let found = self.detector.outlines(searched, &mean, false)?;
+            // Both polarities' binaries in one pass.
+            let (dark, bright) = self.detector.thresholds(searched)?;
+            let found = self.detector.outlines(&dark)?;
             lap(&mut times.detect_s);
             read_candidates(&view, &self.detector, &self.config, found, &mut refined);
             lap(&mut times.refine_s);
             if self.needs_bright_search(&refined) {
-                let bright = self.detector.outlines(searched, &mean, true)?;
+                let bright = self.detector.outlines(&bright)?;
                 lap(&mut times.detect_s);
                 read_candidates(&view, &self.detector, &self.config, bright, &mut refined);
                 lap(&mut times.refine_s);
