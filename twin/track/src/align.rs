@@ -15,7 +15,13 @@ const MAX_EVALUATIONS: usize = 8;
 /// noise on blurred 11 px markers. From 0.005 px (and 0.002 below) the independent frames'
 /// errors did not change (RMS heading and worst position to the thousandth, over 480
 /// poses a case) and the tracker took 3-5 % less CPU.
-const CONVERGED_PX: f64 = 1e-2;
+pub const CONVERGED_PX: f64 = 1e-2;
+/// [`CONVERGED_PX`] of a fit that [`polish`] refines after: it need only come within the
+/// polish's reach (a Gauss-Newton step is all but exact from a tenth of a pixel). From
+/// 0.01 px the independent frames' errors did not change (found counts, worst position,
+/// heading RMS and worst to the thousandth over five sequences) with about 13 % fewer
+/// evaluations of the model.
+pub const CONVERGED_BEFORE_POLISH_PX: f64 = 0.1;
 /// With [`CONVERGED_PX`], a step that changes the blur by less than this (cells) ...
 const CONVERGED_BLUR_CELLS: f64 = 4e-3;
 /// ... and each level by less than this fraction of the contrast ends the fit.
@@ -66,7 +72,9 @@ fn affine_of(p: &Params, origin: [f64; 2]) -> Affine {
 
 /// Fits the outline `to_cells` and blur `s` (cells) of a marker of `n x n` bits whose
 /// white data cells are `mask` (outline frame) to `samples`; `levels` are the starting
-/// `[black, white - black]`. `None` if the fit diverges.
+/// `[black, white - black]`; it ends when a step moves no corner by more than
+/// `converged_px` ([`CONVERGED_PX`], or [`CONVERGED_BEFORE_POLISH_PX`] before a [`polish`]).
+/// `None` if the fit diverges.
 pub fn align(
     samples: &Samples,
     to_cells: &Affine,
@@ -74,6 +82,7 @@ pub fn align(
     mask: u64,
     s: f64,
     levels: [f64; 2],
+    converged_px: f64,
 ) -> Option<Fit> {
     let cells = (n + 2) as f64;
     let origin = to_cells.origin;
@@ -107,7 +116,7 @@ pub fn align(
         // by anything that matters, and it ends the fit.
         let small = (q[6] - p[6]).abs() < CONVERGED_BLUR_CELLS
             && (7..PARAMS).all(|i| (q[i] - p[i]).abs() < CONVERGED_LEVELS * p[8].abs());
-        if moved < CONVERGED_PX && small {
+        if moved < converged_px && small {
             p = q;
             break;
         }
@@ -115,7 +124,7 @@ pub fn align(
         if c2 < cost {
             (p, cost, jtj, jtr) = (q, c2, jtj2, jtr2);
             lambda = (lambda * 0.3).max(1e-7);
-            if moved < CONVERGED_PX {
+            if moved < converged_px {
                 break;
             }
         } else {
@@ -207,7 +216,13 @@ fn residual_and_gradient(
 
 /// Adds one pixel's weighted terms to `J^T W J` (upper triangle) and `J^T W r`.
 #[inline(always)]
-fn add_normal(jtj: &mut [[f64; PARAMS]; PARAMS], jtr: &mut [f64; PARAMS], w: f64, r: f64, g: &Params) {
+fn add_normal(
+    jtj: &mut [[f64; PARAMS]; PARAMS],
+    jtr: &mut [f64; PARAMS],
+    w: f64,
+    r: f64,
+    g: &Params,
+) {
     for i in 0..PARAMS {
         let wg = w * g[i];
         jtr[i] += wg * r;

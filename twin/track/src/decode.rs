@@ -22,7 +22,7 @@ use opencv::aruco;
 use opencv::core::Ptr;
 use opencv::prelude::*;
 
-use crate::align::{Fit, align, polish};
+use crate::align::{CONVERGED_BEFORE_POLISH_PX, CONVERGED_PX, Fit, align, polish};
 use crate::error::Result;
 use crate::geometry::Homography;
 use crate::model::{Affine, Axis, Domain, MAX_CELLS, Samples};
@@ -264,7 +264,17 @@ impl Codes {
         if relative_rms > FIRST_MAX_RELATIVE_RMS {
             return None;
         }
-        let mut fit = align(&samples, &start, n, rank.best.mask, s, rank.best.levels)?;
+        // Fitted to within the polish's reach: the polish ends the fit.
+        let coarse = CONVERGED_BEFORE_POLISH_PX;
+        let mut fit = align(
+            &samples,
+            &start,
+            n,
+            rank.best.mask,
+            s,
+            rank.best.levels,
+            coarse,
+        )?;
         let mut tried = rank.best.mask;
         let mut rank = Ranking::default();
         for _ in 0..2 {
@@ -281,6 +291,7 @@ impl Codes {
                 tried,
                 fit.blur_cells,
                 rank.best.levels,
+                coarse,
             )?;
         }
         let reading = self.accept(&samples, &fit, &rank, cells as f64)?;
@@ -288,9 +299,10 @@ impl Codes {
     }
 
     /// `reading` with its outline refined on the pixels out to [`POLISH_MARGIN_CELLS`]
-    /// (`align::polish` from the reading's fit, `best` its hypothesis), where they fit the
-    /// model about as well as the reading's own ([`POLISH_MAX_RMS_RATIO`]); else as it
-    /// was.
+    /// (`align::polish` from the reading's fit, `best` its hypothesis, fitted to
+    /// `CONVERGED_BEFORE_POLISH_PX`), where they fit the model about as well as the
+    /// reading's own ([`POLISH_MAX_RMS_RATIO`]); else its fit carried on to
+    /// `CONVERGED_PX` on the reading's own pixels.
     fn polished(
         &self,
         img: &GrayView<'_>,
@@ -317,7 +329,21 @@ impl Codes {
                     <= POLISH_MAX_RMS_RATIO * rms(fit.cost, samples.values.len());
                 fits.then_some(p)
             });
-        let Some(outline) = polished.and_then(|p| p.to_cells.corners(cells, 0.0)) else {
+        // Not polished: the reading's fit converged as a fit without a polish is.
+        let outline = match polished {
+            Some(p) => p.to_cells.corners(cells, 0.0),
+            None => align(
+                samples,
+                &fit.to_cells,
+                n,
+                best.mask,
+                fit.blur_cells,
+                [fit.levels[0], fit.levels[1]],
+                CONVERGED_PX,
+            )
+            .and_then(|f| f.to_cells.corners(cells, 0.0)),
+        };
+        let Some(outline) = outline else {
             return reading;
         };
         Reading {
@@ -363,7 +389,7 @@ impl Codes {
                 stats.fit(mask)?.1
             }
         };
-        let fit = align(&samples, &start, n, mask, s, levels)?;
+        let fit = align(&samples, &start, n, mask, s, levels, CONVERGED_PX)?;
         if let Some(h) = hint.filter(|_| !verify)
             && let Some(reading) = self.accept_unranked(&samples, &fit, id, &h, cells as f64)
         {

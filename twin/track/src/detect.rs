@@ -479,17 +479,22 @@ fn quad_area(q: &[[f64; 2]; 4]) -> f64 {
 /// Frames noisier than this (grey levels) are smoothed before the outline search.
 const NOISY_GREY_LEVELS: f64 = 1.0;
 
+/// Columns between the pixels [`noise_level`] samples: every 16th of every fourth row,
+/// 14 400 of a 1280 x 720 frame (every fourth took 0.25 ms of a first frame; the median
+/// of a quarter as many is as sure of 1 grey level).
+const NOISE_STEP_PX: usize = 16;
+
 /// The frame's pixel noise, grey levels: the median absolute difference between a pixel
-/// and the mean of its four neighbours, on every fourth pixel of every fourth row, scaled
+/// and the mean of its four neighbours, on every 16th pixel of every fourth row, scaled
 /// to a Gaussian's sigma (`/ 0.6745`, and `sqrt(1 + 1/4)` for the neighbours' share). Flat
 /// floor dominates any frame, so edges hardly move the median.
 pub fn noise_level(gray: &Mat) -> Result<f64> {
     let (w, h) = (gray.cols() as usize, gray.rows() as usize);
     let step = gray.mat_step().first().copied().unwrap_or(0);
     let data = gray.data_bytes()?;
-    let mut diffs: Vec<i32> = Vec::with_capacity((w / 4) * (h / 4));
+    let mut diffs: Vec<i32> = Vec::with_capacity((w / NOISE_STEP_PX + 1) * (h / 4 + 1));
     for y in (1..h.saturating_sub(1)).step_by(4) {
-        for x in (1..w.saturating_sub(1)).step_by(4) {
+        for x in (1..w.saturating_sub(1)).step_by(NOISE_STEP_PX) {
             let at = |x: usize, y: usize| i32::from(data[y * step + x]);
             let around = at(x - 1, y) + at(x + 1, y) + at(x, y - 1) + at(x, y + 1);
             diffs.push((4 * at(x, y) - around).abs());
