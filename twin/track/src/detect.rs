@@ -268,7 +268,9 @@ impl Detector {
             step,
         };
         let least = self.threshold_constant.floor().clamp(0.0, 255.0) as u8;
-        let blank = || Mat::new_rows_cols_with_default(rows, cols, core::CV_8UC1, Scalar::all(0.0));
+        // SAFETY: an 8-bit Mat of this size whose every byte `dark_and_bright` writes
+        // before anything reads it (zeroing two frames first was 2 % of a first frame).
+        let blank = || unsafe { Mat::new_rows_cols(rows, cols, core::CV_8UC1) };
         let (mut dark, mut bright) = (blank()?, blank()?);
         dark_and_bright(
             &plane,
