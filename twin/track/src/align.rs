@@ -232,10 +232,12 @@ fn add_normal(
     }
 }
 
+/// The lower triangle of `jtj` from its upper one.
 fn mirror(jtj: &mut [[f64; PARAMS]; PARAMS]) {
-    for i in 0..PARAMS {
-        for j in 0..i {
-            jtj[i][j] = jtj[j][i];
+    let upper = *jtj;
+    for (i, row) in jtj.iter_mut().enumerate() {
+        for (j, v) in row.iter_mut().enumerate().take(i) {
+            *v = upper[j][i];
         }
     }
 }
