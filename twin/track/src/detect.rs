@@ -18,7 +18,7 @@ use opencv::prelude::*;
 use crate::config::{Dictionary, TrackerConfig};
 use crate::decode::Codes;
 use crate::error::{Result, TrackError};
-use crate::threshold::{Plane, dark_and_bright};
+use crate::threshold::{Plane, dark_and_bright, drop_specks};
 
 /// A detected marker: id and corners in pixels, OpenCV order (the marker image's top-left,
 /// top-right, bottom-right, bottom-left).
@@ -293,7 +293,22 @@ impl Detector {
     /// (`candidates`) read the quick way what is sharp and by the model what is not, so
     /// OpenCV's reading of the bits (a fifth of its search, and it reads none of the
     /// independent frames' blurred markers) is not run, nor its adaptive threshold.
-    pub fn outlines(&self, binary: &Mat) -> Result<Detections> {
+    ///
+    /// `binary` is cleared of its specks first (`threshold::drop_specks`: components within
+    /// a 3 x 3 block, whose contours are shorter than the least perimeter of a frame of
+    /// 1134 px or more), which changes no outline kept and more than halves `findContours`'s
+    /// time on a noisy frame.
+    pub fn outlines(&self, binary: &mut Mat) -> Result<Detections> {
+        let (cols, rows) = (binary.cols(), binary.rows());
+        let least = (OUTLINE_MIN_PERIMETER_RATE * f64::from(cols.max(rows))) as usize;
+        if least > SPECK_CONTOUR_MAX_POINTS && binary.is_continuous() {
+            drop_specks(binary.data_bytes_mut()?, cols as usize, rows as usize);
+        }
+        self.outlines_of(binary)
+    }
+
+    /// [`Detector::outlines`] of `binary` as it is.
+    fn outlines_of(&self, binary: &Mat) -> Result<Detections> {
         let mut contours = Vector::<Vector<core::Point>>::new();
         imgproc::find_contours(
             &binary,
@@ -462,6 +477,8 @@ const OUTLINE_APPROX_RATE: f64 = 0.05;
 const OUTLINE_MIN_CORNER_RATE: f64 = 0.05;
 const OUTLINE_MIN_DISTANCE_RATE: f64 = 0.05;
 const OUTLINE_MIN_BORDER_PX: i32 = 2;
+/// The most points a contour of a component within a 3 x 3 block has (`drop_specks`).
+const SPECK_CONTOUR_MAX_POINTS: usize = 16;
 
 fn sub(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
     [a[0] - b[0], a[1] - b[1]]
@@ -529,6 +546,81 @@ fn quad_of(quad: &Vector<Point2f>) -> Option<[[f64; 2]; 4]> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn dropping_the_specks_keeps_every_outline() {
+        // A 1280 x 720 frame of blocks (squares of 6 to 14 px, dark and bright), dots of 1-2
+        // px and noise of 3 grey levels, as a full search thresholds it: the outlines of
+        // both binaries are the same with and without their specks, which were most of the
+        // contours.
+        let (w, h) = (1280i32, 720i32);
+        let mut state = 2_024_u32;
+        let mut next = || {
+            state = state.wrapping_mul(1_103_515_245).wrapping_add(12_345);
+            state >> 16
+        };
+        let mut img =
+            Mat::new_rows_cols_with_default(h, w, core::CV_8UC1, Scalar::all(128.0)).unwrap();
+        for by in (20..h - 40).step_by(37) {
+            for bx in (20..w - 40).step_by(41) {
+                let side = 6 + (next() % 9) as i32;
+                let v = if next() % 2 == 0 { 40.0 } else { 220.0 };
+                imgproc::rectangle(
+                    &mut img,
+                    Rect::new(bx, by, side, side),
+                    Scalar::all(v),
+                    -1,
+                    imgproc::LINE_8,
+                    0,
+                )
+                .unwrap();
+            }
+        }
+        // Specks: 4000 dots of 1 or 2 px, dark and bright, anywhere.
+        for _ in 0..4000 {
+            let (x, y) = ((next() % w as u32) as i32, (next() % h as u32) as i32);
+            let side = 1 + (next() % 2) as i32;
+            let v = if next() % 2 == 0 { 60.0 } else { 200.0 };
+            imgproc::rectangle(
+                &mut img,
+                Rect::new(x, y, side, side),
+                Scalar::all(v),
+                -1,
+                imgproc::LINE_8,
+                0,
+            )
+            .unwrap();
+        }
+        for y in 0..h {
+            for v in img.at_row_mut::<u8>(y).unwrap() {
+                let n = (next() % 7) as i32 - 3;
+                *v = (i32::from(*v) + n).clamp(0, 255) as u8;
+            }
+        }
+        let count = |b: &Mat| {
+            let mut c = Vector::<Vector<core::Point>>::new();
+            imgproc::find_contours(
+                b,
+                &mut c,
+                imgproc::RETR_LIST,
+                imgproc::CHAIN_APPROX_NONE,
+                core::Point::new(0, 0),
+            )
+            .unwrap();
+            c.len()
+        };
+        let detector = Detector::new(&TrackerConfig::robotarium(0.06)).unwrap();
+        let (dark, bright) = detector.thresholds(&img).unwrap();
+        for binary in [dark, bright] {
+            let whole = detector.outlines_of(&binary).unwrap();
+            let mut cleaned = binary.try_clone().unwrap();
+            let kept = detector.outlines(&mut cleaned).unwrap();
+            assert!(whole.rejected.len() > 100, "{}", whole.rejected.len());
+            assert_eq!(whole.rejected, kept.rejected);
+            let (before, after) = (count(&binary), count(&cleaned));
+            assert!(5 * after < 3 * before, "{before} -> {after} contours");
+        }
+    }
 
     #[test]
     fn the_thresholds_are_opencvs_adaptive_threshold() {

@@ -181,3 +181,80 @@ fn sweep(img: &Plane<'_>, window: usize, least: u8, dark: &mut [u8], bright: &mu
         }
     }
 }
+
+/// Clears, in a binary image (`width x height` bytes, 0 or 255, row-major), the
+/// 8-connected components that lie within a 3 x 3 block whose ring at distance 2 (the
+/// border of the 5 x 5 block around it) is empty: every pixel of such a 3 x 3 block (the
+/// pixels within 2 of the image's edge are left as they are). Nothing else changes: such a
+/// component is at least 2 pixels from every other, and its traced contour has at most 16
+/// points (a contour visits a pixel at most twice), shorter than any outline a full search
+/// of a frame 1134 px or more across keeps. Under noise most of a binary's components are
+/// such specks (1481 of a noisy 1280 x 720 frame's 1689 dark contours), and
+/// `findContours` traces and returns every one.
+///
+/// Row by row, in place: the rings of row y + 1 are read after rows up to y - 1 have been
+/// cleared, which is as safe: a ring emptied only by cleared specks still certifies that
+/// whatever is left in its block lies within the block.
+pub fn drop_specks(bin: &mut [u8], width: usize, height: usize) {
+    let (w, h) = (width, height);
+    assert_eq!(bin.len(), w * h);
+    if w < 7 || h < 7 {
+        return;
+    }
+    let n = w - 6;
+    // `isolated` of rows k (slot k % 3): 255 where the ring around the position is empty,
+    // positions 3 .. size - 3 (so that the blocks cleared stay 2 from the edge).
+    let mut isolated = vec![0u8; 3 * w];
+    let (mut five_up, mut five_down) = (vec![0u8; n], vec![0u8; n]);
+    let mut three = vec![0u8; w];
+    let mut clear = vec![0u8; w];
+    for y in 2..h - 2 {
+        let k = y + 1;
+        let out = &mut isolated[(k % 3) * w..(k % 3 + 1) * w];
+        out.fill(0);
+        if (3..h - 3).contains(&k) {
+            let row = |r: usize| &bin[r * w..(r + 1) * w];
+            for (target, r) in [(&mut five_up, row(k - 2)), (&mut five_down, row(k + 2))] {
+                let (a, b, c, d, e) = (&r[1..], &r[2..], &r[3..], &r[4..], &r[5..]);
+                for (((((o, a), b), c), d), e) in
+                    target.iter_mut().zip(a).zip(b).zip(c).zip(d).zip(e)
+                {
+                    *o = a | b | c | d | e;
+                }
+            }
+            for (((t, a), b), c) in three.iter_mut().zip(row(k - 1)).zip(row(k)).zip(row(k + 1)) {
+                *t = a | b | c;
+            }
+            let (left, right) = (&three[1..1 + n], &three[5..5 + n]);
+            for ((((o, u), d), l), r) in out[3..3 + n]
+                .iter_mut()
+                .zip(&five_up)
+                .zip(&five_down)
+                .zip(left)
+                .zip(right)
+            {
+                *o = !(u | d | l | r);
+            }
+        }
+        // Row y cleared where a position within 1 of it is isolated.
+        let slot = |r: usize| &isolated[(r % 3) * w..(r % 3 + 1) * w];
+        for (((t, a), b), c) in clear
+            .iter_mut()
+            .zip(slot(y - 1))
+            .zip(slot(y))
+            .zip(slot(y + 1))
+        {
+            *t = a | b | c;
+        }
+        let m = w - 4;
+        let (a, b, c) = (&clear[1..1 + m], &clear[2..2 + m], &clear[3..3 + m]);
+        for (((p, a), b), c) in bin[y * w + 2..y * w + 2 + m]
+            .iter_mut()
+            .zip(a)
+            .zip(b)
+            .zip(c)
+        {
+            *p &= !(a | b | c);
+        }
+    }
+}

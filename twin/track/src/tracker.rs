@@ -422,13 +422,13 @@ impl Tracker {
             let smoothed = self.detector.smoothed(gray, self.noisy)?;
             let searched = smoothed.as_ref().unwrap_or(gray);
             // Both polarities' binaries in one pass.
-            let (dark, bright) = self.detector.thresholds(searched)?;
-            let found = self.detector.outlines(&dark)?;
+            let (mut dark, mut bright) = self.detector.thresholds(searched)?;
+            let found = self.detector.outlines(&mut dark)?;
             lap(&mut times.detect_s);
             read_candidates(&view, &self.detector, &self.config, found, &mut refined);
             lap(&mut times.refine_s);
             if self.needs_bright_search(&refined) {
-                let bright = self.detector.outlines(&bright)?;
+                let bright = self.detector.outlines(&mut bright)?;
                 lap(&mut times.detect_s);
                 read_candidates(&view, &self.detector, &self.config, bright, &mut refined);
                 lap(&mut times.refine_s);
