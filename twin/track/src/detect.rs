@@ -18,6 +18,7 @@ use opencv::prelude::*;
 use crate::config::{Dictionary, TrackerConfig};
 use crate::decode::Codes;
 use crate::error::{Result, TrackError};
+use crate::threshold::{Plane, dark_and_bright, drop_specks};
 
 /// A detected marker: id and corners in pixels, OpenCV order (the marker image's top-left,
 /// top-right, bottom-right, bottom-left).
@@ -251,39 +252,63 @@ impl Detector {
         Ok((found, noisy))
     }
 
-    /// The local mean a full search thresholds against: `searched` (the frame smoothed as it
-    /// should be, [`Detector::smoothed`]) box-filtered over the threshold window, as
-    /// OpenCV's adaptive threshold means it. Computed once for both of
-    /// [`Detector::outlines`]'s polarities.
-    pub fn local_mean(&self, searched: &Mat) -> Result<Mat> {
-        let mut mean = Mat::default();
-        imgproc::box_filter(
-            searched,
-            &mut mean,
-            -1,
-            core::Size::new(self.window_px, self.window_px),
-            core::Point::new(-1, -1),
-            true,
-            core::BORDER_REPLICATE,
-        )?;
-        Ok(mean)
+    /// The full search's two binaries of `searched` (the frame smoothed as it should be,
+    /// [`Detector::smoothed`]): `(dark, bright)`, 255 where a pixel is darker than its local
+    /// mean by the threshold constant or more (OpenCV's inverted adaptive threshold, one
+    /// window: `src - mean <= -floor(constant)`), or brighter by as much (the threshold of
+    /// the negative image), 0 elsewhere; one pass for both (`threshold`), exactly OpenCV's
+    /// (`the_thresholds_are_opencvs_adaptive_threshold`).
+    pub fn thresholds(&self, searched: &Mat) -> Result<(Mat, Mat)> {
+        let (rows, cols) = (searched.rows(), searched.cols());
+        let step = searched.mat_step().first().copied().unwrap_or(0);
+        let plane = Plane {
+            data: searched.data_bytes()?,
+            width: cols as usize,
+            height: rows as usize,
+            step,
+        };
+        let least = self.threshold_constant.floor().clamp(0.0, 255.0) as u8;
+        // SAFETY: an 8-bit Mat of this size whose every byte `dark_and_bright` writes
+        // before anything reads it (zeroing two frames first was 2 % of a first frame).
+        let blank = || unsafe { Mat::new_rows_cols(rows, cols, core::CV_8UC1) };
+        let (mut dark, mut bright) = (blank()?, blank()?);
+        dark_and_bright(
+            &plane,
+            self.window_px as usize,
+            least,
+            dark.data_bytes_mut()?,
+            bright.data_bytes_mut()?,
+        );
+        Ok((dark, bright))
     }
 
-    /// The full search's outlines of a frame: OpenCV's candidate search without its
-    /// reading of the bits. The pixels darker than their local mean (`mean`, from
-    /// [`Detector::local_mean`]) by the threshold constant ([`Detector::threshold`]: OpenCV's adaptive threshold, one
-    /// window), or with `bright` those brighter by as much (the threshold of the negative
-    /// image: a marker's white quiet zone; under blur a small marker's thin black border
-    /// rarely closes into an outline, while its white margin still does), traced as
-    /// contours and kept as OpenCV keeps a candidate: a perimeter within the limits, four
-    /// corners after the polygon fit, convex, corners apart, off the image's border, in
-    /// clockwise order, the larger of two outlines at one place. Every outline is returned
-    /// as rejected, for each pass: the readings (`candidates`) read the quick way what is
-    /// sharp and by the model what is not, so OpenCV's reading of the bits (a fifth of its
-    /// search, and it reads none of the independent frames' blurred markers) is not run, nor
-    /// its adaptive threshold, which costs twice the box filter and its comparison here.
-    pub fn outlines(&self, searched: &Mat, mean: &Mat, bright: bool) -> Result<Detections> {
-        let binary = self.threshold(searched, mean, bright)?;
+    /// The full search's outlines of a frame from one of its binaries (`binary`, from
+    /// [`Detector::thresholds`]: the dark pixels, or the bright ones: a marker's white quiet
+    /// zone; under blur a small marker's thin black border rarely closes into an outline,
+    /// while its white margin still does): OpenCV's candidate search without its reading of
+    /// the bits, the binary traced as contours and kept as OpenCV keeps a candidate: a
+    /// perimeter within the limits, four corners after the polygon fit, convex, corners
+    /// apart, off the image's border, in clockwise order, the larger of two outlines at one
+    /// place. Every outline is returned as rejected, for each pass: the readings
+    /// (`candidates`) read the quick way what is sharp and by the model what is not, so
+    /// OpenCV's reading of the bits (a fifth of its search, and it reads none of the
+    /// independent frames' blurred markers) is not run, nor its adaptive threshold.
+    ///
+    /// `binary` is cleared of its specks first (`threshold::drop_specks`: components within
+    /// a 3 x 3 block, whose contours are shorter than the least perimeter of a frame of
+    /// 1134 px or more), which changes no outline kept and more than halves `findContours`'s
+    /// time on a noisy frame.
+    pub fn outlines(&self, binary: &mut Mat) -> Result<Detections> {
+        let (cols, rows) = (binary.cols(), binary.rows());
+        let least = (OUTLINE_MIN_PERIMETER_RATE * f64::from(cols.max(rows))) as usize;
+        if least > SPECK_CONTOUR_MAX_POINTS && binary.is_continuous() {
+            drop_specks(binary.data_bytes_mut()?, cols as usize, rows as usize);
+        }
+        self.outlines_of(binary)
+    }
+
+    /// [`Detector::outlines`] of `binary` as it is.
+    fn outlines_of(&self, binary: &Mat) -> Result<Detections> {
         let mut contours = Vector::<Vector<core::Point>>::new();
         imgproc::find_contours(
             &binary,
@@ -292,7 +317,7 @@ impl Detector {
             imgproc::CHAIN_APPROX_NONE,
             core::Point::new(0, 0),
         )?;
-        let (cols, rows) = (searched.cols(), searched.rows());
+        let (cols, rows) = (binary.cols(), binary.rows());
         let side = f64::from(cols.max(rows));
         let (min_perimeter, max_perimeter) = (
             (OUTLINE_MIN_PERIMETER_RATE * side) as usize,
@@ -384,38 +409,6 @@ impl Detector {
         Ok(out)
     }
 
-    /// 255 where `searched` is darker than its local mean `mean` ([`Detector::local_mean`])
-    /// by the threshold constant or more, or with `bright` brighter by as much, 0
-    /// elsewhere: OpenCV's inverted adaptive threshold (`src - mean <= -floor(constant)`)
-    /// of the image, or of its negative, exactly
-    /// (`the_thresholds_are_opencvs_adaptive_threshold`).
-    fn threshold(&self, searched: &Mat, mean: &Mat, bright: bool) -> Result<Mat> {
-        let least = self.threshold_constant.floor().max(0.0);
-        let mut binary = Mat::default();
-        if least < 1.0 {
-            // No margin: `src <= mean` (`>=` for the negative), which a saturating
-            // difference cannot tell from `src > mean`.
-            let op = if bright { core::CMP_GE } else { core::CMP_LE };
-            core::compare(searched, mean, &mut binary, op)?;
-            return Ok(binary);
-        }
-        let mut diff = Mat::default();
-        if bright {
-            core::subtract(searched, mean, &mut diff, &core::no_array(), -1)?;
-        } else {
-            core::subtract(mean, searched, &mut diff, &core::no_array(), -1)?;
-        }
-        // Saturating differences of at least `least`.
-        imgproc::threshold(
-            &diff,
-            &mut binary,
-            least - 1.0,
-            255.0,
-            imgproc::THRESH_BINARY,
-        )?;
-        Ok(binary)
-    }
-
     /// Whether `gray` is noisy enough to be smoothed before the outline search (see
     /// [`noise_level`]); never when `smoothing_px` is 0.
     pub fn is_noisy(&self, gray: &Mat) -> Result<bool> {
@@ -484,6 +477,8 @@ const OUTLINE_APPROX_RATE: f64 = 0.05;
 const OUTLINE_MIN_CORNER_RATE: f64 = 0.05;
 const OUTLINE_MIN_DISTANCE_RATE: f64 = 0.05;
 const OUTLINE_MIN_BORDER_PX: i32 = 2;
+/// The most points a contour of a component within a 3 x 3 block has (`drop_specks`).
+const SPECK_CONTOUR_MAX_POINTS: usize = 16;
 
 fn sub(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
     [a[0] - b[0], a[1] - b[1]]
@@ -503,17 +498,22 @@ fn quad_area(q: &[[f64; 2]; 4]) -> f64 {
 /// Frames noisier than this (grey levels) are smoothed before the outline search.
 const NOISY_GREY_LEVELS: f64 = 1.0;
 
+/// Columns between the pixels [`noise_level`] samples: every 16th of every fourth row,
+/// 14 400 of a 1280 x 720 frame (every fourth took 0.25 ms of a first frame; the median
+/// of a quarter as many is as sure of 1 grey level).
+const NOISE_STEP_PX: usize = 16;
+
 /// The frame's pixel noise, grey levels: the median absolute difference between a pixel
-/// and the mean of its four neighbours, on every fourth pixel of every fourth row, scaled
+/// and the mean of its four neighbours, on every 16th pixel of every fourth row, scaled
 /// to a Gaussian's sigma (`/ 0.6745`, and `sqrt(1 + 1/4)` for the neighbours' share). Flat
 /// floor dominates any frame, so edges hardly move the median.
 pub fn noise_level(gray: &Mat) -> Result<f64> {
     let (w, h) = (gray.cols() as usize, gray.rows() as usize);
     let step = gray.mat_step().first().copied().unwrap_or(0);
     let data = gray.data_bytes()?;
-    let mut diffs: Vec<i32> = Vec::with_capacity((w / 4) * (h / 4));
+    let mut diffs: Vec<i32> = Vec::with_capacity((w / NOISE_STEP_PX + 1) * (h / 4 + 1));
     for y in (1..h.saturating_sub(1)).step_by(4) {
-        for x in (1..w.saturating_sub(1)).step_by(4) {
+        for x in (1..w.saturating_sub(1)).step_by(NOISE_STEP_PX) {
             let at = |x: usize, y: usize| i32::from(data[y * step + x]);
             let around = at(x - 1, y) + at(x + 1, y) + at(x, y - 1) + at(x, y + 1);
             diffs.push((4 * at(x, y) - around).abs());
@@ -548,11 +548,86 @@ mod tests {
     use super::*;
 
     #[test]
+    fn dropping_the_specks_keeps_every_outline() {
+        // A 1280 x 720 frame of blocks (squares of 6 to 14 px, dark and bright), dots of 1-2
+        // px and noise of 3 grey levels, as a full search thresholds it: the outlines of
+        // both binaries are the same with and without their specks, which were most of the
+        // contours.
+        let (w, h) = (1280i32, 720i32);
+        let mut state = 2_024_u32;
+        let mut next = || {
+            state = state.wrapping_mul(1_103_515_245).wrapping_add(12_345);
+            state >> 16
+        };
+        let mut img =
+            Mat::new_rows_cols_with_default(h, w, core::CV_8UC1, Scalar::all(128.0)).unwrap();
+        for by in (20..h - 40).step_by(37) {
+            for bx in (20..w - 40).step_by(41) {
+                let side = 6 + (next() % 9) as i32;
+                let v = if next() % 2 == 0 { 40.0 } else { 220.0 };
+                imgproc::rectangle(
+                    &mut img,
+                    Rect::new(bx, by, side, side),
+                    Scalar::all(v),
+                    -1,
+                    imgproc::LINE_8,
+                    0,
+                )
+                .unwrap();
+            }
+        }
+        // Specks: 4000 dots of 1 or 2 px, dark and bright, anywhere.
+        for _ in 0..4000 {
+            let (x, y) = ((next() % w as u32) as i32, (next() % h as u32) as i32);
+            let side = 1 + (next() % 2) as i32;
+            let v = if next() % 2 == 0 { 60.0 } else { 200.0 };
+            imgproc::rectangle(
+                &mut img,
+                Rect::new(x, y, side, side),
+                Scalar::all(v),
+                -1,
+                imgproc::LINE_8,
+                0,
+            )
+            .unwrap();
+        }
+        for y in 0..h {
+            for v in img.at_row_mut::<u8>(y).unwrap() {
+                let n = (next() % 7) as i32 - 3;
+                *v = (i32::from(*v) + n).clamp(0, 255) as u8;
+            }
+        }
+        let count = |b: &Mat| {
+            let mut c = Vector::<Vector<core::Point>>::new();
+            imgproc::find_contours(
+                b,
+                &mut c,
+                imgproc::RETR_LIST,
+                imgproc::CHAIN_APPROX_NONE,
+                core::Point::new(0, 0),
+            )
+            .unwrap();
+            c.len()
+        };
+        let detector = Detector::new(&TrackerConfig::robotarium(0.06)).unwrap();
+        let (dark, bright) = detector.thresholds(&img).unwrap();
+        for binary in [dark, bright] {
+            let whole = detector.outlines_of(&binary).unwrap();
+            let mut cleaned = binary.try_clone().unwrap();
+            let kept = detector.outlines(&mut cleaned).unwrap();
+            assert!(whole.rejected.len() > 100, "{}", whole.rejected.len());
+            assert_eq!(whole.rejected, kept.rejected);
+            let (before, after) = (count(&binary), count(&cleaned));
+            assert!(5 * after < 3 * before, "{before} -> {after} contours");
+        }
+    }
+
+    #[test]
     fn the_thresholds_are_opencvs_adaptive_threshold() {
-        // A noisy image with edges (random blocks plus noise), odd sizes, for windows 3, 5
-        // and 7 and constants 0, 5, 4.5 (rounded down) and 12: the dark threshold equals OpenCV's
-        // adaptive threshold of the image, the bright one that of its negative, pixel for
-        // pixel.
+        // A noisy image with edges (random blocks plus noise), odd sizes, for windows 3, 5,
+        // 7 and 11 (the fast path) and 13 (the plain one) and constants 0, 3, 5, 4.5 (rounded
+        // down) and 12: the dark threshold equals OpenCV's adaptive threshold of the image,
+        // the bright one that of its negative, pixel for pixel.
         let (w, h) = (53i32, 41i32);
         let mut state = 987_654_321u32;
         let mut img =
@@ -571,16 +646,21 @@ mod tests {
         }
         let mut negative = Mat::default();
         core::bitwise_not(&img, &mut negative, &core::no_array()).unwrap();
-        for (window, constant) in [(7u32, 5.0), (3, 0.0), (7, 4.5), (5, 12.0)] {
+        for (window, constant) in [
+            (7u32, 5.0),
+            (3, 0.0),
+            (7, 4.5),
+            (5, 12.0),
+            (11, 5.0),
+            (13, 3.0),
+        ] {
             let config = TrackerConfig {
                 threshold_window_px: window,
                 threshold_constant: constant,
                 ..TrackerConfig::robotarium(0.06)
             };
             let detector = Detector::new(&config).unwrap();
-            let mean = detector.local_mean(&img).unwrap();
-            let dark = detector.threshold(&img, &mean, false).unwrap();
-            let bright = detector.threshold(&img, &mean, true).unwrap();
+            let (dark, bright) = detector.thresholds(&img).unwrap();
             for (ours, src) in [(&dark, &img), (&bright, &negative)] {
                 let mut theirs = Mat::default();
                 imgproc::adaptive_threshold(
