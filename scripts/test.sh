@@ -33,4 +33,7 @@ fi
 
 # Benchmarks are run by hand (cargo bench); make sure they still build.
 cargo build --release --workspace --benches
+
+# The workspace is clippy-clean (tests and benches included): keep it so.
+cargo clippy --release --workspace --all-targets -- -D warnings
 echo "test.sh: all tests passed"

@@ -598,6 +598,10 @@ impl Nibbles {
     }
 
     /// The tables of the projected sums of a code of `bits` bits.
+    #[expect(
+        clippy::needless_range_loop,
+        reason = "groups g <= h index a pair table"
+    )]
     fn fill(&mut self, bits: usize, pxx: &[f64], pxy: &[f64], bx0: &[f64]) {
         let cols = 1 + bits;
         let groups = self.groups;
@@ -634,8 +638,8 @@ impl Nibbles {
                     let prev = table[v & (v - 1)];
                     match col(g, t) {
                         Some(i) => {
-                            for u in 0..16 {
-                                table[v][u] = prev[u] + rows[i][h][u];
+                            for ((t, p), r) in table[v].iter_mut().zip(&prev).zip(&rows[i][h]) {
+                                *t = p + r;
                             }
                         }
                         None => table[v] = prev,

@@ -636,7 +636,7 @@ mod tests {
             let row = img.at_row_mut::<u8>(y).unwrap();
             for (x, v) in row.iter_mut().enumerate() {
                 state = state.wrapping_mul(1_103_515_245).wrapping_add(12_345);
-                let base: u32 = if (x / 5 + y as usize / 7) % 2 == 0 {
+                let base: u32 = if (x / 5 + y as usize / 7).is_multiple_of(2) {
                     60
                 } else {
                     190

@@ -327,7 +327,7 @@ impl Tracker {
         let mut match_ssd: Vec<(u32, Option<f64>)> = Vec::new();
         for (i, f) in self.followed.iter().enumerate() {
             let mut predicted = f.predicted_px();
-            let verify = (self.frames + i as u64) % VERIFY_EVERY == 0;
+            let verify = (self.frames + i as u64).is_multiple_of(VERIFY_EVERY);
             // The predicted outline moved to where the last frame's pixels match best.
             let guess = sub2(mean4(&predicted), mean4(&f.corners_px));
             let matched = f.patch.as_ref().and_then(|p| p.best_shift(&view, guess));

@@ -413,7 +413,7 @@ fn a_reference_marker_covered_is_not_carried() {
     let calib = CameraCalibration::robotarium_1280x720().unwrap();
     let config = TrackerConfig::robotarium(cvf::MARKER_HEIGHT_M);
     let robots = cvf::random_robots(ROBOTS, 800);
-    let covered = cvf::reference_markers()[1].clone();
+    let covered = cvf::reference_markers()[1];
     let px = cam.project(&covered.corners_m());
     let lo = |k: usize| px.iter().map(|p| p[k]).fold(f64::INFINITY, f64::min) - 4.0;
     let hi = |k: usize| px.iter().map(|p| p[k]).fold(f64::NEG_INFINITY, f64::max) + 4.0;
