@@ -211,20 +211,14 @@ impl ContactWorld {
     /// the next step, with the velocity that takes it there.
     pub fn follow(&mut self, i: usize, pose: [f64; 3]) {
         let b = &mut self.world.bodies[self.bodies[i]];
-        b.set_next_kinematic_position(Pose::new(
-            Vector::new(pose[0] as f32, pose[1] as f32),
-            pose[2] as f32,
-        ));
+        b.set_next_kinematic_position(body_pose(pose));
     }
 
     /// Puts kinematic robot `i` at `pose` now, at rest: where a physical robot
     /// is first seen, however far from its scene pose (not a move).
     pub fn place(&mut self, i: usize, pose: [f64; 3]) {
         let b = &mut self.world.bodies[self.bodies[i]];
-        b.set_position(
-            Pose::new(Vector::new(pose[0] as f32, pose[1] as f32), pose[2] as f32),
-            true,
-        );
+        b.set_position(body_pose(pose), true);
         b.set_linvel(Vector::ZERO, true);
         b.set_angvel(0.0, true);
     }
@@ -325,6 +319,11 @@ impl ContactWorld {
     pub fn in_contact(&self, i: usize) -> bool {
         self.in_contact[i]
     }
+}
+
+/// A body's pose in rapier's single precision, from `[x_m, y_m, theta_rad]`.
+fn body_pose(pose: [f64; 3]) -> Pose {
+    Pose::new(Vector::new(pose[0] as f32, pose[1] as f32), pose[2] as f32)
 }
 
 fn key(b: Body) -> (u8, usize) {
