@@ -21,6 +21,14 @@
 //! bridge with `realtime_priority = 20` (its caller and I/O thread under
 //! `SCHED_FIFO`; the emulator stays at normal priority), or says why it was refused.
 //!
+//! The round trip bounds the command's latency from above; the command's own
+//! latency is a row of its own: from the moment the step's commands were handed to
+//! the bridge to the moment each robot's firmware took the new command (its drive
+//! changed: the bench's speed alternates by 1 mm/s from step to step), on this
+//! host's clock (the emulator's robots run in this process). A last run has the probes at the
+//! bridge's default rate (10 Hz: one step in three), as a run outside this bench
+//! sends them.
+//!
 //! Two more baselines bound the `command()` call from below: the step's datagrams
 //! through the bridge's own batched send with nothing else in the process, read
 //! after the batch or by a thread as they arrive (on loopback the sender also does
@@ -235,6 +243,7 @@ fn bridge_run(
     secs: f64,
     tick_hz: f64,
     realtime: Option<u8>,
+    probe_hz: f64,
 ) -> (Vec<Row>, Vec<(&'static str, f64, f64)>) {
     let config = BridgeConfig {
         registry: Registry::for_emulator(&(0..robots as u32).collect::<Vec<_>>()).unwrap(),
@@ -243,8 +252,8 @@ fn bridge_run(
             listen: "127.0.0.1:0".parse().unwrap(),
         },
         failsafe: hwbridge::FailsafeLimits {
-            // Probes at the command rate: one rides with every command.
-            probe_hz: 30.0,
+            // At the command rate (30 Hz), a probe rides with every command.
+            probe_hz,
             link_timeout_s: 1.0,
             ready_timeout_s: 30.0,
             ..Default::default()
@@ -272,20 +281,41 @@ fn bridge_run(
     let steps = ((secs + 1.0) / DT_S) as u64;
     let warm_up = (1.0 / DT_S) as u64;
     let mut call = Histogram::default();
-    let commands: Vec<[f64; 2]> = (0..robots)
-        .map(|i| [0.05, if i % 2 == 0 { 0.5 } else { -0.5 }])
-        .collect();
+    // A new command every step (the speed alternates by 1 mm/s), so that each
+    // step's command changes every robot's drive.
+    let commands = |step: u64| -> Vec<[f64; 2]> {
+        let v = if step.is_multiple_of(2) { 0.05 } else { 0.051 };
+        (0..robots)
+            .map(|i| [v, if i % 2 == 0 { 0.5 } else { -0.5 }])
+            .collect()
+    };
     let mut threads_at_warm_up = ThreadTimes::default();
+    // One way: from the moment the step's commands were handed to the bridge to
+    // the moment each robot's firmware took its new command (its drive changed),
+    // read on this host's clock from the emulator a step later; a robot whose drive
+    // has not changed since is counted missed.
+    let mut one_way = Histogram::default();
+    let mut missed = 0u64;
+    let mut handed: Option<Instant> = None;
     for step in 0..steps {
         if step == warm_up {
             bridge.reset_rtt();
             threads_at_warm_up = ThreadTimes::now();
         }
         bridge.observe(step as f64 * DT_S);
+        if let Some(t0) = handed {
+            for at in emu.drive_change_times() {
+                match at.and_then(|at| at.checked_duration_since(t0)) {
+                    Some(latency) => one_way.record(latency.as_secs_f64()),
+                    None => missed += 1,
+                }
+            }
+        }
         let t0 = Instant::now();
-        bridge.command(step, &commands);
+        bridge.command(step, &commands(step));
         if step >= warm_up {
             call.record(t0.elapsed().as_secs_f64());
+            handed = Some(t0);
         }
     }
     let threads = ThreadTimes::now().per_step_since(&threads_at_warm_up, steps - warm_up);
@@ -298,6 +328,12 @@ fn bridge_run(
     let probes_sent: u64 = report.robots.iter().map(|r| r.link.probes_sent).sum();
     let answered: u64 = report.robots.iter().map(|r| r.link.probes_answered).sum();
     let lost_probes = probes_sent.saturating_sub(answered);
+    let probes = if probe_hz >= 30.0 {
+        String::new()
+    } else {
+        format!(", probes {probe_hz} Hz")
+    };
+    let priority = format!("{probes}{priority}");
     let rtt = Row {
         name: format!(
             "command -> robot -> reply, {robots} robots, emulator {tick_hz} Hz{priority}"
@@ -309,6 +345,13 @@ fn bridge_run(
             "{lost_probes} probe replies missing; emulator fell behind {} times",
             emu.long_steps()
         ),
+    };
+    let applied = Row {
+        name: format!("command -> applied by the robot, one way ({tick_hz} Hz{priority})"),
+        latency: one_way.summary(),
+        sent: one_way.summary().count + missed,
+        lost: missed,
+        note: "robot clock = this host's; lost: drive unchanged a step later".into(),
     };
     let read_delay = Row {
         name: format!("reply arrived -> read by the bridge ({tick_hz} Hz{priority})"),
@@ -322,9 +365,9 @@ fn bridge_run(
         latency: call.summary(),
         sent: call.summary().count,
         lost: 0,
-        note: format!("{} datagrams per call", 2 * robots),
+        note: format!("{:.0} datagrams per call", sent as f64 / steps as f64),
     };
-    (vec![rtt, read_delay, send], threads)
+    (vec![rtt, applied, read_delay, send], threads)
 }
 
 /// Why the bridge's threads were not raised to real-time priority, if they were not.
@@ -362,10 +405,16 @@ fn main() {
         send_floor(robots, 300, true),
     ];
     let mut threads = Vec::new();
-    for (tick_hz, realtime) in [(2000.0, None), (200.0, None), (200.0, Some(20))] {
-        let (run_rows, t) = bridge_run(robots, secs, tick_hz, realtime);
+    let default_probes = hwbridge::FailsafeLimits::default().probe_hz;
+    for (tick_hz, realtime, probe_hz) in [
+        (2000.0, None, 30.0),
+        (200.0, None, 30.0),
+        (200.0, Some(20), 30.0),
+        (200.0, None, default_probes),
+    ] {
+        let (run_rows, t) = bridge_run(robots, secs, tick_hz, realtime, probe_hz);
         rows.extend(run_rows);
-        threads.push((tick_hz, realtime, t));
+        threads.push((tick_hz, realtime, probe_hz, t));
     }
     println!();
     println!(
@@ -384,9 +433,10 @@ fn main() {
             r.note
         );
     }
-    for (tick_hz, realtime, t) in &threads {
+    for (tick_hz, realtime, probe_hz, t) in &threads {
         println!();
         let priority = realtime.map_or(String::new(), |p| format!(", realtime_priority {p}"));
+        let priority = format!("{priority}, probes {probe_hz} Hz");
         println!(
             "{:<60} {:>9} {:>9}",
             format!("per step, emulator {tick_hz} Hz{priority}"),

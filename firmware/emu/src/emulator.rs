@@ -35,6 +35,8 @@ const MAX_CATCH_UP_STEPS: u64 = 200;
 struct Snapshot {
     truth: TruthFrame,
     counters: Vec<Counters>,
+    /// When each robot's drive last changed (emulator time).
+    drive_changes: Vec<Option<firmware::time::Instant>>,
     truth_frames_sent: u64,
     long_steps: u64,
 }
@@ -69,6 +71,8 @@ pub struct Emulator {
     threads: Vec<JoinHandle<()>>,
     robots: Vec<RobotInfo>,
     truth_from: Option<SocketAddr>,
+    /// The emulator time's origin: the firmware's `Instant::ZERO`.
+    start: std::time::Instant,
 }
 
 impl Emulator {
@@ -99,6 +103,7 @@ impl Emulator {
                     snapshot: Mutex::new(Snapshot {
                         truth: part.truth(),
                         counters: part.counters(),
+                        drive_changes: part.drive_changes(),
                         ..Snapshot::default()
                     }),
                     faults_changed: AtomicBool::new(false),
@@ -117,6 +122,7 @@ impl Emulator {
             threads: Vec::with_capacity(parts.len()),
             robots,
             truth_from,
+            start,
         };
         for (shard, part) in parts.into_iter().enumerate() {
             let truth = match &truth {
@@ -171,6 +177,22 @@ impl Emulator {
             counters.extend_from_slice(&lock(shard).counters);
         }
         counters
+    }
+
+    /// When each robot's drive (a velocity, wheel speeds, a target pose, stopped)
+    /// last changed, by id, on this host's clock (updated every step, to the
+    /// microsecond): the moment a new command took effect, which a command's
+    /// one-way latency is measured to.
+    pub fn drive_change_times(&self) -> Vec<Option<std::time::Instant>> {
+        let mut times = Vec::with_capacity(self.robots.len());
+        for shard in &self.shared.shards {
+            times.extend(
+                lock(shard).drive_changes.iter().map(|t| {
+                    t.map(|t| self.start + std::time::Duration::from_micros(t.as_micros()))
+                }),
+            );
+        }
+        times
     }
 
     /// Ground-truth frames sent over UDP so far (each thread sends its robots'
@@ -371,6 +393,7 @@ impl Runner<'_> {
         let mut snap = lock(self.shard);
         snap.truth = frame;
         snap.counters = self.fleet.counters();
+        snap.drive_changes = self.fleet.drive_changes();
         snap.truth_frames_sent += sent as u64;
         snap.long_steps += long_step as u64;
     }

@@ -70,6 +70,8 @@ struct EmuRobot {
     /// How far its body, power and clock have been simulated: the fleet's time,
     /// or later after [`Fleet::serve`].
     at: Instant,
+    /// When a firmware poll last changed its drive.
+    drive_changed_at: Option<Instant>,
 }
 
 impl EmuRobot {
@@ -120,7 +122,11 @@ impl EmuRobot {
     /// frozen, only loses what its radio heard).
     fn poll_firmware(&mut self) {
         if self.powered && !self.frozen {
+            let drive = self.firmware.drive();
             self.firmware.poll();
+            if self.firmware.drive() != drive {
+                self.drive_changed_at = Some(self.at);
+            }
         } else {
             self.firmware.peripherals_mut().radio.drain();
         }
@@ -167,6 +173,7 @@ impl Fleet {
                 powered: config.initial_soc > 0.0,
                 frozen: false,
                 at: Instant::ZERO,
+                drive_changed_at: None,
             });
         }
         Ok(Fleet {
@@ -194,6 +201,13 @@ impl Fleet {
     /// Every robot's firmware counters, by id.
     pub fn counters(&self) -> Vec<Counters> {
         self.robots.iter().map(|r| *r.firmware.counters()).collect()
+    }
+
+    /// When each robot's drive (what its firmware drives the wheels by: a velocity,
+    /// wheel speeds, a target pose, stopped) last changed, by id; `None` if it has
+    /// not changed since the fleet started.
+    pub fn drive_changes(&self) -> Vec<Option<Instant>> {
+        self.robots.iter().map(|r| r.drive_changed_at).collect()
     }
 
     /// Robot `id`'s firmware, to inspect its state.

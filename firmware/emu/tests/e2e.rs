@@ -287,3 +287,49 @@ fn robots_on_several_threads_register_answer_and_freeze_as_on_one() {
     assert_eq!(ids, (0..7).collect::<Vec<_>>());
     assert_eq!(emu.counters().len(), 7);
 }
+
+#[test]
+fn the_moment_a_command_changes_a_robots_drive_is_reported_on_the_hosts_clock() {
+    let mut server = RefServer::bind("127.0.0.1:0").unwrap();
+    let emu = Emulator::spawn(EmulatorConfig {
+        robots: 4,
+        server: server.local_addr().unwrap(),
+        threads: 2,
+        ..EmulatorConfig::default()
+    })
+    .unwrap();
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while server.registered().len() < 4 {
+        assert!(Instant::now() < deadline, "{:?}", server.registered());
+        server.poll(Duration::from_millis(10)).unwrap();
+    }
+    let before = emu.drive_change_times();
+    assert_eq!(before.len(), 4);
+    // Robot 2 (on the second thread) gets a new velocity; the others nothing.
+    let mac = emu.robots()[2].mac;
+    let sent = Instant::now();
+    server
+        .send(
+            &mac,
+            &Command::SetVelocities {
+                v_mps: 0.05,
+                w_radps: 0.5,
+            },
+        )
+        .unwrap();
+    server.poll(Duration::from_millis(100)).unwrap();
+    let after = emu.drive_change_times();
+    for (id, (b, a)) in before.iter().zip(&after).enumerate() {
+        if id == 2 {
+            let at = a.expect("robot 2's drive changed");
+            assert!(
+                // The emulator's clock counts whole microseconds.
+                at + Duration::from_micros(1) >= sent && at <= sent + Duration::from_millis(50),
+                "changed {:?} after the send",
+                at.checked_duration_since(sent)
+            );
+        } else {
+            assert_eq!(a, b, "robot {id} got no command");
+        }
+    }
+}
