@@ -6,12 +6,12 @@
 //! cargo bench -p hwbridge --bench latency -- --robots 20 --secs 5
 //! ```
 //!
-//! Every step, each robot gets its velocity command followed at once by a probe
-//! (msgType 22, which the firmware answers); the robot reads them in order (in one
-//! poll, or the command first), so when the probe is answered the command has been
-//! applied, and the probe's round trip, timed from the moment the step's commands
-//! were handed to the bridge, bounds the command's latency from above (it includes
-//! the way back and the robots ahead in the batch). The round trip ends when the
+//! Every step, each robot gets its velocity command, and after all the commands a
+//! probe (msgType 22, which the firmware answers); the robot reads them in order (in
+//! one poll, or the command first), so when the probe is answered the command has
+//! been applied, and the probe's round trip, timed from the moment the step's
+//! commands were handed to the bridge, bounds the command's latency from above (it
+//! includes the way back, every command and the probes ahead in the batch). The round trip ends when the
 //! reply reaches this host (the kernel's receive timestamp, as `ping` measures);
 //! how long replies then wait for the bridge's I/O thread to read them is its own
 //! row, so the sum is what a read sees. Losses compare what the bridge
@@ -147,8 +147,8 @@ fn raw_udp_round_trip(samples: usize) -> Row {
     }
 }
 
-/// The floor of a `command()` call: the step's datagrams (a command and a probe for
-/// each of `robots` sockets) through the bridge's own batched send, without the
+/// The floor of a `command()` call: the step's datagrams (a command for each of
+/// `robots` sockets, then a probe for each) through the bridge's own batched send, without the
 /// bridge's state, encoding or lock; `reader`: a thread takes them in as they arrive
 /// (as the emulator does), else nobody reads until the batch is out.
 fn send_floor(robots: usize, steps: usize, reader: bool) -> Row {
@@ -167,7 +167,8 @@ fn send_floor(robots: usize, steps: usize, reader: bool) -> Row {
     let probe = br#"{"msgType":22}"#;
     let batch: Vec<(std::net::SocketAddr, &[u8])> = addrs
         .iter()
-        .flat_map(|a| [(*a, &command[..]), (*a, &probe[..])])
+        .map(|a| (*a, &command[..]))
+        .chain(addrs.iter().map(|a| (*a, &probe[..])))
         .collect();
     let drain = |sockets: &[UdpSocket]| {
         let mut buf = [0u8; 600];

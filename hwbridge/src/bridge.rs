@@ -363,11 +363,11 @@ impl Bridge {
     /// Sends step `step`'s commands `[v_mps, omega_radps]`, one per attached robot
     /// in order (missing ones: stop). Only the newest step counts: a step not newer
     /// than one already sent is dropped and counted. A robot that is not tracked, or
-    /// a non-finite command, gets a stop instead. A probe that is due follows its
-    /// robot's command at once, timed from this call. The batch is decided under the
-    /// state's lock and sent after it is released, robot by robot (on Linux in one
-    /// `sendmmsg` call), so no robot's command waits for the others' probes and the
-    /// I/O thread takes the first replies in while the last commands go out.
+    /// a non-finite command, gets a stop instead. The probes that are due go out
+    /// behind all the commands (no command waits for another robot's probe), timed
+    /// from this call. The batch is decided under the state's lock and sent after it
+    /// is released (on Linux in one `sendmmsg` call), so the I/O thread takes the
+    /// first replies in while the last probes go out.
     pub fn command(&mut self, step: u64, commands: &[[f64; 2]]) {
         let batch_start = Instant::now();
         let attached = &self.attached;

@@ -376,9 +376,14 @@ impl State {
             } else {
                 self.stop_robot(i, now);
             }
-            // Right behind its command: the robot reads both, and the reply bounds
-            // the command's latency from above.
-            if self.robots[i].next_probe_at.is_some_and(|t| now >= t) {
+        }
+        // The probes that are due go behind every robot's command, so that no command
+        // waits for another robot's probe. Each robot reads its datagrams in order, so
+        // the reply to its probe still bounds its command's latency from above.
+        for &i in attached {
+            if self.robots[i].addr.is_some()
+                && self.robots[i].next_probe_at.is_some_and(|t| now >= t)
+            {
                 self.probe(i, now, counted_from, 0.0);
             }
         }

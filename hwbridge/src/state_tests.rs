@@ -175,7 +175,7 @@ fn a_stalled_twin_stops_every_attached_robot_repeatedly() {
 }
 
 #[test]
-fn a_step_sends_each_robot_its_command_then_its_probe() {
+fn a_step_sends_every_robots_command_then_the_probes() {
     let entry = |i: u8| RegistryEntry {
         mac: MacAddress([0x02, 0x47, 0x52, 0, 0, i]),
         id: u32::from(i),
@@ -210,11 +210,11 @@ fn a_step_sends_each_robot_its_command_then_its_probe() {
         sent,
         [
             (addr(2), v(0.1, 0.5)),
-            (addr(2), Command::GetBattVolt),
             (addr(1), Command::StopAllRobots),
-            (addr(1), Command::GetBattVolt),
             // No third command: zero velocity.
             (addr(0), v(0.0, 0.0)),
+            (addr(2), Command::GetBattVolt),
+            (addr(1), Command::GetBattVolt),
             (addr(0), Command::GetBattVolt),
         ]
     );
