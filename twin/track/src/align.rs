@@ -145,9 +145,16 @@ pub fn align(
 }
 
 /// The model's terms at one pixel: `[W, dW/dqx, dW/dqy, dW/ds]` and the same of `O`
-/// (`at`: the pixel relative to the outline's origin).
+/// (`at`: the pixel relative to the outline's origin); `axes` is room for the two axes,
+/// kept from pixel to pixel.
 #[inline(always)]
-fn pixel_terms(p: &Params, at: [f64; 2], n: usize, mask: u64) -> ([f64; 4], [f64; 4]) {
+fn pixel_terms(
+    p: &Params,
+    at: [f64; 2],
+    n: usize,
+    mask: u64,
+    axes: &mut [Axis; 2],
+) -> ([f64; 4], [f64; 4]) {
     let cells = n + 2;
     let top = cells as i32;
     let s = p[6];
@@ -155,7 +162,9 @@ fn pixel_terms(p: &Params, at: [f64; 2], n: usize, mask: u64) -> ([f64; 4], [f64
         p[0] * at[0] + p[1] * at[1] + p[4],
         p[2] * at[0] + p[3] * at[1] + p[5],
     ];
-    let (ax, ay) = (Axis::at(q[0], s, cells), Axis::at(q[1], s, cells));
+    let [ax, ay] = axes;
+    ax.set(q[0], s, cells);
+    ay.set(q[1], s, cells);
     // [value, d/dq (own axis), d/ds] per axis.
     let (qx, qy) = (ax.mass(-1, top + 1), ay.mass(-1, top + 1));
     let (mx, my) = (ax.mass(0, top), ay.mass(0, top));
@@ -252,13 +261,14 @@ fn normal_equations(
     let mut jtj = [[0.0; PARAMS]; PARAMS];
     let mut jtr = [0.0; PARAMS];
     let mut cost = 0.0;
+    let mut axes = [Axis::new(), Axis::new()];
     for ((y, w), at) in samples
         .values
         .iter()
         .zip(&samples.weights)
         .zip(&samples.at_px)
     {
-        let (white, outside) = pixel_terms(p, *at, n, mask);
+        let (white, outside) = pixel_terms(p, *at, n, mask, &mut axes);
         let (r, g) = residual_and_gradient(p, *at, *y, &white, &outside);
         cost += w * r * r;
         add_normal(&mut jtj, &mut jtr, *w, r, &g);
@@ -287,13 +297,14 @@ pub fn polish(samples: &Samples, fit: &Fit, n: usize, mask: u64) -> Option<Fit> 
     // The terms once a pixel; the levels' least squares from them.
     let mut terms = Vec::with_capacity(samples.values.len());
     let (mut ata, mut atb) = ([[0.0; 3]; 3], [0.0; 3]);
+    let mut axes = [Axis::new(), Axis::new()];
     for ((y, w), at) in samples
         .values
         .iter()
         .zip(&samples.weights)
         .zip(&samples.at_px)
     {
-        let (white, outside) = pixel_terms(&p, *at, n, mask);
+        let (white, outside) = pixel_terms(&p, *at, n, mask, &mut axes);
         let g = [1.0, white[0], outside[0]];
         for i in 0..3 {
             atb[i] += w * g[i] * y;

@@ -25,7 +25,7 @@ use opencv::prelude::*;
 use crate::align::{CONVERGED_BEFORE_POLISH_PX, CONVERGED_PX, Fit, align, polish};
 use crate::error::Result;
 use crate::geometry::Homography;
-use crate::model::{Affine, Axis, Domain, MAX_CELLS, Samples};
+use crate::model::{Affine, Axis, Domain, MAX_BOUNDS, MAX_CELLS, Samples};
 use crate::refine::GrayView;
 
 /// Blur of the first ranking, before the fit, pixels (the effective sigma of a sharp
@@ -697,13 +697,14 @@ impl Stats {
         self.reset();
         let cells = n + 2;
         let mut x = std::mem::take(&mut self.x);
+        let mut axes = [[0.0; MAX_BOUNDS]; 2];
         for ((y, w), p) in samples
             .values
             .iter()
             .zip(&samples.weights)
             .zip(&samples.at_px)
         {
-            let o = design_row(&mut x, to_cells.apply(*p), s, n, cells);
+            let o = design_row(&mut x, &mut axes, to_cells.apply(*p), s, n, cells);
             self.add(&x, o, *y, *w);
         }
         self.x = x;
@@ -727,8 +728,9 @@ impl Stats {
         other.reset();
         let cells = n + 2;
         let mut x = std::mem::take(&mut self.x);
+        let mut axes = [[0.0; MAX_BOUNDS]; 2];
         for (i, p) in a.at_px.iter().enumerate() {
-            let o = design_row(&mut x, to_cells.apply(*p), s, n, cells);
+            let o = design_row(&mut x, &mut axes, to_cells.apply(*p), s, n, cells);
             self.add(&x, o, a.values[i], a.weights[i]);
             other.add(&x, o, b.values[i], b.weights[i]);
         }
@@ -866,10 +868,19 @@ impl Stats {
 
 /// The ranking regression's row of the pixel at cell coordinates `q` for a blur of `s`
 /// cells, into `x` (`W0`: the quiet zone ring, then one column per data cell), and its
-/// outside `O`.
+/// outside `O`; `axes` is room for the two axes' CDFs, kept from pixel to pixel.
 #[inline]
-fn design_row(x: &mut [f64], q: [f64; 2], s: f64, n: usize, cells: usize) -> f64 {
-    let (ax, ay) = (Axis::cdf_at(q[0], s, cells), Axis::cdf_at(q[1], s, cells));
+fn design_row(
+    x: &mut [f64],
+    axes: &mut [[f64; MAX_BOUNDS]; 2],
+    q: [f64; 2],
+    s: f64,
+    n: usize,
+    cells: usize,
+) -> f64 {
+    let [ax, ay] = axes;
+    Axis::cdf_into(ax, q[0], s, cells);
+    Axis::cdf_into(ay, q[1], s, cells);
     // Boundary b is at index b + 1.
     let t = cells;
     let (qx, qy) = (ax[t + 2] - ax[0], ay[t + 2] - ay[0]);

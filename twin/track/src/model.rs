@@ -24,7 +24,7 @@ use crate::refine::{GrayView, linear_lut};
 /// Most cells a side (7 x 7 data bits and the border).
 pub const MAX_CELLS: usize = 9;
 /// Boundaries on one axis: `-1..=cells + 1`.
-const MAX_BOUNDS: usize = MAX_CELLS + 3;
+pub const MAX_BOUNDS: usize = MAX_CELLS + 3;
 
 /// Where the pixels are modelled: the same blurred pattern is affine in linear light if
 /// the blur happened in light (a lens), in code values if it happened to the encoded
@@ -230,44 +230,68 @@ impl Axis {
     /// the readings took about 7 % less CPU.
     const REACH_BLURS: f64 = 4.0;
 
+    #[cfg(test)]
     pub fn at(x: f64, s: f64, cells: usize) -> Axis {
-        let mut out = Axis {
-            cdf: [0.0; MAX_BOUNDS],
-            d_dx: [0.0; MAX_BOUNDS],
-            d_ds: [0.0; MAX_BOUNDS],
-        };
-        let bounds = cells + 3;
-        let inv = 1.0 / s;
-        // Boundary k is at k - 1: those in (x - reach, x + reach) are computed, those above
-        // are 1.
-        let reach = Axis::REACH_BLURS * s;
-        let (first, end) = reach_range(x, reach, bounds);
-        let table = normal_table();
-        for k in first..end {
-            let z = (k as f64 - 1.0 - x) * inv;
-            let (cdf, pdf) = normal_in(table, z);
-            out.cdf[k] = cdf;
-            out.d_dx[k] = -pdf * inv;
-            out.d_ds[k] = -pdf * z * inv;
-        }
-        out.cdf[end..bounds].fill(1.0);
+        let mut out = Axis::new();
+        out.set(x, s, cells);
         out
     }
 
-    /// The CDF alone at the boundaries (what [`Axis::at`] gives as `cdf`), for sums that
-    /// need no derivatives.
-    pub fn cdf_at(x: f64, s: f64, cells: usize) -> [f64; MAX_BOUNDS] {
-        let mut cdf = [0.0; MAX_BOUNDS];
+    /// An axis to [`Axis::set`].
+    pub fn new() -> Axis {
+        Axis {
+            cdf: [0.0; MAX_BOUNDS],
+            d_dx: [0.0; MAX_BOUNDS],
+            d_ds: [0.0; MAX_BOUNDS],
+        }
+    }
+
+    /// The axis at coordinate `x` for a blur of `s` cells, in place: every boundary
+    /// written once (a new axis a pixel, zeroed and returned, cost a fill and a copy of
+    /// its 288 bytes, about 6 % of a first frame's instructions).
+    #[inline(always)]
+    pub fn set(&mut self, x: f64, s: f64, cells: usize) {
+        let bounds = cells + 3;
+        let inv = 1.0 / s;
+        // Boundary k is at k - 1: those in (x - reach, x + reach) are computed, those below
+        // are 0 and those above 1.
+        let reach = Axis::REACH_BLURS * s;
+        let (first, end) = reach_range(x, reach, bounds);
+        let table = normal_table();
+        for k in 0..bounds {
+            let (cdf, d_dx, d_ds) = if k < first {
+                (0.0, 0.0, 0.0)
+            } else if k >= end {
+                (1.0, 0.0, 0.0)
+            } else {
+                let z = (boundary_at(k) - x) * inv;
+                let (cdf, pdf) = normal_in(table, z);
+                (cdf, -pdf * inv, -pdf * z * inv)
+            };
+            self.cdf[k] = cdf;
+            self.d_dx[k] = d_dx;
+            self.d_ds[k] = d_ds;
+        }
+    }
+
+    /// The CDF alone at the boundaries (what [`Axis::set`] writes as `cdf`) into `cdf`, for
+    /// sums that need no derivatives.
+    #[inline(always)]
+    pub fn cdf_into(cdf: &mut [f64; MAX_BOUNDS], x: f64, s: f64, cells: usize) {
         let bounds = cells + 3;
         let inv = 1.0 / s;
         let reach = Axis::REACH_BLURS * s;
         let (first, end) = reach_range(x, reach, bounds);
         let table = normal_table();
-        for (k, c) in cdf.iter_mut().enumerate().take(end).skip(first) {
-            *c = normal_in(table, (k as f64 - 1.0 - x) * inv).0;
+        for (k, c) in cdf.iter_mut().enumerate().take(bounds) {
+            *c = if k < first {
+                0.0
+            } else if k >= end {
+                1.0
+            } else {
+                normal_in(table, (boundary_at(k) - x) * inv).0
+            };
         }
-        cdf[end..bounds].fill(1.0);
-        cdf
     }
 
     /// Blurred mass between boundaries `from` and `to` (cell coordinates, `-1..=cells+1`)
@@ -281,6 +305,13 @@ impl Axis {
             self.d_ds[j] - self.d_ds[i],
         ]
     }
+}
+
+/// The cell coordinate of boundary `k` (index `k`, at `k - 1`), as `k as f64 - 1.0`: through
+/// `i32`, a single instruction, where `usize -> f64` is several without AVX-512.
+#[inline(always)]
+fn boundary_at(k: usize) -> f64 {
+    f64::from(k as i32) - 1.0
 }
 
 /// The boundaries `first..end` (indices, boundary `k` at `k - 1`) within `reach` of `x`:
@@ -334,8 +365,11 @@ fn normal_in(table: &[[f64; 2]], z: f64) -> (f64, f64) {
     if !(t >= 0.0 && t < (2 * NORMAL_HALF) as f64) {
         return if z > 0.0 { (1.0, 0.0) } else { (0.0, 0.0) };
     }
-    let i = t as usize;
-    let f = t - i as f64;
+    // `t` is in `0..2 * NORMAL_HALF`: through `i32`, one instruction each way (`f64 ->
+    // usize` and back are several without AVX-512).
+    let i = t as i32;
+    let f = t - f64::from(i);
+    let i = i as usize;
     let (a, b) = (table[i], table[i + 1]);
     (a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]))
 }
