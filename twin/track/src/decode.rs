@@ -760,16 +760,20 @@ impl Stats {
         self.zy[0] += w * y;
         self.zy[1] += w * o * y;
         self.yy += w * y * y;
+        let x = &x[..cols];
+        let [zx0, zx1] = &mut self.zx;
+        let (zx0, zx1, xy) = (&mut zx0[..cols], &mut zx1[..cols], &mut self.xy[..cols]);
         for i in 0..cols {
             let wx = w * x[i];
             if wx == 0.0 {
                 continue;
             }
-            self.zx[0][i] += wx;
-            self.zx[1][i] += wx * o;
-            self.xy[i] += wx * y;
-            let row = &mut self.xx[i * cols..(i + 1) * cols];
-            for (g, xj) in row.iter_mut().zip(x).skip(i) {
+            zx0[i] += wx;
+            zx1[i] += wx * o;
+            xy[i] += wx * y;
+            // Slices of one length: the loop runs two columns an instruction.
+            let row = &mut self.xx[i * cols + i..(i + 1) * cols];
+            for (g, xj) in row.iter_mut().zip(&x[i..]) {
                 *g += wx * xj;
             }
         }
