@@ -41,12 +41,15 @@ impl GrayView<'_> {
         if !(x >= 0.0 && y >= 0.0) {
             return None;
         }
-        // Truncation is the floor here (both are at least 0), without a call into libm.
-        let (x0, y0) = (x as usize, y as usize);
-        if x0 + 1 >= self.width || y0 + 1 >= self.height {
+        // Truncation is the floor here (both are at least 0), without a call into libm;
+        // through `i64`, one instruction each way (`f64 -> usize` and back are several
+        // without AVX-512; a huge coordinate saturates and is refused below).
+        let (xi, yi) = (x as i64, y as i64);
+        if xi + 1 >= self.width as i64 || yi + 1 >= self.height as i64 {
             return None;
         }
-        let (fx, fy) = ((x - x0 as f64) as f32, (y - y0 as f64) as f32);
+        let (fx, fy) = ((x - xi as f64) as f32, (y - yi as f64) as f32);
+        let (x0, y0) = (xi as usize, yi as usize);
         let lut = linear_lut();
         let at = |xx: usize, yy: usize| lut[usize::from(self.data[yy * self.step + xx])];
         let top = at(x0, y0) * (1.0 - fx) + at(x0 + 1, y0) * fx;
