@@ -565,6 +565,8 @@ struct Stats {
 /// Codes of at most this many bits are ranked by [`Nibbles`].
 const NIBBLE_BITS: usize = 16;
 const NIBBLES: usize = NIBBLE_BITS / 4;
+/// Pairs of groups `g <= h`.
+const PAIRS: usize = NIBBLES * (NIBBLES + 1) / 2;
 
 /// For each group `g` of four data bits and each value `v` of those bits, the sums of
 /// [`Stats`]'s projected terms over the set bits: with `W = X b`, `b = [1, bits]`,
@@ -582,18 +584,38 @@ struct Nibbles {
 }
 
 impl Nibbles {
+    /// The pairs `g <= h`, row by row: `(0, 0), (0, 1), .., (1, 1), ..`.
+    #[inline(always)]
     fn pair_index(g: usize, h: usize) -> usize {
-        g * NIBBLES + h
+        const AT: [[usize; NIBBLES]; NIBBLES] = {
+            let mut at = [[0; NIBBLES]; NIBBLES];
+            let mut k = 0;
+            let mut g = 0;
+            while g < NIBBLES {
+                let mut h = g;
+                while h < NIBBLES {
+                    at[g][h] = k;
+                    k += 1;
+                    h += 1;
+                }
+                g += 1;
+            }
+            at
+        };
+        AT[g][h]
     }
 
+    /// Zeroed tables, element by element: `vec![table; n]` of these arrays checked every
+    /// entry for zero and then copied them (about 50 000 instructions a `Stats`, 2.5 % of
+    /// a first frame's).
     fn new(bits: usize) -> Nibbles {
         Nibbles {
             groups: bits.div_ceil(4),
             w0: [[0.0; 16]; NIBBLES],
             xy: [[0.0; 16]; NIBBLES],
             bx: [[0.0; 16]; NIBBLES],
-            pair: vec![[[0.0; 16]; 16]; NIBBLES * NIBBLES],
-            rows: vec![[[0.0; 16]; NIBBLES]; 1 + bits],
+            pair: (0..PAIRS).map(|_| [[0.0; 16]; 16]).collect(),
+            rows: (0..1 + bits).map(|_| [[0.0; 16]; NIBBLES]).collect(),
         }
     }
 
@@ -652,17 +674,27 @@ impl Nibbles {
     /// `(sum_{i, j in mask} pxx[i][j] + 2 sum_{i in mask} pxx[0][i], sum_{i in mask}
     /// pxy[i], sum_{i in mask} bx[0][i])`, bit `d` of `mask` being column `1 + d`.
     fn sums(&self, mask: u64) -> (f64, f64, f64) {
-        let mut v = [0usize; NIBBLES];
-        for (g, x) in v.iter_mut().enumerate().take(self.groups) {
-            *x = (mask >> (4 * g) & 15) as usize;
+        match self.groups {
+            4 => self.sums_of::<4>(mask),
+            3 => self.sums_of::<3>(mask),
+            2 => self.sums_of::<2>(mask),
+            1 => self.sums_of::<1>(mask),
+            _ => (0.0, 0.0, 0.0),
         }
+    }
+
+    /// [`Nibbles::sums`] for `G` groups, a constant: the loops unrolled, the tables' indices
+    /// known in range (a third of the instructions of a ranking's fits).
+    #[inline(always)]
+    fn sums_of<const G: usize>(&self, mask: u64) -> (f64, f64, f64) {
+        let v: [usize; G] = std::array::from_fn(|g| (mask >> (4 * g) & 15) as usize);
         let (mut sxx, mut sxy, mut bw) = (0.0, 0.0, 0.0);
-        for g in 0..self.groups {
+        for g in 0..G {
             sxx += 2.0 * self.w0[g][v[g]];
             sxy += self.xy[g][v[g]];
             bw += self.bx[g][v[g]];
             sxx += self.pair[Nibbles::pair_index(g, g)][v[g]][v[g]];
-            for h in g + 1..self.groups {
+            for h in g + 1..G {
                 sxx += 2.0 * self.pair[Nibbles::pair_index(g, h)][v[g]][v[h]];
             }
         }
