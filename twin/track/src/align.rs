@@ -235,8 +235,9 @@ fn add_normal(
     for i in 0..PARAMS {
         let wg = w * g[i];
         jtr[i] += wg * r;
-        for j in i..PARAMS {
-            jtj[i][j] += wg * g[j];
+        // Slices of one length: the loop runs two entries an instruction.
+        for (a, gj) in jtj[i][i..].iter_mut().zip(&g[i..]) {
+            *a += wg * gj;
         }
     }
 }

@@ -349,18 +349,22 @@ fn normal(z: f64) -> (f64, f64) {
 const NORMAL_STEPS: f64 = 64.0;
 const NORMAL_HALF: usize = 7 * 64;
 
-fn normal_table() -> &'static [[f64; 2]] {
-    static TABLE: std::sync::OnceLock<Vec<[f64; 2]>> = std::sync::OnceLock::new();
+/// Per step `i`: the CDF and density at its start and their rises to the next step's,
+/// `[c_i, d_i, c_{i+1} - c_i, d_{i+1} - d_i]` (one load a lookup).
+fn normal_table() -> &'static [[f64; 4]] {
+    static TABLE: std::sync::OnceLock<Vec<[f64; 4]>> = std::sync::OnceLock::new();
     TABLE.get_or_init(|| {
-        (0..=2 * NORMAL_HALF + 1)
+        let at: Vec<(f64, f64)> = (0..=2 * NORMAL_HALF + 1)
             .map(|i| normal_exact((i as f64 - NORMAL_HALF as f64) / NORMAL_STEPS))
-            .map(|(c, d)| [c, d])
+            .collect();
+        at.windows(2)
+            .map(|w| [w[0].0, w[0].1, w[1].0 - w[0].0, w[1].1 - w[0].1])
             .collect()
     })
 }
 
 #[inline]
-fn normal_in(table: &[[f64; 2]], z: f64) -> (f64, f64) {
+fn normal_in(table: &[[f64; 4]], z: f64) -> (f64, f64) {
     let t = z * NORMAL_STEPS + NORMAL_HALF as f64;
     if !(t >= 0.0 && t < (2 * NORMAL_HALF) as f64) {
         return if z > 0.0 { (1.0, 0.0) } else { (0.0, 0.0) };
@@ -370,8 +374,8 @@ fn normal_in(table: &[[f64; 2]], z: f64) -> (f64, f64) {
     let i = t as i32;
     let f = t - f64::from(i);
     let i = i as usize;
-    let (a, b) = (table[i], table[i + 1]);
-    (a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]))
+    let [c, d, dc, dd] = table[i];
+    (c + f * dc, d + f * dd)
 }
 
 /// The standard normal CDF (Abramowitz and Stegun 7.1.26, error under 1e-7) and density.
