@@ -21,6 +21,7 @@
 use opencv::aruco;
 use opencv::core::Ptr;
 use opencv::prelude::*;
+use std::sync::Mutex;
 
 use crate::align::{CONVERGED_BEFORE_POLISH_PX, CONVERGED_PX, Fit, align, polish};
 use crate::error::Result;
@@ -82,6 +83,42 @@ pub struct Codes {
     /// `rotated[id][k]`: the data cells (row-major in the outline's frame, bit `r n + c`)
     /// that are white when the outline's corner `k` is the marker's top-left.
     rotated: Vec<[u64; 4]>,
+    /// Ranking sums kept from one reading to the next ([`Codes::stats`]): a new [`Stats`]
+    /// is some 40 kB of tables to allocate and zero, about 3 % of a first frame's
+    /// instructions at two a reading.
+    spare: Mutex<Vec<Stats>>,
+}
+
+/// Most [`Stats`] kept in [`Codes::spare`] (a reading uses two at once).
+const SPARE_STATS: usize = 4;
+
+/// A [`Stats`] lent by [`Codes::stats`], handed back when dropped.
+struct Lent<'a> {
+    spare: &'a Mutex<Vec<Stats>>,
+    stats: Option<Stats>,
+}
+
+impl std::ops::Deref for Lent<'_> {
+    type Target = Stats;
+    fn deref(&self) -> &Stats {
+        self.stats.as_ref().expect("a lent Stats until dropped")
+    }
+}
+
+impl std::ops::DerefMut for Lent<'_> {
+    fn deref_mut(&mut self) -> &mut Stats {
+        self.stats.as_mut().expect("a lent Stats until dropped")
+    }
+}
+
+impl Drop for Lent<'_> {
+    fn drop(&mut self) {
+        if let (Some(stats), Ok(mut spare)) = (self.stats.take(), self.spare.lock())
+            && spare.len() < SPARE_STATS
+        {
+            spare.push(stats);
+        }
+    }
 }
 
 /// What [`Codes::read`] found.
@@ -166,7 +203,28 @@ impl Codes {
                 })
             })
             .collect();
-        Codes { side_bits, rotated }
+        Codes {
+            side_bits,
+            rotated,
+            spare: Mutex::new(Vec::new()),
+        }
+    }
+
+    /// Ranking sums for a code of this dictionary: a spare one (every sum is reset or
+    /// overwritten before it is read: `Stats::accumulate` starts from `Stats::reset`, and
+    /// `Stats::finish` writes every projection and table entry it reads) or a new one.
+    fn stats(&self) -> Lent<'_> {
+        let bits = self.side_bits * self.side_bits;
+        let kept = self
+            .spare
+            .lock()
+            .ok()
+            .and_then(|mut spare| spare.pop())
+            .filter(|s| s.bits == bits);
+        Lent {
+            spare: &self.spare,
+            stats: Some(kept.unwrap_or_else(|| Stats::new(bits))),
+        }
     }
 
     /// The quick reading of a sharp marker, tried before the model: the cells sampled in
@@ -243,12 +301,12 @@ impl Codes {
         let cells = n + 2;
         let start = Affine::from_corners(corners_px, cells as f64)?;
         let gathered = Samples::gather(img, &start, cells as f64, SAMPLE_MARGIN_CELLS)?;
-        let mut stats = Stats::new(n * n);
+        let mut stats = self.stats();
         let s = FIRST_BLUR_PX * start.scale();
         // The domain whose best first reading fits better. `gather` is in linear light: the
         // code values are a second copy; both domains' sums in one pass over the pixels.
         let code = gathered.in_domain(Domain::Code);
-        let mut code_stats = Stats::new(n * n);
+        let mut code_stats = self.stats();
         stats.accumulate_both(&mut code_stats, &gathered, &code, &start, n, s);
         let ranks = [self.rank(&stats), self.rank(&code_stats)];
         let mut first: Option<(Samples, Ranking, f64)> = None;
@@ -381,7 +439,7 @@ impl Codes {
             _ => gathered,
         };
         let s = hint.map_or(FIRST_BLUR_PX, |h| h.blur_px) * start.scale();
-        let mut stats = Stats::new(n * n);
+        let mut stats = self.stats();
         let levels = match hint {
             Some(h) => h.levels,
             None => {
