@@ -6,7 +6,7 @@
 //! leaves the black border grey, the edges alone are biased by the cells next to them,
 //! the whole pattern is not.
 
-use crate::model::{Affine, Axis, Samples};
+use crate::model::{Affine, Axis, MAX_CELLS, Samples};
 
 /// Most Levenberg-Marquardt evaluations.
 const MAX_EVALUATIONS: usize = 8;
@@ -174,13 +174,18 @@ fn pixel_terms(
         qx[0] * qy[1] - mx[0] * my[1],
         qx[2] * qy[0] + qx[0] * qy[2] - mx[2] * my[0] - mx[0] * my[2],
     ];
+    // Each data column's and row's mass once a pixel, not once a white cell.
+    let mut cols = [[0.0; 3]; MAX_CELLS];
+    let mut rows = [[0.0; 3]; MAX_CELLS];
+    for i in 0..n {
+        cols[i] = ax.mass(i as i32 + 1, i as i32 + 2);
+        rows[i] = ay.mass(i as i32 + 1, i as i32 + 2);
+    }
     let mut m = mask;
     while m != 0 {
-        let bit = m.trailing_zeros() as i32;
+        let bit = m.trailing_zeros() as usize;
         m &= m - 1;
-        let (r, col) = (bit / n as i32, bit % n as i32);
-        let dx = ax.mass(col + 1, col + 2);
-        let dy = ay.mass(r + 1, r + 2);
+        let (dx, dy) = (cols[bit % n], rows[bit / n]);
         white[0] += dx[0] * dy[0];
         white[1] += dx[1] * dy[0];
         white[2] += dx[0] * dy[1];

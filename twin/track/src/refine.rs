@@ -37,6 +37,7 @@ pub fn linear_lut() -> &'static [f32; 256] {
 impl GrayView<'_> {
     /// Bilinear sample in linear light at pixel coordinates (OpenCV: integers are pixel
     /// centres); `None` outside the image.
+    #[inline]
     pub fn sample(&self, x: f64, y: f64) -> Option<f32> {
         if !(x >= 0.0 && y >= 0.0) {
             return None;
@@ -51,9 +52,15 @@ impl GrayView<'_> {
         let (fx, fy) = ((x - xi as f64) as f32, (y - yi as f64) as f32);
         let (x0, y0) = (xi as usize, yi as usize);
         let lut = linear_lut();
-        let at = |xx: usize, yy: usize| lut[usize::from(self.data[yy * self.step + xx])];
-        let top = at(x0, y0) * (1.0 - fx) + at(x0 + 1, y0) * fx;
-        let bottom = at(x0, y0 + 1) * (1.0 - fx) + at(x0 + 1, y0 + 1) * fx;
+        // The two pixels of each row as one slice (one bounds check a row).
+        let at = y0 * self.step + x0;
+        let (t, b) = (
+            self.data.get(at..at + 2)?,
+            self.data.get(at + self.step..at + self.step + 2)?,
+        );
+        let v = |p: u8| lut[usize::from(p)];
+        let top = v(t[0]) * (1.0 - fx) + v(t[1]) * fx;
+        let bottom = v(b[0]) * (1.0 - fx) + v(b[1]) * fx;
         Some(top * (1.0 - fy) + bottom * fy)
     }
 }
