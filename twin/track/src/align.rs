@@ -6,7 +6,7 @@
 //! leaves the black border grey, the edges alone are biased by the cells next to them,
 //! the whole pattern is not.
 
-use crate::model::{Affine, Axis, Samples};
+use crate::model::{Affine, Axis, MAX_CELLS, Samples};
 
 /// Most Levenberg-Marquardt evaluations.
 const MAX_EVALUATIONS: usize = 8;
@@ -145,9 +145,16 @@ pub fn align(
 }
 
 /// The model's terms at one pixel: `[W, dW/dqx, dW/dqy, dW/ds]` and the same of `O`
-/// (`at`: the pixel relative to the outline's origin).
+/// (`at`: the pixel relative to the outline's origin); `axes` is room for the two axes,
+/// kept from pixel to pixel.
 #[inline(always)]
-fn pixel_terms(p: &Params, at: [f64; 2], n: usize, mask: u64) -> ([f64; 4], [f64; 4]) {
+fn pixel_terms(
+    p: &Params,
+    at: [f64; 2],
+    n: usize,
+    mask: u64,
+    axes: &mut [Axis; 2],
+) -> ([f64; 4], [f64; 4]) {
     let cells = n + 2;
     let top = cells as i32;
     let s = p[6];
@@ -155,7 +162,9 @@ fn pixel_terms(p: &Params, at: [f64; 2], n: usize, mask: u64) -> ([f64; 4], [f64
         p[0] * at[0] + p[1] * at[1] + p[4],
         p[2] * at[0] + p[3] * at[1] + p[5],
     ];
-    let (ax, ay) = (Axis::at(q[0], s, cells), Axis::at(q[1], s, cells));
+    let [ax, ay] = axes;
+    ax.set(q[0], s, cells);
+    ay.set(q[1], s, cells);
     // [value, d/dq (own axis), d/ds] per axis.
     let (qx, qy) = (ax.mass(-1, top + 1), ay.mass(-1, top + 1));
     let (mx, my) = (ax.mass(0, top), ay.mass(0, top));
@@ -165,13 +174,18 @@ fn pixel_terms(p: &Params, at: [f64; 2], n: usize, mask: u64) -> ([f64; 4], [f64
         qx[0] * qy[1] - mx[0] * my[1],
         qx[2] * qy[0] + qx[0] * qy[2] - mx[2] * my[0] - mx[0] * my[2],
     ];
+    // Each data column's and row's mass once a pixel, not once a white cell.
+    let mut cols = [[0.0; 3]; MAX_CELLS];
+    let mut rows = [[0.0; 3]; MAX_CELLS];
+    for i in 0..n {
+        cols[i] = ax.mass(i as i32 + 1, i as i32 + 2);
+        rows[i] = ay.mass(i as i32 + 1, i as i32 + 2);
+    }
     let mut m = mask;
     while m != 0 {
-        let bit = m.trailing_zeros() as i32;
+        let bit = m.trailing_zeros() as usize;
         m &= m - 1;
-        let (r, col) = (bit / n as i32, bit % n as i32);
-        let dx = ax.mass(col + 1, col + 2);
-        let dy = ay.mass(r + 1, r + 2);
+        let (dx, dy) = (cols[bit % n], rows[bit / n]);
         white[0] += dx[0] * dy[0];
         white[1] += dx[1] * dy[0];
         white[2] += dx[0] * dy[1];
@@ -226,8 +240,9 @@ fn add_normal(
     for i in 0..PARAMS {
         let wg = w * g[i];
         jtr[i] += wg * r;
-        for j in i..PARAMS {
-            jtj[i][j] += wg * g[j];
+        // Slices of one length: the loop runs two entries an instruction.
+        for (a, gj) in jtj[i][i..].iter_mut().zip(&g[i..]) {
+            *a += wg * gj;
         }
     }
 }
@@ -252,13 +267,14 @@ fn normal_equations(
     let mut jtj = [[0.0; PARAMS]; PARAMS];
     let mut jtr = [0.0; PARAMS];
     let mut cost = 0.0;
+    let mut axes = [Axis::new(), Axis::new()];
     for ((y, w), at) in samples
         .values
         .iter()
         .zip(&samples.weights)
         .zip(&samples.at_px)
     {
-        let (white, outside) = pixel_terms(p, *at, n, mask);
+        let (white, outside) = pixel_terms(p, *at, n, mask, &mut axes);
         let (r, g) = residual_and_gradient(p, *at, *y, &white, &outside);
         cost += w * r * r;
         add_normal(&mut jtj, &mut jtr, *w, r, &g);
@@ -287,13 +303,14 @@ pub fn polish(samples: &Samples, fit: &Fit, n: usize, mask: u64) -> Option<Fit> 
     // The terms once a pixel; the levels' least squares from them.
     let mut terms = Vec::with_capacity(samples.values.len());
     let (mut ata, mut atb) = ([[0.0; 3]; 3], [0.0; 3]);
+    let mut axes = [Axis::new(), Axis::new()];
     for ((y, w), at) in samples
         .values
         .iter()
         .zip(&samples.weights)
         .zip(&samples.at_px)
     {
-        let (white, outside) = pixel_terms(&p, *at, n, mask);
+        let (white, outside) = pixel_terms(&p, *at, n, mask, &mut axes);
         let g = [1.0, white[0], outside[0]];
         for i in 0..3 {
             atb[i] += w * g[i] * y;

@@ -21,11 +21,12 @@
 use opencv::aruco;
 use opencv::core::Ptr;
 use opencv::prelude::*;
+use std::sync::Mutex;
 
 use crate::align::{CONVERGED_BEFORE_POLISH_PX, CONVERGED_PX, Fit, align, polish};
 use crate::error::Result;
 use crate::geometry::Homography;
-use crate::model::{Affine, Axis, Domain, MAX_CELLS, Samples};
+use crate::model::{Affine, Axis, Domain, MAX_BOUNDS, MAX_CELLS, Samples};
 use crate::refine::GrayView;
 
 /// Blur of the first ranking, before the fit, pixels (the effective sigma of a sharp
@@ -82,6 +83,42 @@ pub struct Codes {
     /// `rotated[id][k]`: the data cells (row-major in the outline's frame, bit `r n + c`)
     /// that are white when the outline's corner `k` is the marker's top-left.
     rotated: Vec<[u64; 4]>,
+    /// Ranking sums kept from one reading to the next ([`Codes::stats`]): a new [`Stats`]
+    /// is some 40 kB of tables to allocate and zero, about 3 % of a first frame's
+    /// instructions at two a reading.
+    spare: Mutex<Vec<Stats>>,
+}
+
+/// Most [`Stats`] kept in [`Codes::spare`] (a reading uses two at once).
+const SPARE_STATS: usize = 4;
+
+/// A [`Stats`] lent by [`Codes::stats`], handed back when dropped.
+struct Lent<'a> {
+    spare: &'a Mutex<Vec<Stats>>,
+    stats: Option<Stats>,
+}
+
+impl std::ops::Deref for Lent<'_> {
+    type Target = Stats;
+    fn deref(&self) -> &Stats {
+        self.stats.as_ref().expect("a lent Stats until dropped")
+    }
+}
+
+impl std::ops::DerefMut for Lent<'_> {
+    fn deref_mut(&mut self) -> &mut Stats {
+        self.stats.as_mut().expect("a lent Stats until dropped")
+    }
+}
+
+impl Drop for Lent<'_> {
+    fn drop(&mut self) {
+        if let (Some(stats), Ok(mut spare)) = (self.stats.take(), self.spare.lock())
+            && spare.len() < SPARE_STATS
+        {
+            spare.push(stats);
+        }
+    }
 }
 
 /// What [`Codes::read`] found.
@@ -166,7 +203,28 @@ impl Codes {
                 })
             })
             .collect();
-        Codes { side_bits, rotated }
+        Codes {
+            side_bits,
+            rotated,
+            spare: Mutex::new(Vec::new()),
+        }
+    }
+
+    /// Ranking sums for a code of this dictionary: a spare one (every sum is reset or
+    /// overwritten before it is read: `Stats::accumulate` starts from `Stats::reset`, and
+    /// `Stats::finish` writes every projection and table entry it reads) or a new one.
+    fn stats(&self) -> Lent<'_> {
+        let bits = self.side_bits * self.side_bits;
+        let kept = self
+            .spare
+            .lock()
+            .ok()
+            .and_then(|mut spare| spare.pop())
+            .filter(|s| s.bits == bits);
+        Lent {
+            spare: &self.spare,
+            stats: Some(kept.unwrap_or_else(|| Stats::new(bits))),
+        }
     }
 
     /// The quick reading of a sharp marker, tried before the model: the cells sampled in
@@ -243,12 +301,12 @@ impl Codes {
         let cells = n + 2;
         let start = Affine::from_corners(corners_px, cells as f64)?;
         let gathered = Samples::gather(img, &start, cells as f64, SAMPLE_MARGIN_CELLS)?;
-        let mut stats = Stats::new(n * n);
+        let mut stats = self.stats();
         let s = FIRST_BLUR_PX * start.scale();
         // The domain whose best first reading fits better. `gather` is in linear light: the
         // code values are a second copy; both domains' sums in one pass over the pixels.
         let code = gathered.in_domain(Domain::Code);
-        let mut code_stats = Stats::new(n * n);
+        let mut code_stats = self.stats();
         stats.accumulate_both(&mut code_stats, &gathered, &code, &start, n, s);
         let ranks = [self.rank(&stats), self.rank(&code_stats)];
         let mut first: Option<(Samples, Ranking, f64)> = None;
@@ -381,7 +439,7 @@ impl Codes {
             _ => gathered,
         };
         let s = hint.map_or(FIRST_BLUR_PX, |h| h.blur_px) * start.scale();
-        let mut stats = Stats::new(n * n);
+        let mut stats = self.stats();
         let levels = match hint {
             Some(h) => h.levels,
             None => {
@@ -565,6 +623,8 @@ struct Stats {
 /// Codes of at most this many bits are ranked by [`Nibbles`].
 const NIBBLE_BITS: usize = 16;
 const NIBBLES: usize = NIBBLE_BITS / 4;
+/// Pairs of groups `g <= h`.
+const PAIRS: usize = NIBBLES * (NIBBLES + 1) / 2;
 
 /// For each group `g` of four data bits and each value `v` of those bits, the sums of
 /// [`Stats`]'s projected terms over the set bits: with `W = X b`, `b = [1, bits]`,
@@ -582,18 +642,38 @@ struct Nibbles {
 }
 
 impl Nibbles {
+    /// The pairs `g <= h`, row by row: `(0, 0), (0, 1), .., (1, 1), ..`.
+    #[inline(always)]
     fn pair_index(g: usize, h: usize) -> usize {
-        g * NIBBLES + h
+        const AT: [[usize; NIBBLES]; NIBBLES] = {
+            let mut at = [[0; NIBBLES]; NIBBLES];
+            let mut k = 0;
+            let mut g = 0;
+            while g < NIBBLES {
+                let mut h = g;
+                while h < NIBBLES {
+                    at[g][h] = k;
+                    k += 1;
+                    h += 1;
+                }
+                g += 1;
+            }
+            at
+        };
+        AT[g][h]
     }
 
+    /// Zeroed tables, element by element: `vec![table; n]` of these arrays checked every
+    /// entry for zero and then copied them (about 50 000 instructions a `Stats`, 2.5 % of
+    /// a first frame's).
     fn new(bits: usize) -> Nibbles {
         Nibbles {
             groups: bits.div_ceil(4),
             w0: [[0.0; 16]; NIBBLES],
             xy: [[0.0; 16]; NIBBLES],
             bx: [[0.0; 16]; NIBBLES],
-            pair: vec![[[0.0; 16]; 16]; NIBBLES * NIBBLES],
-            rows: vec![[[0.0; 16]; NIBBLES]; 1 + bits],
+            pair: (0..PAIRS).map(|_| [[0.0; 16]; 16]).collect(),
+            rows: (0..1 + bits).map(|_| [[0.0; 16]; NIBBLES]).collect(),
         }
     }
 
@@ -652,17 +732,27 @@ impl Nibbles {
     /// `(sum_{i, j in mask} pxx[i][j] + 2 sum_{i in mask} pxx[0][i], sum_{i in mask}
     /// pxy[i], sum_{i in mask} bx[0][i])`, bit `d` of `mask` being column `1 + d`.
     fn sums(&self, mask: u64) -> (f64, f64, f64) {
-        let mut v = [0usize; NIBBLES];
-        for (g, x) in v.iter_mut().enumerate().take(self.groups) {
-            *x = (mask >> (4 * g) & 15) as usize;
+        match self.groups {
+            4 => self.sums_of::<4>(mask),
+            3 => self.sums_of::<3>(mask),
+            2 => self.sums_of::<2>(mask),
+            1 => self.sums_of::<1>(mask),
+            _ => (0.0, 0.0, 0.0),
         }
+    }
+
+    /// [`Nibbles::sums`] for `G` groups, a constant: the loops unrolled, the tables' indices
+    /// known in range (a third of the instructions of a ranking's fits).
+    #[inline(always)]
+    fn sums_of<const G: usize>(&self, mask: u64) -> (f64, f64, f64) {
+        let v: [usize; G] = std::array::from_fn(|g| (mask >> (4 * g) & 15) as usize);
         let (mut sxx, mut sxy, mut bw) = (0.0, 0.0, 0.0);
-        for g in 0..self.groups {
+        for g in 0..G {
             sxx += 2.0 * self.w0[g][v[g]];
             sxy += self.xy[g][v[g]];
             bw += self.bx[g][v[g]];
             sxx += self.pair[Nibbles::pair_index(g, g)][v[g]][v[g]];
-            for h in g + 1..self.groups {
+            for h in g + 1..G {
                 sxx += 2.0 * self.pair[Nibbles::pair_index(g, h)][v[g]][v[h]];
             }
         }
@@ -697,13 +787,14 @@ impl Stats {
         self.reset();
         let cells = n + 2;
         let mut x = std::mem::take(&mut self.x);
+        let mut axes = [[0.0; MAX_BOUNDS]; 2];
         for ((y, w), p) in samples
             .values
             .iter()
             .zip(&samples.weights)
             .zip(&samples.at_px)
         {
-            let o = design_row(&mut x, to_cells.apply(*p), s, n, cells);
+            let o = design_row(&mut x, &mut axes, to_cells.apply(*p), s, n, cells);
             self.add(&x, o, *y, *w);
         }
         self.x = x;
@@ -727,8 +818,9 @@ impl Stats {
         other.reset();
         let cells = n + 2;
         let mut x = std::mem::take(&mut self.x);
+        let mut axes = [[0.0; MAX_BOUNDS]; 2];
         for (i, p) in a.at_px.iter().enumerate() {
-            let o = design_row(&mut x, to_cells.apply(*p), s, n, cells);
+            let o = design_row(&mut x, &mut axes, to_cells.apply(*p), s, n, cells);
             self.add(&x, o, a.values[i], a.weights[i]);
             other.add(&x, o, b.values[i], b.weights[i]);
         }
@@ -758,16 +850,20 @@ impl Stats {
         self.zy[0] += w * y;
         self.zy[1] += w * o * y;
         self.yy += w * y * y;
+        let x = &x[..cols];
+        let [zx0, zx1] = &mut self.zx;
+        let (zx0, zx1, xy) = (&mut zx0[..cols], &mut zx1[..cols], &mut self.xy[..cols]);
         for i in 0..cols {
             let wx = w * x[i];
             if wx == 0.0 {
                 continue;
             }
-            self.zx[0][i] += wx;
-            self.zx[1][i] += wx * o;
-            self.xy[i] += wx * y;
-            let row = &mut self.xx[i * cols..(i + 1) * cols];
-            for (g, xj) in row.iter_mut().zip(x).skip(i) {
+            zx0[i] += wx;
+            zx1[i] += wx * o;
+            xy[i] += wx * y;
+            // Slices of one length: the loop runs two columns an instruction.
+            let row = &mut self.xx[i * cols + i..(i + 1) * cols];
+            for (g, xj) in row.iter_mut().zip(&x[i..]) {
                 *g += wx * xj;
             }
         }
@@ -866,10 +962,19 @@ impl Stats {
 
 /// The ranking regression's row of the pixel at cell coordinates `q` for a blur of `s`
 /// cells, into `x` (`W0`: the quiet zone ring, then one column per data cell), and its
-/// outside `O`.
+/// outside `O`; `axes` is room for the two axes' CDFs, kept from pixel to pixel.
 #[inline]
-fn design_row(x: &mut [f64], q: [f64; 2], s: f64, n: usize, cells: usize) -> f64 {
-    let (ax, ay) = (Axis::cdf_at(q[0], s, cells), Axis::cdf_at(q[1], s, cells));
+fn design_row(
+    x: &mut [f64],
+    axes: &mut [[f64; MAX_BOUNDS]; 2],
+    q: [f64; 2],
+    s: f64,
+    n: usize,
+    cells: usize,
+) -> f64 {
+    let [ax, ay] = axes;
+    Axis::cdf_into(ax, q[0], s, cells);
+    Axis::cdf_into(ay, q[1], s, cells);
     // Boundary b is at index b + 1.
     let t = cells;
     let (qx, qy) = (ax[t + 2] - ax[0], ay[t + 2] - ay[0]);
