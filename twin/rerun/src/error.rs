@@ -14,6 +14,9 @@ pub enum RerunError {
     /// No viewer to stream to (spawn or connect failed).
     #[error("{0}")]
     Viewer(String),
+    /// The thread that logs the recording could not start, or stopped.
+    #[error("{0}")]
+    Thread(String),
     /// The recording could not be flushed in time.
     #[error("the recording was not flushed: {0}")]
     Flush(String),

@@ -1,8 +1,11 @@
-//! Recording a run as it happens: the MCAP log (on its own thread) and the
-//! rerun recording, from the same per-step messages
-//! ([`StepMessages::from_record`]).
+//! Recording a run as it happens: the MCAP log and the rerun recording,
+//! each on a thread of its own, from the same per-step messages
+//! ([`StepMessages::from_record`]). The step loop hands each a copy of the
+//! step record; the conversion, encoding and logging happen beside it.
 
 use std::path::Path;
+use std::sync::mpsc::{Receiver, Sender, SyncSender, channel, sync_channel};
+use std::thread::JoinHandle;
 use std::time::Duration;
 
 use twin_core::pipeline::{RunSummary, StepRecord};
@@ -14,11 +17,131 @@ use crate::error::RerunError;
 use crate::logger::FrameLogger;
 use crate::target::{Targets, open};
 
+/// Steps handed to the rerun thread at once: a wake-up per batch, and a
+/// live viewer sees the run at most this many steps late.
+const RERUN_BATCH_STEPS: usize = 4;
+/// Batches that may wait for the rerun thread before the run waits for it.
+const RERUN_QUEUE_BATCHES: usize = 32;
+
+enum RerunJob {
+    Record(Box<StepRecord>),
+    Finish(Box<RunSummary>),
+}
+
+/// A [`FrameLogger`] on a thread of its own, fed copies of the step
+/// records.
+struct RerunThread {
+    tx: Option<SyncSender<Vec<RerunJob>>>,
+    /// Jobs not handed over yet (at most [`RERUN_BATCH_STEPS`]).
+    pending: Vec<RerunJob>,
+    /// Step records the thread is done with, for the next copies.
+    spare: Receiver<Box<StepRecord>>,
+    thread: Option<JoinHandle<Result<(), RerunError>>>,
+}
+
+fn log_frames(
+    mut logger: FrameLogger,
+    info: &RunInfo,
+    jobs: &Receiver<Vec<RerunJob>>,
+    spare: &Sender<Box<StepRecord>>,
+) -> Result<(), RerunError> {
+    while let Ok(batch) = jobs.recv() {
+        for job in batch {
+            match job {
+                RerunJob::Record(record) => {
+                    let messages = StepMessages::from_record(&record, info);
+                    logger.log_frame(&Frame::from_messages(messages))?;
+                    let _ = spare.send(record);
+                }
+                RerunJob::Finish(summary) => {
+                    let end = RunEnd::new(&summary);
+                    let events =
+                        check_events(&end, &info.scene.file, seconds_to_ns(end.sim_time_s));
+                    logger.log_end(&end, &events)?;
+                    logger.finish(Duration::from_secs(60))?;
+                    return Ok(());
+                }
+            }
+        }
+    }
+    // The run stopped without finishing: dropping the logger flushes the
+    // stream with what it has.
+    Ok(())
+}
+
+impl RerunThread {
+    fn spawn(logger: FrameLogger, info: RunInfo) -> Result<Self, RerunError> {
+        let (tx, jobs) = sync_channel(RERUN_QUEUE_BATCHES);
+        let (give_back, spare) = channel();
+        let thread = std::thread::Builder::new()
+            .name("twin-rerun".into())
+            .spawn(move || log_frames(logger, &info, &jobs, &give_back))
+            .map_err(|e| RerunError::Thread(format!("cannot start the rerun thread: {e}")))?;
+        Ok(Self {
+            tx: Some(tx),
+            pending: Vec::with_capacity(RERUN_BATCH_STEPS),
+            spare,
+            thread: Some(thread),
+        })
+    }
+
+    /// The thread's result, once it has stopped (its error, if it failed).
+    fn join(&mut self) -> Result<(), RerunError> {
+        self.tx = None;
+        match self.thread.take().map(JoinHandle::join) {
+            Some(Ok(r)) => r,
+            Some(Err(_)) => Err(RerunError::Thread("the rerun thread panicked".into())),
+            None => Ok(()),
+        }
+    }
+
+    /// Queues `job`, handing the batch over when it is full or ends the run.
+    fn send(&mut self, job: RerunJob) -> Result<(), RerunError> {
+        let last = matches!(job, RerunJob::Finish(_));
+        self.pending.push(job);
+        if !last && self.pending.len() < RERUN_BATCH_STEPS {
+            return Ok(());
+        }
+        let batch = std::mem::replace(&mut self.pending, Vec::with_capacity(RERUN_BATCH_STEPS));
+        let sent = self.tx.as_ref().is_some_and(|tx| tx.send(batch).is_ok());
+        if sent {
+            return Ok(());
+        }
+        // The thread stopped: its error says why.
+        self.join()?;
+        Err(RerunError::Thread("the rerun thread stopped".into()))
+    }
+
+    fn record(&mut self, record: &StepRecord) -> Result<(), RerunError> {
+        let mut copy = self.spare.try_recv().unwrap_or_default();
+        copy.copy_from(record);
+        self.send(RerunJob::Record(copy))
+    }
+
+    fn finish(mut self, summary: &RunSummary) -> Result<(), RerunError> {
+        self.send(RerunJob::Finish(Box::new(summary.clone())))?;
+        self.join()
+    }
+}
+
+impl Drop for RerunThread {
+    /// Without [`RerunThread::finish`] (a run that failed), the thread still
+    /// logs every step queued and flushes the stream.
+    fn drop(&mut self) {
+        if !self.pending.is_empty()
+            && let Some(tx) = &self.tx
+        {
+            let _ = tx.send(std::mem::take(&mut self.pending));
+        }
+        let _ = self.join();
+    }
+}
+
 /// The recorders of one run (either, both or none).
 pub struct RunRecorder {
     info: RunInfo,
     log: Option<BackgroundWriter>,
-    rerun: Option<FrameLogger>,
+    rerun: Option<RerunThread>,
 }
 
 impl RunRecorder {
@@ -54,7 +177,8 @@ impl RunRecorder {
     pub fn with_rerun(mut self, targets: &Targets, scene: &Scene) -> Result<Self, RerunError> {
         if !targets.is_empty() {
             let rec = open(targets, &self.info)?;
-            self.rerun = Some(FrameLogger::new(rec, &self.info, &scene.source)?);
+            let logger = FrameLogger::new(rec, &self.info, &scene.source)?;
+            self.rerun = Some(RerunThread::spawn(logger, self.info.clone())?);
         }
         Ok(self)
     }
@@ -70,21 +194,12 @@ impl RunRecorder {
     /// # Errors
     /// Writing fails.
     pub fn record(&mut self, record: &StepRecord) -> Result<(), RerunError> {
-        if !self.is_recording() {
-            return Ok(());
-        }
-        let Some(rerun) = &mut self.rerun else {
-            // Only the log: the writer thread converts and encodes the step.
-            if let Some(log) = &mut self.log {
-                log.write_record(record)?;
-            }
-            return Ok(());
-        };
-        let messages = StepMessages::from_record(record, &self.info);
         if let Some(log) = &mut self.log {
-            log.write_step(&messages)?;
+            log.write_record(record)?;
         }
-        rerun.log_frame(&Frame::from_messages(messages))?;
+        if let Some(rerun) = &mut self.rerun {
+            rerun.record(record)?;
+        }
         Ok(())
     }
 
@@ -113,11 +228,8 @@ impl RunRecorder {
         if let Some(log) = self.log {
             log.finish(summary)?;
         }
-        if let Some(mut rerun) = self.rerun {
-            let end = RunEnd::new(summary);
-            let events = check_events(&end, &self.info.scene.file, seconds_to_ns(end.sim_time_s));
-            rerun.log_end(&end, &events)?;
-            rerun.finish(Duration::from_secs(60))?;
+        if let Some(rerun) = self.rerun {
+            rerun.finish(summary)?;
         }
         Ok(())
     }
