@@ -15,7 +15,8 @@
 //!   are two rows: the later frames, and the first frames.
 //!
 //! Next to them, in the same run, the baseline: OpenCV's `detect_markers` with its default
-//! parameters on the same grey frames. Found robots and the errors are over the frames of
+//! parameters on the same grey frames, on OpenCV's default number of threads (the
+//! tracker runs OpenCV on its `opencv_threads`, 1 by default). Found robots and the errors are over the frames of
 //! the row, every repeat. Times are the tracker's own per frame (wall clock, all stages)
 //! and the process's CPU time per frame (`CLOCK_PROCESS_CPUTIME_ID` around each call:
 //! every thread; on a machine shared with other work the wall clock includes waiting for a
@@ -153,7 +154,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .to_string()
     };
     println!(
-        "twin-track on independent frames: {ROBOTS} robots + 4 reference markers, 1280 x 720, {FRAMES} frames x {REPEATS} repeats (after one to warm up), {} OpenCV threads; load average at the start: {}",
+        "twin-track on independent frames: {ROBOTS} robots + 4 reference markers, 1280 x 720, {FRAMES} frames x {REPEATS} repeats (after one to warm up), OpenCV threads: {} for the tracker (its `opencv_threads`), OpenCV's default {} for the baseline; load average at the start: {}",
+        config
+            .opencv_threads
+            .map_or("OpenCV's default".to_string(), |n| n.to_string()),
         opencv::core::get_num_threads()?,
         load()
     );
@@ -223,6 +227,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .iter()
             .map(|(f, _)| f.to_gray())
             .collect::<Result<_, _>>()?;
+        // OpenCV's default thread count again (a tracker set its own).
+        opencv::core::set_num_threads(-1)?;
         let mut baseline = Vec::new();
         let mut baseline_cpu = Vec::new();
         let mut baseline_found = 0;

@@ -99,8 +99,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .collect::<Result<_, _>>()?;
 
     println!(
-        "twin-track: {ROBOTS} robots + 4 reference markers, 1280 x 720, {FRAMES} frames x {REPEATS} repeats, {} OpenCV threads",
-        opencv::core::get_num_threads()?
+        "twin-track: {ROBOTS} robots + 4 reference markers, 1280 x 720, {FRAMES} frames x {REPEATS} repeats, OpenCV threads: {} (the tracker's `opencv_threads`)",
+        config_for_scene(&scene)
+            .opencv_threads
+            .map_or("OpenCV's default".to_string(), |n| n.to_string())
     );
     let mut totals = Vec::new();
     for (mode, every) in [

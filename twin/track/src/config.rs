@@ -160,6 +160,12 @@ pub struct TrackerConfig {
     /// whole frame is searched at once only until the arena is fitted and when something
     /// the last frame saw is lost. 1 searches every frame in full.
     pub full_search_every: u32,
+    /// Threads OpenCV may use, set when a [`crate::Tracker`] is made (OpenCV's
+    /// `setNumThreads`, for the whole process); `None` leaves OpenCV's setting as it is.
+    /// The default is 1: the tracker's calls into OpenCV are small and one after the
+    /// other, and on the 2-core development machine OpenCV's second thread added about
+    /// 1.3 ms of CPU time to a frame without making one shorter.
+    pub opencv_threads: Option<u32>,
 }
 
 impl TrackerConfig {
@@ -178,6 +184,7 @@ impl TrackerConfig {
             threshold_constant: 5.0,
             smoothing_px: 0.7,
             full_search_every: 10,
+            opencv_threads: Some(1),
         }
     }
 
@@ -202,6 +209,9 @@ impl TrackerConfig {
     /// Checks every field; the first problem names its field.
     pub fn validate(&self) -> Result<()> {
         let bad = |field: &'static str, reason: String| Err(TrackError::Config { field, reason });
+        if self.opencv_threads == Some(0) {
+            return bad("opencv_threads", "0 must be >= 1 (or unset)".into());
+        }
         if !(self.marker_side_m.is_finite() && self.marker_side_m > 0.0) {
             return bad(
                 "marker_side_m",

@@ -226,6 +226,9 @@ impl Tracker {
     /// Checks the config and prepares the detector.
     pub fn new(calibration: CameraCalibration, config: TrackerConfig) -> Result<Tracker> {
         config.validate()?;
+        if let Some(n) = config.opencv_threads {
+            core::set_num_threads(i32::try_from(n).unwrap_or(i32::MAX))?;
+        }
         Ok(Tracker {
             detector: Detector::new(&config)?,
             config,
@@ -807,6 +810,26 @@ fn gray_view(gray: &Mat) -> Result<GrayView<'_>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_tracker_runs_opencv_on_its_threads_and_zero_is_refused() {
+        let calib = CameraCalibration::robotarium_1280x720().unwrap();
+        let zero = TrackerConfig {
+            opencv_threads: Some(0),
+            ..TrackerConfig::robotarium(0.06)
+        };
+        assert!(matches!(
+            Tracker::new(calib.clone(), zero),
+            Err(TrackError::Config {
+                field: "opencv_threads",
+                ..
+            })
+        ));
+        let config = TrackerConfig::robotarium(0.06);
+        assert_eq!(config.opencv_threads, Some(1));
+        Tracker::new(calib, config).unwrap();
+        assert_eq!(core::get_num_threads().unwrap(), 1);
+    }
 
     #[test]
     fn the_bands_cover_the_frame_and_each_marker_lies_whole_in_one() {
