@@ -12,6 +12,15 @@ const ROBOTS: usize = 20;
 const COMMAND_HZ: f64 = 30.0;
 const COMMAND_SECS: f64 = 2.0;
 
+/// Polls `server` until `n` robots have registered (at most 10 s).
+fn wait_registered(server: &mut RefServer, n: usize) {
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while server.registered().len() < n {
+        assert!(Instant::now() < deadline, "{:?}", server.registered());
+        server.poll(Duration::from_millis(10)).unwrap();
+    }
+}
+
 fn command_for(i: usize) -> (f32, f32) {
     let v_mps = 0.03 + 0.002 * i as f32;
     let w_radps = if i.is_multiple_of(2) { 0.0 } else { 0.6 };
@@ -220,11 +229,7 @@ fn a_robot_answers_when_a_datagram_arrives_not_at_its_next_tick() {
     })
     .unwrap();
     let mac = emu.robots()[0].mac;
-    let deadline = Instant::now() + Duration::from_secs(10);
-    while server.registered().is_empty() {
-        assert!(Instant::now() < deadline, "never registered");
-        server.poll(Duration::from_millis(10)).unwrap();
-    }
+    wait_registered(&mut server, 1);
     let mut fastest = Duration::MAX;
     for _ in 0..3 {
         // Right after a tick: a robot that only read its radio at ticks would
@@ -257,11 +262,7 @@ fn robots_on_several_threads_register_answer_and_freeze_as_on_one() {
     })
     .unwrap();
     assert_eq!(emu.threads(), 3);
-    let deadline = Instant::now() + Duration::from_secs(10);
-    while server.registered().len() < 7 {
-        assert!(Instant::now() < deadline, "{:?}", server.registered());
-        server.poll(Duration::from_millis(10)).unwrap();
-    }
+    wait_registered(&mut server, 7);
     // The last thread's last robot freezes; every other robot answers a probe.
     let frozen = emu.robots()[6].mac;
     assert!(emu.set_frozen(6, true));
@@ -298,11 +299,7 @@ fn the_moment_a_command_changes_a_robots_drive_is_reported_on_the_hosts_clock() 
         ..EmulatorConfig::default()
     })
     .unwrap();
-    let deadline = Instant::now() + Duration::from_secs(10);
-    while server.registered().len() < 4 {
-        assert!(Instant::now() < deadline, "{:?}", server.registered());
-        server.poll(Duration::from_millis(10)).unwrap();
-    }
+    wait_registered(&mut server, 4);
     let before = emu.drive_change_times();
     assert_eq!(before.len(), 4);
     // Robot 2 (on the second thread) gets a new velocity; the others nothing.

@@ -6,7 +6,7 @@
 //! [`LogWriter`]'s.
 
 use std::io::{Seek, Write};
-use std::sync::mpsc::{Receiver, Sender, SyncSender, channel, sync_channel};
+use std::sync::mpsc::{Receiver, Sender, channel};
 use std::thread::JoinHandle;
 
 use twin_core::pipeline::{RunSummary, StepRecord};
@@ -14,12 +14,11 @@ use twin_core::pipeline::{RunSummary, StepRecord};
 use crate::encoded::EncodedStep;
 use crate::error::WriteError;
 use crate::frame::StepMessages;
+use crate::handoff::Batches;
 use crate::schema::RunInfo;
 use crate::writer::LogWriter;
 
-/// Steps handed to the writer thread at once: waking it costs the step loop
-/// a few microseconds (a futex wake and a context switch on a busy core), so
-/// not every step.
+/// Steps handed to the writer thread at once (see [`crate::handoff`]).
 const BATCH_STEPS: usize = 16;
 /// Batches that may wait for the writer thread before the run waits for it.
 const QUEUE_BATCHES: usize = 8;
@@ -39,9 +38,7 @@ enum Job {
 pub struct BackgroundWriter {
     info: RunInfo,
     stage_times: bool,
-    tx: Option<SyncSender<Vec<Job>>>,
-    /// Jobs not handed over yet (at most [`BATCH_STEPS`]).
-    pending: Vec<Job>,
+    jobs: Batches<Job>,
     /// Buffers the writer is done with, for the next steps.
     spare: Receiver<Box<EncodedStep>>,
     /// Step records the writer is done with, for the next copies.
@@ -95,7 +92,7 @@ impl BackgroundWriter {
     pub fn spawn<W: Write + Seek + Send + 'static>(log: LogWriter<W>) -> Result<Self, WriteError> {
         let info = log.info().clone();
         let stage_times = log.writes_stage_times();
-        let (tx, jobs) = sync_channel(QUEUE_BATCHES);
+        let (batches, jobs) = Batches::channel(BATCH_STEPS, QUEUE_BATCHES);
         let (give_back, spare) = channel();
         let (give_back_record, spare_records) = channel();
         let thread = std::thread::Builder::new()
@@ -105,8 +102,7 @@ impl BackgroundWriter {
         Ok(Self {
             info,
             stage_times,
-            tx: Some(tx),
-            pending: Vec::with_capacity(BATCH_STEPS),
+            jobs: batches,
             spare,
             spare_records,
             thread: Some(thread),
@@ -121,7 +117,7 @@ impl BackgroundWriter {
 
     /// The writer thread's error, once it has stopped.
     fn failure(&mut self) -> WriteError {
-        self.tx = None;
+        self.jobs.close();
         match self.thread.take().map(JoinHandle::join) {
             Some(Ok(Err(e))) => e,
             Some(Err(_)) => WriteError::Thread("the log writer thread panicked".into()),
@@ -132,13 +128,7 @@ impl BackgroundWriter {
     /// Queues `job`, handing the batch over when it is full or ends the run.
     fn send(&mut self, job: Job) -> Result<(), WriteError> {
         let last = matches!(job, Job::Finish(_));
-        self.pending.push(job);
-        if !last && self.pending.len() < BATCH_STEPS {
-            return Ok(());
-        }
-        let batch = std::mem::replace(&mut self.pending, Vec::with_capacity(BATCH_STEPS));
-        let sent = self.tx.as_ref().is_some_and(|tx| tx.send(batch).is_ok());
-        if sent { Ok(()) } else { Err(self.failure()) }
+        self.jobs.push(job, last).map_err(|_| self.failure())
     }
 
     /// Encodes one step and queues it.
@@ -186,7 +176,7 @@ impl BackgroundWriter {
     /// Writing failed.
     pub fn finish(mut self, summary: &RunSummary) -> Result<(), WriteError> {
         self.send(Job::Finish(Box::new(summary.clone())))?;
-        self.tx = None;
+        self.jobs.close();
         match self.thread.take().map(JoinHandle::join) {
             Some(Ok(r)) => r,
             Some(Err(_)) => Err(WriteError::Thread("the log writer thread panicked".into())),
@@ -200,12 +190,8 @@ impl Drop for BackgroundWriter {
     /// still closes the file with what it has.
     fn drop(&mut self) {
         // Hand over what is pending, so the file has every step queued.
-        if !self.pending.is_empty()
-            && let Some(tx) = &self.tx
-        {
-            let _ = tx.send(std::mem::take(&mut self.pending));
-        }
-        self.tx = None;
+        let _ = self.jobs.hand_over();
+        self.jobs.close();
         if let Some(t) = self.thread.take() {
             let _ = t.join();
         }

@@ -34,6 +34,7 @@
 //! - `writer`: [`LogWriter`], chunked and flushed at step boundaries.
 //! - `encoded`: [`EncodedStep`], a step's messages encoded in one buffer.
 //! - `background`: [`BackgroundWriter`], the writer on its own thread.
+//! - [`handoff`]: [`handoff::Batches`], jobs handed to a thread a batch at a time.
 //! - `reader`: [`LogReader`], tolerant of logs cut short.
 //! - `frames`: [`Frames`], a log's steps in order.
 //! - `proto`: the protobuf schemas (`proto/*.proto`, compiled by `build.rs`
@@ -48,6 +49,7 @@ mod encoded;
 mod error;
 pub mod frame;
 mod frames;
+pub mod handoff;
 #[doc(hidden)]
 pub mod proto;
 mod reader;

@@ -4,12 +4,13 @@
 //! step record; the conversion, encoding and logging happen beside it.
 
 use std::path::Path;
-use std::sync::mpsc::{Receiver, Sender, SyncSender, channel, sync_channel};
+use std::sync::mpsc::{Receiver, Sender, channel};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
 use twin_core::pipeline::{RunSummary, StepRecord};
 use twin_core::scene::Scene;
+use twin_record::handoff::Batches;
 use twin_record::schema::{RunEnd, RunInfo, seconds_to_ns};
 use twin_record::{BackgroundWriter, Frame, LogOptions, LogWriter, StepMessages, check_events};
 
@@ -17,8 +18,8 @@ use crate::error::RerunError;
 use crate::logger::FrameLogger;
 use crate::target::{Targets, open};
 
-/// Steps handed to the rerun thread at once: a wake-up per batch, and a
-/// live viewer sees the run at most this many steps late.
+/// Steps handed to the rerun thread at once (see [`twin_record::handoff`]):
+/// a live viewer sees the run at most this many steps late.
 const RERUN_BATCH_STEPS: usize = 4;
 /// Batches that may wait for the rerun thread before the run waits for it.
 const RERUN_QUEUE_BATCHES: usize = 32;
@@ -31,9 +32,7 @@ enum RerunJob {
 /// A [`FrameLogger`] on a thread of its own, fed copies of the step
 /// records.
 struct RerunThread {
-    tx: Option<SyncSender<Vec<RerunJob>>>,
-    /// Jobs not handed over yet (at most [`RERUN_BATCH_STEPS`]).
-    pending: Vec<RerunJob>,
+    jobs: Batches<RerunJob>,
     /// Step records the thread is done with, for the next copies.
     spare: Receiver<Box<StepRecord>>,
     thread: Option<JoinHandle<Result<(), RerunError>>>,
@@ -71,15 +70,14 @@ fn log_frames(
 
 impl RerunThread {
     fn spawn(logger: FrameLogger, info: RunInfo) -> Result<Self, RerunError> {
-        let (tx, jobs) = sync_channel(RERUN_QUEUE_BATCHES);
+        let (batches, jobs) = Batches::channel(RERUN_BATCH_STEPS, RERUN_QUEUE_BATCHES);
         let (give_back, spare) = channel();
         let thread = std::thread::Builder::new()
             .name("twin-rerun".into())
             .spawn(move || log_frames(logger, &info, &jobs, &give_back))
             .map_err(|e| RerunError::Thread(format!("cannot start the rerun thread: {e}")))?;
         Ok(Self {
-            tx: Some(tx),
-            pending: Vec::with_capacity(RERUN_BATCH_STEPS),
+            jobs: batches,
             spare,
             thread: Some(thread),
         })
@@ -87,7 +85,7 @@ impl RerunThread {
 
     /// The thread's result, once it has stopped (its error, if it failed).
     fn join(&mut self) -> Result<(), RerunError> {
-        self.tx = None;
+        self.jobs.close();
         match self.thread.take().map(JoinHandle::join) {
             Some(Ok(r)) => r,
             Some(Err(_)) => Err(RerunError::Thread("the rerun thread panicked".into())),
@@ -98,13 +96,7 @@ impl RerunThread {
     /// Queues `job`, handing the batch over when it is full or ends the run.
     fn send(&mut self, job: RerunJob) -> Result<(), RerunError> {
         let last = matches!(job, RerunJob::Finish(_));
-        self.pending.push(job);
-        if !last && self.pending.len() < RERUN_BATCH_STEPS {
-            return Ok(());
-        }
-        let batch = std::mem::replace(&mut self.pending, Vec::with_capacity(RERUN_BATCH_STEPS));
-        let sent = self.tx.as_ref().is_some_and(|tx| tx.send(batch).is_ok());
-        if sent {
+        if self.jobs.push(job, last).is_ok() {
             return Ok(());
         }
         // The thread stopped: its error says why.
@@ -128,11 +120,7 @@ impl Drop for RerunThread {
     /// Without [`RerunThread::finish`] (a run that failed), the thread still
     /// logs every step queued and flushes the stream.
     fn drop(&mut self) {
-        if !self.pending.is_empty()
-            && let Some(tx) = &self.tx
-        {
-            let _ = tx.send(std::mem::take(&mut self.pending));
-        }
+        let _ = self.jobs.hand_over();
         let _ = self.join();
     }
 }
