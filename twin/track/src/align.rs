@@ -268,16 +268,11 @@ fn normal_equations(
     let mut jtr = [0.0; PARAMS];
     let mut cost = 0.0;
     let mut axes = [Axis::new(), Axis::new()];
-    for ((y, w), at) in samples
-        .values
-        .iter()
-        .zip(&samples.weights)
-        .zip(&samples.at_px)
-    {
-        let (white, outside) = pixel_terms(p, *at, n, mask, &mut axes);
-        let (r, g) = residual_and_gradient(p, *at, *y, &white, &outside);
+    for (y, w, at) in samples.iter() {
+        let (white, outside) = pixel_terms(p, at, n, mask, &mut axes);
+        let (r, g) = residual_and_gradient(p, at, y, &white, &outside);
         cost += w * r * r;
-        add_normal(&mut jtj, &mut jtr, *w, r, &g);
+        add_normal(&mut jtj, &mut jtr, w, r, &g);
     }
     mirror(&mut jtj);
     (cost, jtj, jtr)
@@ -304,13 +299,8 @@ pub fn polish(samples: &Samples, fit: &Fit, n: usize, mask: u64) -> Option<Fit> 
     let mut terms = Vec::with_capacity(samples.values.len());
     let (mut ata, mut atb) = ([[0.0; 3]; 3], [0.0; 3]);
     let mut axes = [Axis::new(), Axis::new()];
-    for ((y, w), at) in samples
-        .values
-        .iter()
-        .zip(&samples.weights)
-        .zip(&samples.at_px)
-    {
-        let (white, outside) = pixel_terms(&p, *at, n, mask, &mut axes);
+    for (y, w, at) in samples.iter() {
+        let (white, outside) = pixel_terms(&p, at, n, mask, &mut axes);
         let g = [1.0, white[0], outside[0]];
         for i in 0..3 {
             atb[i] += w * g[i] * y;
@@ -325,16 +315,10 @@ pub fn polish(samples: &Samples, fit: &Fit, n: usize, mask: u64) -> Option<Fit> 
     let mut jtj = [[0.0; PARAMS]; PARAMS];
     let mut jtr = [0.0; PARAMS];
     let mut cost = 0.0;
-    for (((y, w), at), (white, outside)) in samples
-        .values
-        .iter()
-        .zip(&samples.weights)
-        .zip(&samples.at_px)
-        .zip(&terms)
-    {
-        let (r, g) = residual_and_gradient(&p, *at, *y, white, outside);
+    for ((y, w, at), (white, outside)) in samples.iter().zip(&terms) {
+        let (r, g) = residual_and_gradient(&p, at, y, white, outside);
         cost += w * r * r;
-        add_normal(&mut jtj, &mut jtr, *w, r, &g);
+        add_normal(&mut jtj, &mut jtr, w, r, &g);
     }
     mirror(&mut jtj);
     // Gauss-Newton, damped by a millionth (as Levenberg-Marquardt's least damping).

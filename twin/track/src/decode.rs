@@ -788,14 +788,9 @@ impl Stats {
         let cells = n + 2;
         let mut x = std::mem::take(&mut self.x);
         let mut axes = [[0.0; MAX_BOUNDS]; 2];
-        for ((y, w), p) in samples
-            .values
-            .iter()
-            .zip(&samples.weights)
-            .zip(&samples.at_px)
-        {
-            let o = design_row(&mut x, &mut axes, to_cells.apply(*p), s, n, cells);
-            self.add(&x, o, *y, *w);
+        for (y, w, p) in samples.iter() {
+            let o = design_row(&mut x, &mut axes, to_cells.apply(p), s, n, cells);
+            self.add(&x, o, y, w);
         }
         self.x = x;
         self.finish();

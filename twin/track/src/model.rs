@@ -60,6 +60,15 @@ pub struct Samples {
 }
 
 impl Samples {
+    /// Each pixel's value, weight and centre, in order.
+    pub fn iter(&self) -> impl Iterator<Item = (f64, f64, [f64; 2])> + '_ {
+        self.values
+            .iter()
+            .zip(&self.weights)
+            .zip(&self.at_px)
+            .map(|((y, w), at)| (*y, *w, *at))
+    }
+
     /// The pixels whose centres `to_cells` maps into `-margin..cells + margin` on both
     /// axes; `None` near the image's edge or for too few.
     pub fn gather(
