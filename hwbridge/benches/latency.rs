@@ -6,33 +6,31 @@
 //! cargo bench -p hwbridge --bench latency -- --robots 20 --secs 5
 //! ```
 //!
-//! Every step, each robot gets its velocity command, and after all the commands a
-//! probe (msgType 22, which the firmware answers); the robot reads them in order (in
-//! one poll, or the command first), so when the probe is answered the command has
-//! been applied, and the probe's round trip, timed from the moment the step's
-//! commands were handed to the bridge, bounds the command's latency from above (it
-//! includes the way back, every command and the probes ahead in the batch). The round trip ends when the
-//! reply reaches this host (the kernel's receive timestamp, as `ping` measures);
-//! how long replies then wait for the bridge's I/O thread to read them is its own
-//! row, so the sum is what a read sees. Losses compare what the bridge
-//! sent each robot with what the robot's firmware counted as received. The
-//! emulator's robots react when a datagram arrives and also poll at their tick
-//! rate; a row per tick rate shows what the ticks still cost. A last row runs the
-//! bridge with `realtime_priority = 20` (its caller and I/O thread under
-//! `SCHED_FIFO`; the emulator stays at normal priority), or says why it was refused.
+//! Every step, each robot gets its velocity command. The command's latency is
+//! measured one way: from the moment the step's commands were handed to the bridge
+//! to the moment each robot's firmware took its new command (its drive changed: the
+//! bench's speed alternates by 1 mm/s from step to step), on this host's clock (the
+//! emulator's robots run in this process).
 //!
-//! The round trip bounds the command's latency from above; the command's own
-//! latency is a row of its own: from the moment the step's commands were handed to
-//! the bridge to the moment each robot's firmware took the new command (its drive
-//! changed: the bench's speed alternates by 1 mm/s from step to step), on this
-//! host's clock (the emulator's robots run in this process). A last run has the probes at the
-//! bridge's default rate (10 Hz: one step in three), as a run outside this bench
-//! sends them.
+//! The probes (msgType 22, which the firmware answers) follow the commands
+//! [`hwbridge::PROBES_AFTER_COMMANDS`] later, from the bridge's I/O thread; their
+//! round trip, timed from each probe's send, is the link's health (at the command
+//! rate here: a probe follows every step). It ends when the reply reaches this host
+//! (the kernel's receive timestamp, as `ping` measures); how long replies then
+//! wait for the I/O thread to read them is its own row. Losses compare what the
+//! bridge sent each robot with what the robot's firmware counted as received.
 //!
-//! Two more baselines bound the `command()` call from below: the step's datagrams
-//! through the bridge's own batched send with nothing else in the process, read
-//! after the batch or by a thread as they arrive (on loopback the sender also does
-//! the receiving side's kernel work).
+//! The emulator's robots react when a datagram arrives and also poll at their tick
+//! rate; a row per tick rate shows what the ticks still cost. One run has the
+//! bridge at `realtime_priority = 20` (its caller and I/O thread under
+//! `SCHED_FIFO`; the emulator stays at normal priority), or says why it was
+//! refused. A last run has the probes at the bridge's default rate (10 Hz: one
+//! step in three), as a run outside this bench sends them.
+//!
+//! Two more baselines bound the `command()` call from below: the step's commands
+//! (one datagram a robot) through the bridge's own batched send with nothing else
+//! in the process, read after the batch or by a thread as they arrive (on loopback
+//! the sender also does the receiving side's kernel work).
 //!
 //! After the table, each thread's CPU time and run-queue wait per step (Linux
 //! `schedstat`), over the measured seconds: on a shared machine the wait is where
@@ -148,9 +146,9 @@ fn raw_udp_round_trip(samples: usize) -> Row {
 }
 
 /// The floor of a `command()` call: the step's datagrams (a command for each of
-/// `robots` sockets, then a probe for each) through the bridge's own batched send, without the
-/// bridge's state, encoding or lock; `reader`: a thread takes them in as they arrive
-/// (as the emulator does), else nobody reads until the batch is out.
+/// `robots` sockets) through the bridge's own batched send, without the bridge's
+/// state, encoding or lock; `reader`: a thread takes them in as they arrive (as the
+/// emulator does), else nobody reads until the batch is out.
 fn send_floor(robots: usize, steps: usize, reader: bool) -> Row {
     use std::sync::Arc;
     use std::sync::atomic::{AtomicBool, Ordering};
@@ -164,12 +162,8 @@ fn send_floor(robots: usize, steps: usize, reader: bool) -> Row {
     let addrs: Vec<_> = sockets.iter().map(|s| s.local_addr().unwrap()).collect();
     let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
     let command = br#"{"msgType":3,"v":0.05,"w":0.5}"#;
-    let probe = br#"{"msgType":22}"#;
-    let batch: Vec<(std::net::SocketAddr, &[u8])> = addrs
-        .iter()
-        .map(|a| (*a, &command[..]))
-        .chain(addrs.iter().map(|a| (*a, &probe[..])))
-        .collect();
+    let batch: Vec<(std::net::SocketAddr, &[u8])> =
+        addrs.iter().map(|a| (*a, &command[..])).collect();
     let drain = |sockets: &[UdpSocket]| {
         let mut buf = [0u8; 600];
         let mut n = 0u64;
@@ -253,7 +247,7 @@ fn bridge_run(
             listen: "127.0.0.1:0".parse().unwrap(),
         },
         failsafe: hwbridge::FailsafeLimits {
-            // At the command rate (30 Hz), a probe rides with every command.
+            // At the command rate (30 Hz), a probe follows every step.
             probe_hz,
             link_timeout_s: 1.0,
             ready_timeout_s: 30.0,
@@ -336,9 +330,7 @@ fn bridge_run(
     };
     let priority = format!("{probes}{priority}");
     let rtt = Row {
-        name: format!(
-            "command -> robot -> reply, {robots} robots, emulator {tick_hz} Hz{priority}"
-        ),
+        name: format!("probe -> robot -> reply, {robots} robots, emulator {tick_hz} Hz{priority}"),
         latency: report.rtt,
         sent,
         lost: sent.saturating_sub(received),
@@ -366,9 +358,12 @@ fn bridge_run(
         latency: call.summary(),
         sent: call.summary().count,
         lost: 0,
-        note: format!("{:.0} datagrams per call", sent as f64 / steps as f64),
+        note: format!(
+            "{robots} datagrams per call; {:.1} a step in all with the I/O thread's",
+            sent as f64 / steps as f64
+        ),
     };
-    (vec![rtt, applied, read_delay, send], threads)
+    (vec![applied, rtt, read_delay, send], threads)
 }
 
 /// Why the bridge's threads were not raised to real-time priority, if they were not.

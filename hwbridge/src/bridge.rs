@@ -363,16 +363,16 @@ impl Bridge {
     /// Sends step `step`'s commands `[v_mps, omega_radps]`, one per attached robot
     /// in order (missing ones: stop). Only the newest step counts: a step not newer
     /// than one already sent is dropped and counted. A robot that is not tracked, or
-    /// a non-finite command, gets a stop instead. The probes that are due go out
-    /// behind all the commands (no command waits for another robot's probe), timed
-    /// from this call. The batch is decided under the state's lock and sent after it
-    /// is released (on Linux in one `sendmmsg` call), so the I/O thread takes the
-    /// first replies in while the last probes go out.
+    /// a non-finite command, gets a stop instead. The batch is decided under the
+    /// state's lock and sent after it is released (on Linux 16 datagrams per
+    /// `sendmmsg` call). It holds commands only: the probes that are due follow from
+    /// the I/O thread [`PROBES_AFTER_COMMANDS`](crate::PROBES_AFTER_COMMANDS)
+    /// later, once the robots have taken their commands, so no command waits behind
+    /// a probe or its reply.
     pub fn command(&mut self, step: u64, commands: &[[f64; 2]]) {
-        let batch_start = Instant::now();
         let attached = &self.attached;
         self.shared.update(&self.socket, |state| {
-            state.command_step(step, attached, commands, batch_start, Instant::now());
+            state.command_step(step, attached, commands, Instant::now());
         });
     }
 

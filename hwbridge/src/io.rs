@@ -1,6 +1,9 @@
 //! The bridge's I/O thread: receives the robots' datagrams, polls the pose source,
-//! and every [`TICK`] re-evaluates every robot and runs the failsafes. It is what
-//! stops the robots when the twin stalls, so it never waits on the twin.
+//! sends the probes that follow a step's commands
+//! ([`PROBES_AFTER_COMMANDS`](crate::PROBES_AFTER_COMMANDS) later, or at its
+//! next wake-up after that), and every [`TICK`] re-evaluates every robot and runs
+//! the failsafes. It is what stops the robots when the twin stalls, so it never
+//! waits on the twin.
 //!
 //! Between those it sleeps on the robot socket and the pose source's socket
 //! ([`net::wait_readable`]), not on a short timeout: idle, it wakes only for its
@@ -22,8 +25,8 @@ pub const TICK: Duration = Duration::from_millis(5);
 /// A pose source without a [`wait_handle`](crate::PoseSource::wait_handle) is
 /// polled this often (its poses wait at most this long).
 pub const POSE_POLL: Duration = Duration::from_millis(1);
-/// While a run is on, probes ride with the commands; the thread sends one only
-/// when it is this overdue (the twin is not commanding).
+/// While a run is on, the commanded robots' probes follow the steps; the tick sends
+/// one only when it is this overdue (the twin is not commanding).
 pub const PROBE_SLACK: Duration = Duration::from_millis(50);
 
 /// What the thread and the caller share.
@@ -73,11 +76,15 @@ pub(crate) fn run(shared: &Shared, socket: &UdpSocket, mut source: Option<Box<dy
     while !shared.stop.load(Ordering::Relaxed) {
         let handle = source.as_ref().and_then(|s| s.wait_handle());
         let polled = source.is_some() && handle.is_none();
-        let wake_at = if polled {
+        let probes_at = shared.lock().probes_after_commands_at;
+        let mut wake_at = if polled {
             next_tick.min(next_pose_poll)
         } else {
             next_tick
         };
+        if let Some(at) = probes_at {
+            wake_at = wake_at.min(at);
+        }
         let timeout = wake_at.saturating_duration_since(Instant::now());
         let (robots_ready, pose_ready) = net::wait_readable(socket, handle, timeout);
         if robots_ready {
@@ -94,6 +101,9 @@ pub(crate) fn run(shared: &Shared, socket: &UdpSocket, mut source: Option<Box<dy
             // away (read once, then gone): keep going.
         }
         let now = Instant::now();
+        if probes_at.is_some_and(|at| now >= at) {
+            shared.update(socket, |state| state.send_probes_after_commands(now));
+        }
         let poll_due = if polled {
             now >= next_pose_poll
         } else {

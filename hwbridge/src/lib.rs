@@ -67,4 +67,4 @@ pub use outbox::send_datagrams;
 pub use pose::{PoseKey, PoseObservation, PoseSource};
 pub use registry::{Registry, RegistryEntry, RegistryError};
 pub use report::{BridgeHandle, BridgeReport, RobotReport};
-pub use state::BridgeCounters;
+pub use state::{BridgeCounters, PROBES_AFTER_COMMANDS};

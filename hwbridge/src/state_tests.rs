@@ -175,7 +175,7 @@ fn a_stalled_twin_stops_every_attached_robot_repeatedly() {
 }
 
 #[test]
-fn a_step_sends_every_robots_command_then_the_probes() {
+fn a_step_sends_the_commands_and_the_probes_follow_them() {
     let entry = |i: u8| RegistryEntry {
         mac: MacAddress([0x02, 0x47, 0x52, 0, 0, i]),
         id: u32::from(i),
@@ -200,28 +200,51 @@ fn a_step_sends_every_robots_command_then_the_probes() {
     // Robot 1 has no pose: it is not tracked and gets a stop.
     state.robots[1].pose = None;
     std::mem::take(&mut state.outbox);
-    state.command_step(1, &[2, 1, 0], &[[0.1, 0.5], [0.2, 0.0]], t0, at(1));
-    let sent: Vec<(SocketAddr, Command)> = std::mem::take(&mut state.outbox)
-        .datagrams()
-        .map(|(to, bytes)| (to, Command::parse(&bytes.unwrap()).unwrap()))
-        .collect();
+    // Robot 0's probe is due only after the step's probes go.
+    state.robots[0].next_probe_at = Some(at(10));
+    let sent = |state: &mut State| -> Vec<(SocketAddr, Command)> {
+        std::mem::take(&mut state.outbox)
+            .datagrams()
+            .map(|(to, bytes)| (to, Command::parse(&bytes.unwrap()).unwrap()))
+            .collect()
+    };
+    state.command_step(1, &[2, 1, 0], &[[0.1, 0.5], [0.2, 0.0]], at(1));
     let v = |v_mps, w_radps| Command::SetVelocities { v_mps, w_radps };
+    // The commands alone.
     assert_eq!(
-        sent,
+        sent(&mut state),
         [
             (addr(2), v(0.1, 0.5)),
             (addr(1), Command::StopAllRobots),
             // No third command: zero velocity.
             (addr(0), v(0.0, 0.0)),
-            (addr(2), Command::GetBattVolt),
-            (addr(1), Command::GetBattVolt),
-            (addr(0), Command::GetBattVolt),
         ]
     );
     assert_eq!(state.robots[2].link.commands_sent, 1);
     assert_eq!(state.robots[1].link.stops_sent, 1);
-    // An older step is dropped and counted.
-    state.command_step(1, &[2, 1, 0], &[], t0, at(2));
+    // The probes that are due follow PROBES_AFTER_COMMANDS later, once.
+    let window = at(1) + PROBES_AFTER_COMMANDS;
+    assert_eq!(state.probes_after_commands_at, Some(window));
+    let late = window + Duration::from_millis(3);
+    state.send_probes_after_commands(late);
+    assert_eq!(
+        sent(&mut state),
+        [
+            (addr(1), Command::GetBattVolt),
+            (addr(2), Command::GetBattVolt),
+        ]
+    );
+    assert_eq!(state.probes_after_commands_at, None);
+    state.send_probes_after_commands(late);
+    assert!(state.outbox.is_empty(), "sent once per step");
+    // Timed from when they went; the next is due a period after the window, not
+    // after the late wake-up (the cadence follows the steps).
+    assert_eq!(state.robots[2].link.probes_sent, 1);
+    let period = Duration::from_secs_f64(1.0 / state.failsafe.probe_hz - 0.003);
+    assert_eq!(state.robots[2].next_probe_at, Some(window + period));
+    // An older step is dropped and counted, and brings no probes.
+    state.command_step(1, &[2, 1, 0], &[], at(2));
     assert!(state.outbox.is_empty());
     assert_eq!(state.counters.stale_commands, 1);
+    assert_eq!(state.probes_after_commands_at, None);
 }
