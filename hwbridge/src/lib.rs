@@ -12,7 +12,7 @@
 //! - [`config`]: the bridge's config file, its failsafe limits and defaults.
 //! - [`bridge`]: [`Bridge`]: start, attach, `observe` / `command` / `finish`,
 //!   reports.
-//! - [`pose`]: the [`PoseSource`](pose::PoseSource) trait, the UDP tracker feed, the
+//! - [`pose`]: the [`PoseSource`] trait, the UDP tracker feed, the
 //!   in-process channel; newest-wins bookkeeping.
 //! - [`report`]: [`BridgeReport`] and [`BridgeHandle`] (reports after the bridge
 //!   went into a `Twin`).

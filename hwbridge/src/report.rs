@@ -52,9 +52,10 @@ pub struct BridgeReport {
     pub pose_source: SourceCounters,
     /// Every registry robot, by id.
     pub robots: Vec<RobotReport>,
-    /// Round trips of every answered probe (for probes sent with a step's
-    /// commands: from the twin handing over the commands to the robot's answer
-    /// reaching this host; see [`net`](crate::net)).
+    /// Round trips of every answered probe: from the probe's send to the robot's
+    /// answer reaching this host (the kernel's receive timestamp where there is
+    /// one). The link's health: the probes go out after a step's commands, so this
+    /// is not a command's latency.
     pub rtt: LatencySummary,
     /// How long the robots' datagrams waited in the bridge's socket before its
     /// I/O thread read them (not part of `rtt`).
