@@ -222,9 +222,10 @@ impl State {
         host.network.receive_on_port = r.entry.receive_on_port;
         r.link.registered(now);
         self.send_to(i, &Command::HostIp(host));
+        let phase = self.probe_phase(i);
         let r = &mut self.robots[i];
         r.next_limits_at = Some(now);
-        r.next_probe_at = Some(now);
+        r.next_probe_at = Some(now + phase);
         let (id, registration) = (r.entry.id, r.link.registrations);
         self.send_limits(i, now);
         let kind = EventKind::Registered {
@@ -429,6 +430,18 @@ impl State {
                 self.probe(i, now, now, IO_PROBE_FLOOR_S);
             }
         }
+    }
+
+    /// Robot `i`'s share of a probe period: the robots' probes are spread over the
+    /// period by registry index, so that at probes slower than the steps each step
+    /// probes only its share of the robots (a third at 10 Hz and 30 Hz steps), not
+    /// all of them in one burst every few steps.
+    fn probe_phase(&self, i: usize) -> Duration {
+        let hz = self.failsafe.probe_hz;
+        if hz <= 0.0 || self.robots.is_empty() {
+            return Duration::ZERO;
+        }
+        Duration::from_secs_f64(i as f64 / self.robots.len() as f64 / hz)
     }
 
     /// Sends robot `i` a probe at `now`; the next is due a probe period after

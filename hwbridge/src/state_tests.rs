@@ -200,8 +200,16 @@ fn a_step_sends_the_commands_and_the_probes_follow_them() {
     // Robot 1 has no pose: it is not tracked and gets a stop.
     state.robots[1].pose = None;
     std::mem::take(&mut state.outbox);
-    // Robot 0's probe is due only after the step's probes go.
+    // Registered robots' probes are spread over a probe period by index.
+    let period_s = 1.0 / state.failsafe.probe_hz;
+    for i in 0..3 {
+        let phase = Duration::from_secs_f64(i as f64 / 3.0 * period_s);
+        assert_eq!(state.robots[i].next_probe_at, Some(t0 + phase));
+    }
+    // Here robots 1 and 2 are due, robot 0 only after the step's probes go.
     state.robots[0].next_probe_at = Some(at(10));
+    state.robots[1].next_probe_at = Some(t0);
+    state.robots[2].next_probe_at = Some(t0);
     let sent = |state: &mut State| -> Vec<(SocketAddr, Command)> {
         std::mem::take(&mut state.outbox)
             .datagrams()
