@@ -1,7 +1,8 @@
 //! `twin run <scene> --bridge <config>` end to end: the bundled mixed scene
 //! (3 physical, 7 virtual robots) against emulated GRITSBots behind a real bridge
 //! over loopback UDP, shortened to 12 s (it runs in real time); and an `rps`
-//! script whose robots are partly physical (`--physical`).
+//! script whose robots are partly physical (`--physical`), also as a maintenance
+//! cycle (`--cycle`: about 50 s in real time).
 
 use twin_tests::{python, root, scratch, twin};
 
@@ -183,4 +184,89 @@ fn physical_robots_a_script_does_not_have_or_a_scene_marks_itself_are_bad_input(
     let run = twin(&["run", "tests/scripts/wander.py", "--physical", "0"]);
     assert_eq!(run.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&run.stderr).contains("--bridge"));
+}
+
+/// A V2 script for `--cycle`: 3 robots go round for 60 iterations.
+const CYCLE_SCRIPT: &str = r#"
+import numpy as np
+import rps.robotarium as robotarium
+
+N = 3
+initial = np.array([[-0.4, 0.0, 0.4], [0.0, 0.3, 0.0], [0.0, 1.5708, 3.1416]])
+r = robotarium.Robotarium(number_of_robots=N, show_figure=False, initial_conditions=initial, sim_in_real_time=False)
+for k in range(60):
+    x = r.get_poses()
+    r.set_velocities(np.arange(N), np.array([[0.05, 0.05, 0.05], [0.2, -0.2, 0.2]]))
+    r.step()
+r.call_at_scripts_end()
+"#;
+
+#[test]
+fn a_script_with_a_physical_robot_runs_as_a_maintenance_cycle() {
+    let out = scratch("mixed-script-cycle");
+    let script = out.join("cycle3.py");
+    std::fs::write(&script, CYCLE_SCRIPT).unwrap();
+    let python = python();
+    let run = twin(&[
+        "run",
+        script.to_str().unwrap(),
+        "--python",
+        python.to_str().unwrap(),
+        "--bridge",
+        "hwbridge/config/emulated.toml",
+        "--physical",
+        "1",
+        "--cycle",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    assert!(
+        run.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(
+        stdout.contains("3/3 robots docked and charging"),
+        "{stdout}"
+    );
+    // Every robot, the emulated physical one too, left its pad, reached the
+    // script's initial conditions and docked again (the physical one judged by
+    // what its firmware reports).
+    let cycle: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("cycle.json")).unwrap()).unwrap();
+    assert_eq!(cycle["drive_in_done"], true, "{cycle}");
+    let list = cycle["robots"].as_array().unwrap();
+    assert_eq!(list.len(), 3, "{cycle}");
+    for r in list {
+        assert_eq!(r["outcome"]["outcome"], "docked", "{r}");
+    }
+    assert!(cycle["experiment_steps"].as_u64().unwrap() >= 60, "{cycle}");
+    let steps = ["drive_in_steps", "experiment_steps", "return_steps"]
+        .iter()
+        .map(|k| cycle[k].as_u64().unwrap())
+        .sum::<u64>();
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(v["script"]["ending"]["kind"], "finished", "{}", v["script"]);
+    let kinds: Vec<&str> = v["robots"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["kind"].as_str().unwrap())
+        .collect();
+    assert_eq!(kinds, ["virtual", "physical", "virtual"]);
+    assert_eq!(v["damage_j"], 0.0, "{v}");
+    // The bridge drove robot 1 through the whole cycle.
+    let b: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("bridge.json")).unwrap()).unwrap();
+    let links = b["report"]["robots"].as_array().unwrap();
+    assert_eq!(links.len(), 1, "{b}");
+    assert_eq!(links[0]["id"], 1);
+    assert_eq!(links[0]["link"]["registrations"], 1, "{}", links[0]);
+    let commanded = links[0]["link"]["commands_sent"].as_u64().unwrap();
+    assert!(
+        commanded + 5 >= steps,
+        "{commanded} commands for {steps} steps"
+    );
 }

@@ -81,12 +81,6 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         ));
     }
     if crate::script::is_script(&args.scene) {
-        if args.bridge.is_some() && args.cycle {
-            return Err(Failure::input(
-                "--bridge with --cycle: a script's run with physical robots does not run as a \
-                 maintenance cycle (yet); drop one of them",
-            ));
-        }
         return crate::script::run(args);
     }
     if args.physical.is_some() {

@@ -16,9 +16,9 @@ use serde::Serialize;
 use twin_core::checks::ApiGeneration;
 use twin_core::control::{Commands, Controller, Observation};
 use twin_core::pipeline::{Fleet as PhysicalFleet, SafetyLayer, StepOptions, StepRecord, Twin};
-use twin_core::scene::Scene;
+use twin_core::scene::{RobotKind, Scene};
 use twin_maint::cycle::{Cycle, CycleFaults, CycleRest, CycleSettings};
-use twin_maint::fleet::Fleet;
+use twin_maint::fleet::{Fleet, cycle_scene};
 use twin_maint::single::{CycleReport, experiment_fleet};
 
 use crate::protocol::{
@@ -530,15 +530,9 @@ impl Session<'_> {
             Ok(ids) => ids,
             Err(message) => return self.refuse(message),
         };
-        if !physical.is_empty() && o.cycle {
-            return self.refuse(
-                "a run with physical robots does not run as a maintenance cycle (yet): drop one of them"
-                    .into(),
-            );
-        }
         for r in &mut scene.robots {
             if physical.contains(&r.id.get()) {
-                r.kind = twin_core::scene::RobotKind::Physical;
+                r.kind = RobotKind::Physical;
             }
         }
         let twin = if o.cycle {
@@ -595,6 +589,22 @@ impl Session<'_> {
         };
         let fleet = experiment_fleet(scene, &settings).map_err(Ok)?;
         let chosen: Vec<usize> = (0..scene.robots.len()).collect();
+        // Physical robots start on their pads too: the fleet that drives them is
+        // asked for with the cycle's world (the robots on their pads, the pads).
+        let physical = if scene.robots.iter().any(|r| r.kind == RobotKind::Physical) {
+            let world = cycle_scene(scene, &fleet, &chosen, &[]);
+            match observer.fleet(&world) {
+                Ok(Some(physical)) => Some(physical),
+                Ok(None) => {
+                    return Err(Ok(
+                        "the script's robots are physical, but no bridge drives them".into(),
+                    ));
+                }
+                Err(message) => return Err(Ok(message)),
+            }
+        } else {
+            None
+        };
         let mut cycle = Cycle::new(
             &fleet,
             scene,
@@ -602,7 +612,7 @@ impl Session<'_> {
             &CycleFaults::default(),
             &settings,
             self.options.seed,
-            None,
+            physical,
         )
         .map_err(|e| Ok(e.to_string()))?;
         let recorder_error = |session: &mut Self, message: String| {
