@@ -9,5 +9,6 @@ scripts/deps.sh
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$(mktemp -d)}"
 chmod 700 "$XDG_RUNTIME_DIR" 2>/dev/null || true
 cargo build --release -p twin
-exec target/release/twin run scenes/demo.toml --out recordings/demo \
+# Where cargo put it (CARGO_TARGET_DIR, if the caller set one).
+exec "${CARGO_TARGET_DIR:-target}/release/twin" run scenes/demo.toml --out recordings/demo \
     --rrd recordings/demo/run.rrd --video recordings/demo/run.mp4 "$@"
