@@ -4,7 +4,7 @@
 //! script whose robots are partly physical (`--physical`), also as a maintenance
 //! cycle (`--cycle`: about 50 s in real time).
 
-use twin_tests::{python, root, scratch, twin};
+use twin_tests::{cycle3_script, python, root, scratch, twin};
 
 /// The bundled mixed scene with a shorter duration, in `dir`.
 fn short_scene(dir: &std::path::Path, duration_s: f64) -> std::path::PathBuf {
@@ -186,26 +186,11 @@ fn physical_robots_a_script_does_not_have_or_a_scene_marks_itself_are_bad_input(
     assert!(String::from_utf8_lossy(&run.stderr).contains("--bridge"));
 }
 
-/// A V2 script for `--cycle`: 3 robots go round for 60 iterations.
-const CYCLE_SCRIPT: &str = r#"
-import numpy as np
-import rps.robotarium as robotarium
-
-N = 3
-initial = np.array([[-0.4, 0.0, 0.4], [0.0, 0.3, 0.0], [0.0, 1.5708, 3.1416]])
-r = robotarium.Robotarium(number_of_robots=N, show_figure=False, initial_conditions=initial, sim_in_real_time=False)
-for k in range(60):
-    x = r.get_poses()
-    r.set_velocities(np.arange(N), np.array([[0.05, 0.05, 0.05], [0.2, -0.2, 0.2]]))
-    r.step()
-r.call_at_scripts_end()
-"#;
-
 #[test]
 fn a_script_with_a_physical_robot_runs_as_a_maintenance_cycle() {
     let out = scratch("mixed-script-cycle");
     let script = out.join("cycle3.py");
-    std::fs::write(&script, CYCLE_SCRIPT).unwrap();
+    std::fs::write(&script, cycle3_script(60)).unwrap();
     let python = python();
     let run = twin(&[
         "run",

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use serde_json::Value;
-use twin_tests::{python, root, rrd_verify, scratch, twin, twin_ok};
+use twin_tests::{cycle3_script, python, root, rrd_verify, scratch, twin, twin_ok};
 
 /// The `rerun` CLI next to the test venv's python.
 fn rerun() -> PathBuf {
@@ -454,26 +454,11 @@ fn run_as_a_maintenance_cycle_drives_from_the_pads_and_docks_again() {
     assert!(err.contains("robot 1 (5 %)"), "{err}");
 }
 
-/// A V2 script for `--cycle`: 3 robots go round for 150 iterations.
-const CYCLE_SCRIPT: &str = r#"
-import numpy as np
-import rps.robotarium as robotarium
-
-N = 3
-initial = np.array([[-0.4, 0.0, 0.4], [0.0, 0.3, 0.0], [0.0, 1.5708, 3.1416]])
-r = robotarium.Robotarium(number_of_robots=N, show_figure=False, initial_conditions=initial, sim_in_real_time=False)
-for k in range(150):
-    x = r.get_poses()
-    r.set_velocities(np.arange(N), np.array([[0.05, 0.05, 0.05], [0.2, -0.2, 0.2]]))
-    r.step()
-r.call_at_scripts_end()
-"#;
-
 #[test]
 fn a_script_runs_as_a_maintenance_cycle_on_its_own_clock() {
     let out = scratch("script-cycle");
     let script = out.join("cycle3.py");
-    std::fs::write(&script, CYCLE_SCRIPT).unwrap();
+    std::fs::write(&script, cycle3_script(150)).unwrap();
     let stdout = twin_ok(&[
         "run",
         script.to_str().unwrap(),

@@ -215,3 +215,24 @@ impl Rgb {
         n
     }
 }
+
+/// A V2 script for `--cycle` runs: 3 robots go round for `iterations` iterations
+/// from fixed initial conditions.
+#[must_use]
+pub fn cycle3_script(iterations: u32) -> String {
+    format!(
+        r#"
+import numpy as np
+import rps.robotarium as robotarium
+
+N = 3
+initial = np.array([[-0.4, 0.0, 0.4], [0.0, 0.3, 0.0], [0.0, 1.5708, 3.1416]])
+r = robotarium.Robotarium(number_of_robots=N, show_figure=False, initial_conditions=initial, sim_in_real_time=False)
+for k in range({iterations}):
+    x = r.get_poses()
+    r.set_velocities(np.arange(N), np.array([[0.05, 0.05, 0.05], [0.2, -0.2, 0.2]]))
+    r.step()
+r.call_at_scripts_end()
+"#
+    )
+}
