@@ -63,6 +63,60 @@ impl GrayView<'_> {
         let bottom = v(b[0]) * (1.0 - fx) + v(b[1]) * fx;
         Some(top * (1.0 - fy) + bottom * fy)
     }
+
+    /// [`GrayView::sample`] at `base + dir s` for each of `steps` (increasing) into `out`,
+    /// the same values; `None` if any point is outside the image. A point's coordinates
+    /// are monotone in `s` (IEEE products and sums round monotonically), so when both
+    /// ends of the profile are inside, every point between is: the checks are made once a
+    /// profile, not once a sample (they were half of a sample's instructions).
+    fn profile(&self, base: [f64; 2], dir: [f64; 2], steps: &[f64], out: &mut [f32]) -> Option<()> {
+        let out = &mut out[..steps.len()];
+        let (&first, &last) = (steps.first()?, steps.last()?);
+        let at = |s: f64| [base[0] + dir[0] * s, base[1] + dir[1] * s];
+        let ends_inside = [at(first), at(last)]
+            .iter()
+            .all(|p| self.inside(p[0], p[1]));
+        if !ends_inside {
+            return None;
+        }
+        // Every pixel of a point inside is in `data` when its rows are whole.
+        if self.data.len() < (self.height - 1) * self.step + self.width {
+            for (o, &s) in out.iter_mut().zip(steps) {
+                let p = at(s);
+                *o = self.sample(p[0], p[1])?;
+            }
+            return Some(());
+        }
+        let lut = linear_lut();
+        for (o, &s) in out.iter_mut().zip(steps) {
+            let p = at(s);
+            *o = self.sample_inside(lut, p[0], p[1]);
+        }
+        Some(())
+    }
+
+    /// Whether [`GrayView::sample`] at `(x, y)` is inside the image (not `None`).
+    #[inline]
+    fn inside(&self, x: f64, y: f64) -> bool {
+        x >= 0.0
+            && y >= 0.0
+            && (x as i64) + 1 < self.width as i64
+            && (y as i64) + 1 < self.height as i64
+    }
+
+    /// [`GrayView::sample`] at a point inside the image (`inside`) of a view whose rows
+    /// are whole in `data`: the same value, without the checks.
+    #[inline(always)]
+    fn sample_inside(&self, lut: &[f32; 256], x: f64, y: f64) -> f32 {
+        let (xi, yi) = (x as i64, y as i64);
+        let (fx, fy) = ((x - xi as f64) as f32, (y - yi as f64) as f32);
+        let at = yi as usize * self.step + xi as usize;
+        let px = &self.data[at..at + self.step + 2];
+        let v = |p: u8| lut[usize::from(p)];
+        let top = v(px[0]) * (1.0 - fx) + v(px[1]) * fx;
+        let bottom = v(px[self.step]) * (1.0 - fx) + v(px[self.step + 1]) * fx;
+        top * (1.0 - fy) + bottom * fy
+    }
 }
 
 /// Samples along each edge (between its corners, ends excluded).
@@ -159,55 +213,60 @@ fn fit_edge(
     // The border and the quiet zone are one cell (a sixth of the side) wide each.
     let cell = len / 6.0;
     let half = 0.6 * cell;
-    let at = |t: f64, s: f64| {
-        let base = [a[0] + d[0] * t, a[1] + d[1] * t];
-        img.sample(base[0] + n[0] * s, base[1] + n[1] * s)
-    };
+    let base_at = |t: f64| [a[0] + d[0] * t, a[1] + d[1] * t];
     // Stay a cell away from the corners, where the other edge shows in the profile.
-    let ts: Vec<f64> = (0..ALONG)
-        .map(|k| cell + (len - 2.0 * cell) * (k as f64 + 0.5) / ALONG as f64)
-        .collect();
+    let ts: [f64; ALONG] =
+        std::array::from_fn(|k| cell + (len - 2.0 * cell) * (k as f64 + 0.5) / ALONG as f64);
     if mode == Mode::Coarse {
+        // From a cell inside to 1.5 cells outside, a step at a time.
+        let mut steps = vec![-cell];
+        let mut s = -cell;
+        while s < 1.5 * cell {
+            s += COARSE_STEP_PX;
+            steps.push(s);
+        }
+        let mut values = vec![0.0f32; steps.len()];
         let mut pts = Vec::with_capacity(ALONG);
         for &t in &ts {
+            let base = base_at(t);
+            img.profile(base, n, &steps, &mut values)?;
             let (mut best, mut best_s) = (0.0f32, None);
-            let mut prev = at(t, -cell)?;
-            let mut s = -cell;
-            while s < 1.5 * cell {
-                let next = at(t, s + COARSE_STEP_PX)?;
-                if next - prev > best {
-                    best = next - prev;
-                    best_s = Some(s + 0.5 * COARSE_STEP_PX);
+            for (k, pair) in values.windows(2).enumerate() {
+                if pair[1] - pair[0] > best {
+                    best = pair[1] - pair[0];
+                    best_s = Some(steps[k] + 0.5 * COARSE_STEP_PX);
                 }
-                prev = next;
-                s += COARSE_STEP_PX;
             }
             if let Some(e) = best_s {
-                let base = [a[0] + d[0] * t, a[1] + d[1] * t];
                 pts.push([base[0] + n[0] * e, base[1] + n[1] * e]);
             }
         }
         return (pts.len() >= ALONG / 2).then(|| fit_line(&pts)).flatten();
     }
-    let mut blacks = Vec::with_capacity(ALONG);
-    let mut whites = Vec::with_capacity(ALONG);
-    for &t in &ts {
-        blacks.push(at(t, -0.5 * cell)?);
-        whites.push(at(t, 0.5 * cell)?);
+    let step = 2.0 * half / (ACROSS - 1) as f64;
+    let steps: [f64; ACROSS] = std::array::from_fn(|k| -half + step * k as f64);
+    let mut profiles = [[0.0f32; ACROSS]; ALONG];
+    let mut blacks = [0.0f32; ALONG];
+    let mut whites = [0.0f32; ALONG];
+    for (k, &t) in ts.iter().enumerate() {
+        let base = base_at(t);
+        img.profile(base, n, &steps, &mut profiles[k])?;
+        // Within the profile's ends: inside the image.
+        let mut ends = [0.0f32; 2];
+        img.profile(base, n, &[-0.5 * cell, 0.5 * cell], &mut ends)?;
+        [blacks[k], whites[k]] = ends;
     }
     let (black, white) = (median(&mut blacks), median(&mut whites));
     let contrast = white - black;
     if contrast < MIN_CONTRAST {
         return None;
     }
-    let step = 2.0 * half / (ACROSS - 1) as f64;
     let mut pts = Vec::with_capacity(ALONG);
-    for &t in &ts {
+    for (&t, profile) in ts.iter().zip(&profiles) {
         // Trapezoid rule over [-half, half] of the normalised profile.
         let mut area = 0.0;
-        for k in 0..ACROSS {
-            let s = -half + step * k as f64;
-            let v = f64::from((at(t, s)? - black) / contrast);
+        for (k, &p) in profile.iter().enumerate() {
+            let v = f64::from((p - black) / contrast);
             area += if k == 0 || k == ACROSS - 1 {
                 0.5 * v
             } else {
@@ -216,7 +275,7 @@ fn fit_edge(
         }
         let e = half - area * step;
         if e.abs() < half {
-            let base = [a[0] + d[0] * t, a[1] + d[1] * t];
+            let base = base_at(t);
             pts.push([base[0] + n[0] * e, base[1] + n[1] * e]);
         }
     }
