@@ -144,15 +144,46 @@ pub fn align(
     })
 }
 
+/// The white data cells of a mask as `(column, row)`, in the mask's bit order (row-major):
+/// found once a fit, not once a pixel (a bit's position and its division by `n` were a
+/// fifth of a pixel's terms).
+struct WhiteCells {
+    at: [(u8, u8); MAX_CELLS * MAX_CELLS],
+    len: usize,
+}
+
+impl WhiteCells {
+    fn of(mask: u64, n: usize) -> WhiteCells {
+        let mut out = WhiteCells {
+            at: [(0, 0); MAX_CELLS * MAX_CELLS],
+            len: 0,
+        };
+        let mut m = mask;
+        while m != 0 && out.len < out.at.len() {
+            let bit = m.trailing_zeros() as usize;
+            m &= m - 1;
+            out.at[out.len] = ((bit % n) as u8, (bit / n) as u8);
+            out.len += 1;
+        }
+        out
+    }
+
+    fn iter(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
+        self.at[..self.len]
+            .iter()
+            .map(|&(c, r)| (usize::from(c), usize::from(r)))
+    }
+}
+
 /// The model's terms at one pixel: `[W, dW/dqx, dW/dqy, dW/ds]` and the same of `O`
-/// (`at`: the pixel relative to the outline's origin); `axes` is room for the two axes,
-/// kept from pixel to pixel.
+/// (`at`: the pixel relative to the outline's origin; `white`: the mask's cells of an
+/// `n x n` code); `axes` is room for the two axes, kept from pixel to pixel.
 #[inline(always)]
 fn pixel_terms(
     p: &Params,
     at: [f64; 2],
     n: usize,
-    mask: u64,
+    white_cells: &WhiteCells,
     axes: &mut [Axis; 2],
 ) -> ([f64; 4], [f64; 4]) {
     let cells = n + 2;
@@ -181,11 +212,8 @@ fn pixel_terms(
         cols[i] = ax.mass(i as i32 + 1, i as i32 + 2);
         rows[i] = ay.mass(i as i32 + 1, i as i32 + 2);
     }
-    let mut m = mask;
-    while m != 0 {
-        let bit = m.trailing_zeros() as usize;
-        m &= m - 1;
-        let (dx, dy) = (cols[bit % n], rows[bit / n]);
+    for (c, r) in white_cells.iter() {
+        let (dx, dy) = (cols[c], rows[r]);
         white[0] += dx[0] * dy[0];
         white[1] += dx[1] * dy[0];
         white[2] += dx[0] * dy[1];
@@ -268,8 +296,9 @@ fn normal_equations(
     let mut jtr = [0.0; PARAMS];
     let mut cost = 0.0;
     let mut axes = [Axis::new(), Axis::new()];
+    let white_cells = WhiteCells::of(mask, n);
     for (y, w, at) in samples.iter() {
-        let (white, outside) = pixel_terms(p, at, n, mask, &mut axes);
+        let (white, outside) = pixel_terms(p, at, n, &white_cells, &mut axes);
         let (r, g) = residual_and_gradient(p, at, y, &white, &outside);
         cost += w * r * r;
         add_normal(&mut jtj, &mut jtr, w, r, &g);
@@ -299,8 +328,9 @@ pub fn polish(samples: &Samples, fit: &Fit, n: usize, mask: u64) -> Option<Fit> 
     let mut terms = Vec::with_capacity(samples.values.len());
     let (mut ata, mut atb) = ([[0.0; 3]; 3], [0.0; 3]);
     let mut axes = [Axis::new(), Axis::new()];
+    let white_cells = WhiteCells::of(mask, n);
     for (y, w, at) in samples.iter() {
-        let (white, outside) = pixel_terms(&p, at, n, mask, &mut axes);
+        let (white, outside) = pixel_terms(&p, at, n, &white_cells, &mut axes);
         let g = [1.0, white[0], outside[0]];
         for i in 0..3 {
             atb[i] += w * g[i] * y;

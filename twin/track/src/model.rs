@@ -267,19 +267,19 @@ impl Axis {
         let reach = Axis::REACH_BLURS * s;
         let (first, end) = reach_range(x, reach, bounds);
         let table = normal_table();
-        for k in 0..bounds {
-            let (cdf, d_dx, d_ds) = if k < first {
-                (0.0, 0.0, 0.0)
-            } else if k >= end {
-                (1.0, 0.0, 0.0)
-            } else {
-                let z = (boundary_at(k) - x) * inv;
-                let (cdf, pdf) = normal_in(table, z);
-                (cdf, -pdf * inv, -pdf * z * inv)
-            };
+        // Below the reach 0, above it 1, no derivatives: every entry zeroed at once (a
+        // fixed length, a few stores; a test a boundary cost as much as the boundaries'
+        // values), the reach's computed, the ones above set.
+        *self = Axis::new();
+        for k in first..end {
+            let z = (boundary_at(k) - x) * inv;
+            let (cdf, pdf) = normal_in(table, z);
             self.cdf[k] = cdf;
-            self.d_dx[k] = d_dx;
-            self.d_ds[k] = d_ds;
+            self.d_dx[k] = -pdf * inv;
+            self.d_ds[k] = -pdf * z * inv;
+        }
+        for c in &mut self.cdf[end..bounds] {
+            *c = 1.0;
         }
     }
 
@@ -292,14 +292,12 @@ impl Axis {
         let reach = Axis::REACH_BLURS * s;
         let (first, end) = reach_range(x, reach, bounds);
         let table = normal_table();
-        for (k, c) in cdf.iter_mut().enumerate().take(bounds) {
-            *c = if k < first {
-                0.0
-            } else if k >= end {
-                1.0
-            } else {
-                normal_in(table, (boundary_at(k) - x) * inv).0
-            };
+        *cdf = [0.0; MAX_BOUNDS];
+        for (k, c) in cdf.iter_mut().enumerate().take(end).skip(first) {
+            *c = normal_in(table, (boundary_at(k) - x) * inv).0;
+        }
+        for c in &mut cdf[end..bounds] {
+            *c = 1.0;
         }
     }
 
