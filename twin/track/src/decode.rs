@@ -523,11 +523,34 @@ impl Codes {
         })
     }
 
+    /// Every code in every rotation fitted to `stats`; the best and the runner-up. With
+    /// the nibble tables, the group count is matched once a ranking, not once a
+    /// hypothesis, and each fit is inlined (a call, a jump table and the tables' bounds
+    /// checks were about a third of a hypothesis's instructions).
     fn rank(&self, stats: &Stats) -> Ranking {
+        match &stats.nibbles {
+            Some(t) if t.groups == 4 => {
+                self.rank_by(|m| stats.fit_sums(stats.table_sums::<4>(t, m)))
+            }
+            Some(t) if t.groups == 3 => {
+                self.rank_by(|m| stats.fit_sums(stats.table_sums::<3>(t, m)))
+            }
+            Some(t) if t.groups == 2 => {
+                self.rank_by(|m| stats.fit_sums(stats.table_sums::<2>(t, m)))
+            }
+            Some(t) if t.groups == 1 => {
+                self.rank_by(|m| stats.fit_sums(stats.table_sums::<1>(t, m)))
+            }
+            _ => self.rank_by(|m| stats.fit(m)),
+        }
+    }
+
+    #[inline(always)]
+    fn rank_by(&self, fit: impl Fn(u64) -> Option<(f64, [f64; 2])>) -> Ranking {
         let mut rank = Ranking::default();
         for (id, masks) in self.rotated.iter().enumerate() {
             for (k, &mask) in masks.iter().enumerate() {
-                if let Some((rss, levels)) = stats.fit(mask) {
+                if let Some((rss, levels)) = fit(mask) {
                     rank.offer(Hypothesis {
                         rss,
                         id: id as u32,
@@ -636,7 +659,7 @@ struct Nibbles {
     xy: [[f64; 16]; NIBBLES],
     bx: [[f64; 16]; NIBBLES],
     /// `pair[g][h][v][u] = sum_{i in (g, v), j in (h, u)} pxx[i][j]`, `g <= h`.
-    pair: Vec<[[f64; 16]; 16]>,
+    pair: Box<[[[f64; 16]; 16]; PAIRS]>,
     /// `rows[i][h][u] = sum_{j in (h, u)} pxx[i][j]`, to build `pair`.
     rows: Vec<[[f64; 16]; NIBBLES]>,
 }
@@ -672,7 +695,11 @@ impl Nibbles {
             w0: [[0.0; 16]; NIBBLES],
             xy: [[0.0; 16]; NIBBLES],
             bx: [[0.0; 16]; NIBBLES],
-            pair: (0..PAIRS).map(|_| [[0.0; 16]; 16]).collect(),
+            pair: (0..PAIRS)
+                .map(|_| [[0.0; 16]; 16])
+                .collect::<Box<[_]>>()
+                .try_into()
+                .expect("PAIRS tables"),
             rows: (0..1 + bits).map(|_| [[0.0; 16]; NIBBLES]).collect(),
         }
     }
@@ -910,13 +937,26 @@ impl Stats {
     /// `mask`; `None` for a fit whose white is darker than its black.
     fn fit(&self, mask: u64) -> Option<(f64, [f64; 2])> {
         // W = X b with b = [1, bits of mask].
-        let (sxx, sxy, bw) = match &self.nibbles {
+        let sums = match &self.nibbles {
             Some(t) => {
                 let (xx, xy, bw) = t.sums(mask);
                 (self.pxx[0] + xx, self.pxy[0] + xy, self.bx[0][0] + bw)
             }
             None => self.sums_bit_by_bit(mask),
         };
+        self.fit_sums(sums)
+    }
+
+    /// [`Stats::fit`]'s sums from the nibble tables `t` of `G` groups.
+    #[inline(always)]
+    fn table_sums<const G: usize>(&self, t: &Nibbles, mask: u64) -> (f64, f64, f64) {
+        let (xx, xy, bw) = t.sums_of::<G>(mask);
+        (self.pxx[0] + xx, self.pxy[0] + xy, self.bx[0][0] + bw)
+    }
+
+    /// [`Stats::fit`] from its sums `b^T P_xx b`, `P_xy . b` and `bx[0] . b`.
+    #[inline(always)]
+    fn fit_sums(&self, (sxx, sxy, bw): (f64, f64, f64)) -> Option<(f64, [f64; 2])> {
         if sxx <= 1e-12 || sxy <= 0.0 {
             return None;
         }
