@@ -816,8 +816,8 @@ impl Stats {
         let mut x = std::mem::take(&mut self.x);
         let mut axes = [[0.0; MAX_BOUNDS]; 2];
         for (y, w, p) in samples.iter() {
-            let o = design_row(&mut x, &mut axes, to_cells.apply(p), s, n, cells);
-            self.add(&x, o, y, w);
+            let (o, span) = design_row(&mut x, &mut axes, to_cells.apply(p), s, n, cells);
+            self.add(&x, span, o, y, w);
         }
         self.x = x;
         self.finish();
@@ -842,9 +842,15 @@ impl Stats {
         let mut x = std::mem::take(&mut self.x);
         let mut axes = [[0.0; MAX_BOUNDS]; 2];
         for (i, p) in a.at_px.iter().enumerate() {
-            let o = design_row(&mut x, &mut axes, to_cells.apply(*p), s, n, cells);
-            self.add(&x, o, a.values[i], a.weights[i]);
-            other.add(&x, o, b.values[i], b.weights[i]);
+            let (o, span) = design_row(&mut x, &mut axes, to_cells.apply(*p), s, n, cells);
+            Stats::add_both(
+                [&mut *self, &mut *other],
+                &x,
+                span,
+                o,
+                [a.values[i], b.values[i]],
+                [a.weights[i], b.weights[i]],
+            );
         }
         self.x = x;
         self.finish();
@@ -861,10 +867,13 @@ impl Stats {
         }
     }
 
-    /// One pixel's terms: the model's row `x` (`W0`, then the data cells), the outside `o`,
-    /// the value `y` and weight `w`.
+    /// One pixel's terms: the model's row `x` (`W0`, then the data cells, 0 outside the
+    /// columns `span`), the outside `o`, the value `y` and weight `w`. Only the products
+    /// of `W0` and the span's columns are added: the others are 0 and leave every sum as
+    /// it is (a sum starts at +0, and adding a zero of either sign to it, or to anything
+    /// else, changes nothing). Most of a pixel's data cells are beyond the blur's reach.
     #[inline]
-    fn add(&mut self, x: &[f64], o: f64, y: f64, w: f64) {
+    fn add(&mut self, x: &[f64], span: (usize, usize), o: f64, y: f64, w: f64) {
         let cols = 1 + self.bits;
         self.zz[0][0] += w;
         self.zz[0][1] += w * o;
@@ -875,7 +884,8 @@ impl Stats {
         let x = &x[..cols];
         let [zx0, zx1] = &mut self.zx;
         let (zx0, zx1, xy) = (&mut zx0[..cols], &mut zx1[..cols], &mut self.xy[..cols]);
-        for i in 0..cols {
+        let (lo, hi) = (span.0.clamp(1, cols), span.1.clamp(1, cols));
+        for i in std::iter::once(0).chain(lo..hi) {
             let wx = w * x[i];
             if wx == 0.0 {
                 continue;
@@ -883,10 +893,76 @@ impl Stats {
             zx0[i] += wx;
             zx1[i] += wx * o;
             xy[i] += wx * y;
+            let row = &mut self.xx[i * cols..(i + 1) * cols];
+            if i == 0 {
+                row[0] += wx * x[0];
+            }
             // Slices of one length: the loop runs two columns an instruction.
-            let row = &mut self.xx[i * cols + i..(i + 1) * cols];
-            for (g, xj) in row.iter_mut().zip(&x[i..]) {
+            let from = i.max(lo);
+            for (g, xj) in row[from..hi].iter_mut().zip(&x[from..hi]) {
                 *g += wx * xj;
+            }
+        }
+    }
+
+    /// [`Stats::add`] of one row `x` to two sums (`stats`, with their values `y` and
+    /// weights `w`): the same sums, the row's columns walked once for both.
+    #[inline]
+    fn add_both(
+        stats: [&mut Stats; 2],
+        x: &[f64],
+        span: (usize, usize),
+        o: f64,
+        y: [f64; 2],
+        w: [f64; 2],
+    ) {
+        let [a, b] = stats;
+        let cols = 1 + a.bits;
+        assert_eq!(cols, 1 + b.bits);
+        for (s, (y, w)) in [(&mut *a, (y[0], w[0])), (&mut *b, (y[1], w[1]))] {
+            s.zz[0][0] += w;
+            s.zz[0][1] += w * o;
+            s.zz[1][1] += w * o * o;
+            s.zy[0] += w * y;
+            s.zy[1] += w * o * y;
+            s.yy += w * y * y;
+        }
+        let x = &x[..cols];
+        let (lo, hi) = (span.0.clamp(1, cols), span.1.clamp(1, cols));
+        let (axx, bxx) = (&mut a.xx[..cols * cols], &mut b.xx[..cols * cols]);
+        let [azx0, azx1] = &mut a.zx;
+        let [bzx0, bzx1] = &mut b.zx;
+        let (azx0, azx1, axy) = (&mut azx0[..cols], &mut azx1[..cols], &mut a.xy[..cols]);
+        let (bzx0, bzx1, bxy) = (&mut bzx0[..cols], &mut bzx1[..cols], &mut b.xy[..cols]);
+        for i in std::iter::once(0).chain(lo..hi) {
+            let xi = x[i];
+            let from = i.max(lo);
+            let xs = &x[from..hi];
+            let wx = w[0] * xi;
+            if wx != 0.0 {
+                azx0[i] += wx;
+                azx1[i] += wx * o;
+                axy[i] += wx * y[0];
+                let row = &mut axx[i * cols..(i + 1) * cols];
+                if i == 0 {
+                    row[0] += wx * xi;
+                }
+                for (g, xj) in row[from..hi].iter_mut().zip(xs) {
+                    *g += wx * xj;
+                }
+            }
+            let wx = w[1] * xi;
+            if wx != 0.0 {
+                bzx0[i] += wx;
+                bzx1[i] += wx * o;
+                bxy[i] += wx * y[1];
+                let row = &mut bxx[i * cols..(i + 1) * cols];
+                if i == 0 {
+                    row[0] += wx * xi;
+                }
+                for (g, xj) in row[from..hi].iter_mut().zip(xs) {
+                    *g += wx * xj;
+                }
             }
         }
     }
@@ -996,8 +1072,10 @@ impl Stats {
 }
 
 /// The ranking regression's row of the pixel at cell coordinates `q` for a blur of `s`
-/// cells, into `x` (`W0`: the quiet zone ring, then one column per data cell), and its
-/// outside `O`; `axes` is room for the two axes' CDFs, kept from pixel to pixel.
+/// cells, into `x` (`W0`: the quiet zone ring, then one column per data cell), its outside
+/// `O` and the columns `lo..hi` of the data cells that may be nonzero (every other data
+/// cell is beyond the blur's reach: 0); `axes` is room for the two axes' CDFs, kept from
+/// pixel to pixel.
 #[inline]
 fn design_row(
     x: &mut [f64],
@@ -1006,10 +1084,10 @@ fn design_row(
     s: f64,
     n: usize,
     cells: usize,
-) -> f64 {
+) -> (f64, (usize, usize)) {
     let [ax, ay] = axes;
-    Axis::cdf_into(ax, q[0], s, cells);
-    Axis::cdf_into(ay, q[1], s, cells);
+    let reach_x = Axis::cdf_into(ax, q[0], s, cells);
+    let reach_y = Axis::cdf_into(ay, q[1], s, cells);
     // Boundary b is at index b + 1.
     let t = cells;
     let (qx, qy) = (ax[t + 2] - ax[0], ay[t + 2] - ay[0]);
@@ -1021,7 +1099,18 @@ fn design_row(
             x[1 + r * n + c] = dy * (ax[c + 3] - ax[c + 2]);
         }
     }
-    1.0 - qx * qy
+    // Data cell c lies between boundary indices c + 2 and c + 3: 0 unless the upper is
+    // from `first` on and the lower below `end`.
+    let cells_of = |(first, end): (usize, usize)| {
+        (first.saturating_sub(3).min(n), end.saturating_sub(2).min(n))
+    };
+    let ((c0, c1), (r0, r1)) = (cells_of(reach_x), cells_of(reach_y));
+    let span = if c0 < c1 && r0 < r1 {
+        (1 + r0 * n + c0, 1 + (r1 - 1) * n + c1)
+    } else {
+        (1, 1)
+    };
+    (1.0 - qx * qy, span)
 }
 
 /// Data cell `(r, c)` of a marker read with corner `k` as its top-left -> the cell of

@@ -284,9 +284,10 @@ impl Axis {
     }
 
     /// The CDF alone at the boundaries (what [`Axis::set`] writes as `cdf`) into `cdf`, for
-    /// sums that need no derivatives.
+    /// sums that need no derivatives; the indices `first..end` computed (0 below, 1
+    /// above).
     #[inline(always)]
-    pub fn cdf_into(cdf: &mut [f64; MAX_BOUNDS], x: f64, s: f64, cells: usize) {
+    pub fn cdf_into(cdf: &mut [f64; MAX_BOUNDS], x: f64, s: f64, cells: usize) -> (usize, usize) {
         let bounds = cells + 3;
         let inv = 1.0 / s;
         let reach = Axis::REACH_BLURS * s;
@@ -299,6 +300,7 @@ impl Axis {
         for c in &mut cdf[end..bounds] {
             *c = 1.0;
         }
+        (first, end)
     }
 
     /// Blurred mass between boundaries `from` and `to` (cell coordinates, `-1..=cells+1`)
