@@ -6,7 +6,7 @@
 //! leaves the black border grey, the edges alone are biased by the cells next to them,
 //! the whole pattern is not.
 
-use crate::model::{Affine, Axis, MAX_CELLS, Samples};
+use crate::model::{Affine, Axis, MAX_BOUNDS, MAX_CELLS, Samples};
 
 /// Most Levenberg-Marquardt evaluations.
 const MAX_EVALUATIONS: usize = 8;
@@ -90,7 +90,8 @@ pub fn align(
     // The outside's level is unknown: start it from the levels' least squares.
     let (mut cost, mut jtj, mut jtr) = normal_equations(samples, &p, n, mask);
     let mut lambda = 1e-3;
-    for _ in 0..MAX_EVALUATIONS {
+    let white_cells = WhiteCells::of(mask, n);
+    for evaluation in 0..MAX_EVALUATIONS {
         let mut a = jtj;
         for i in 0..PARAMS {
             a[i][i] += lambda * jtj[i][i].max(1e-12);
@@ -120,7 +121,13 @@ pub fn align(
             p = q;
             break;
         }
-        let (c2, jtj2, jtr2) = normal_equations(samples, &q, n, mask);
+        // A step that ends the fit if it is taken (or the last) needs only its cost: the
+        // normal equations after it would not be used.
+        let (c2, jtj2, jtr2) = if moved < converged_px || evaluation + 1 == MAX_EVALUATIONS {
+            (cost_at(samples, &q, n, &white_cells), jtj, jtr)
+        } else {
+            normal_equations(samples, &q, n, mask)
+        };
         if c2 < cost {
             (p, cost, jtj, jtr) = (q, c2, jtj2, jtr2);
             lambda = (lambda * 0.3).max(1e-7);
@@ -305,6 +312,37 @@ fn normal_equations(
     }
     mirror(&mut jtj);
     (cost, jtj, jtr)
+}
+
+/// The weighted cost at `p` alone, as [`normal_equations`] sums it (the same value: the
+/// model from the same CDFs, without the derivatives or the normal equations).
+fn cost_at(samples: &Samples, p: &Params, n: usize, white_cells: &WhiteCells) -> f64 {
+    let cells = n + 2;
+    let top = cells + 1;
+    let (s, (a, c, e)) = (p[6], (p[7], p[8], p[9]));
+    let mut axes = [[0.0; MAX_BOUNDS]; 2];
+    let mut cost = 0.0;
+    for (y, w, at) in samples.iter() {
+        let q = [
+            p[0] * at[0] + p[1] * at[1] + p[4],
+            p[2] * at[0] + p[3] * at[1] + p[5],
+        ];
+        let [ax, ay] = &mut axes;
+        Axis::cdf_into(ax, q[0], s, cells);
+        Axis::cdf_into(ay, q[1], s, cells);
+        // Boundary b at index b + 1 ([`Axis::mass`]).
+        let (qx, qy) = (ax[top + 1] - ax[0], ay[top + 1] - ay[0]);
+        let (mx, my) = (ax[top] - ax[1], ay[top] - ay[1]);
+        let mut white = qx * qy - mx * my;
+        for (col, row) in white_cells.iter() {
+            white += (ax[col + 3] - ax[col + 2]) * (ay[row + 3] - ay[row + 2]);
+        }
+        let outside = 1.0 - qx * qy;
+        let model = a + c * white + e * outside;
+        let r = y - model;
+        cost += w * r * r;
+    }
+    cost
 }
 
 /// Most a polish may move a corner of the fit it starts from, pixels: it starts from a
