@@ -195,66 +195,239 @@ fn sweep(img: &Plane<'_>, window: usize, least: u8, dark: &mut [u8], bright: &mu
 /// Row by row, in place: the rings of row y + 1 are read after rows up to y - 1 have been
 /// cleared, which is as safe: a ring emptied only by cleared specks still certifies that
 /// whatever is left in its block lies within the block.
+///
+/// On the rows packed 64 pixels a word (a pixel is set where its byte is not 0): the
+/// rings' ORs are a few shifts a word, where on the bytes they were five passes a row
+/// (about 4 instructions a pixel, now about 1: each row packed once, and the bytes
+/// touched only where a speck is cleared).
 pub fn drop_specks(bin: &mut [u8], width: usize, height: usize) {
     let (w, h) = (width, height);
     assert_eq!(bin.len(), w * h);
     if w < 7 || h < 7 {
         return;
     }
-    let n = w - 6;
-    // `isolated` of rows k (slot k % 3): 255 where the ring around the position is empty,
-    // positions 3 .. size - 3 (so that the blocks cleared stay 2 from the edge).
-    let mut isolated = vec![0u8; 3 * w];
-    let (mut five_up, mut five_down) = (vec![0u8; n], vec![0u8; n]);
-    let mut three = vec![0u8; w];
-    let mut clear = vec![0u8; w];
+    let words = w.div_ceil(64);
+    // Rows y - 1 ..= y + 3 are read at row y: a ring of 8 packed rows (slot r % 8).
+    let mut packed = vec![0u64; 8 * words];
+    // `isolated` of rows k (slot k % 3): set where the ring around the position is empty,
+    // positions 3 .. w - 3 (so that the blocks cleared stay 2 from the edge).
+    let mut isolated = vec![0u64; 3 * words];
+    let inner3 = span_mask(3, w - 3, words);
+    let inner2 = span_mask(2, w - 2, words);
+    let (mut both, mut ends, mut three) = (vec![0u64; words], vec![0u64; words], vec![0u64; words]);
+    let (mut clear, mut wide) = (vec![0u64; words], vec![0u64; words]);
+    for r in 0..5.min(h) {
+        pack_row(
+            &bin[r * w..(r + 1) * w],
+            &mut packed[(r % 8) * words..(r % 8 + 1) * words],
+        );
+    }
+    let slot = |r: usize| (r % 8) * words..(r % 8 + 1) * words;
     for y in 2..h - 2 {
         let k = y + 1;
-        let out = &mut isolated[(k % 3) * w..(k % 3 + 1) * w];
-        out.fill(0);
+        if k + 2 < h && k + 2 >= 5 {
+            pack_row(&bin[(k + 2) * w..(k + 3) * w], &mut packed[slot(k + 2)]);
+        }
+        let at = (k % 3) * words..(k % 3 + 1) * words;
         if (3..h - 3).contains(&k) {
-            let row = |r: usize| &bin[r * w..(r + 1) * w];
-            for (target, r) in [(&mut five_up, row(k - 2)), (&mut five_down, row(k + 2))] {
-                let (a, b, c, d, e) = (&r[1..], &r[2..], &r[3..], &r[4..], &r[5..]);
-                for (((((o, a), b), c), d), e) in
-                    target.iter_mut().zip(a).zip(b).zip(c).zip(d).zip(e)
-                {
-                    *o = a | b | c | d | e;
-                }
+            // The ring's top and bottom rows at once (the OR of the two rows' ORs of 5 is
+            // the OR of 5 of their OR), then its sides.
+            let (a, b) = (&packed[slot(k - 2)], &packed[slot(k + 2)]);
+            for ((t, a), b) in both.iter_mut().zip(a).zip(b) {
+                *t = a | b;
             }
-            for (((t, a), b), c) in three.iter_mut().zip(row(k - 1)).zip(row(k)).zip(row(k + 1)) {
+            or5(&both, &mut ends);
+            let (a, b, c) = (&packed[slot(k - 1)], &packed[slot(k)], &packed[slot(k + 1)]);
+            for (((t, a), b), c) in three.iter_mut().zip(a).zip(b).zip(c) {
                 *t = a | b | c;
             }
-            let (left, right) = (&three[1..1 + n], &three[5..5 + n]);
-            for ((((o, u), d), l), r) in out[3..3 + n]
-                .iter_mut()
-                .zip(&five_up)
-                .zip(&five_down)
-                .zip(left)
-                .zip(right)
-            {
-                *o = !(u | d | l | r);
+            for (i, o) in isolated[at].iter_mut().enumerate() {
+                let (l, r) = (shifted_up(&three, i, 2), shifted_down(&three, i, 2));
+                *o = !(ends[i] | l | r) & inner3[i];
             }
+        } else {
+            isolated[at].fill(0);
         }
         // Row y cleared where a position within 1 of it is isolated.
-        let slot = |r: usize| &isolated[(r % 3) * w..(r % 3 + 1) * w];
-        for (((t, a), b), c) in clear
-            .iter_mut()
-            .zip(slot(y - 1))
-            .zip(slot(y))
-            .zip(slot(y + 1))
-        {
-            *t = a | b | c;
+        let iso = |r: usize, i: usize| isolated[(r % 3) * words + i];
+        for (i, c) in clear.iter_mut().enumerate() {
+            *c = iso(y - 1, i) | iso(y, i) | iso(y + 1, i);
         }
-        let m = w - 4;
-        let (a, b, c) = (&clear[1..1 + m], &clear[2..2 + m], &clear[3..3 + m]);
-        for (((p, a), b), c) in bin[y * w + 2..y * w + 2 + m]
-            .iter_mut()
-            .zip(a)
-            .zip(b)
-            .zip(c)
-        {
-            *p &= !(a | b | c);
+        for (i, o) in wide.iter_mut().enumerate() {
+            *o = (clear[i] | shifted_up(&clear, i, 1) | shifted_down(&clear, i, 1)) & inner2[i];
+        }
+        let row = &mut bin[y * w..(y + 1) * w];
+        for (i, (&gone, p)) in wide.iter().zip(&mut packed[slot(y)]).enumerate() {
+            // Only the set pixels change (the ring is empty around most of a frame).
+            let mut m = gone & *p;
+            *p &= !gone;
+            while m != 0 {
+                row[64 * i + m.trailing_zeros() as usize] = 0;
+                m &= m - 1;
+            }
+        }
+    }
+}
+
+/// Bits `from..to` of a row of `words` words.
+fn span_mask(from: usize, to: usize, words: usize) -> Vec<u64> {
+    (0..words)
+        .map(|i| {
+            let bit = |x: usize| x.clamp(64 * i, 64 * (i + 1)) - 64 * i;
+            let (a, b) = (bit(from), bit(to));
+            if a >= b {
+                0
+            } else {
+                (u64::MAX >> (64 - (b - a))) << a
+            }
+        })
+        .collect()
+}
+
+/// A row of bytes (0 or 255) packed into `out`, pixel `x` at bit `x % 64` of word `x / 64`,
+/// set where its byte's top bit is (eight bytes at a time: their eight top bits gathered by
+/// one multiplication).
+fn pack_row(row: &[u8], out: &mut [u64]) {
+    const TOP: u64 = 0x8080_8080_8080_8080;
+    // Byte i's top bit (at 8 i + 7) lands at bit 56 + i.
+    const GATHER: u64 = 0x0002_0408_1020_4081;
+    let eight = |c: &[u8]| {
+        let v = u64::from_le_bytes([c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]]);
+        (v & TOP).wrapping_mul(GATHER) >> 56
+    };
+    let mut words = row.chunks_exact(64);
+    for (o, c) in out.iter_mut().zip(words.by_ref()) {
+        let mut word = 0;
+        for (k, c) in c.chunks_exact(8).enumerate() {
+            word |= eight(c) << (8 * k);
+        }
+        *o = word;
+    }
+    let rest = words.remainder();
+    if let Some(o) = out.get_mut(row.len() / 64) {
+        let mut word = 0;
+        for (x, &p) in rest.iter().enumerate() {
+            word |= u64::from(p >> 7) << x;
+        }
+        *o = word;
+    }
+}
+
+/// Word `i` of the row `bits` moved `by` pixels right (pixel `x - by` at `x`), `by` in
+/// 1..64.
+#[inline(always)]
+fn shifted_up(bits: &[u64], i: usize, by: u32) -> u64 {
+    let prev = if i > 0 { bits[i - 1] >> (64 - by) } else { 0 };
+    bits[i] << by | prev
+}
+
+/// Word `i` of the row `bits` moved `by` pixels left (pixel `x + by` at `x`), `by` in
+/// 1..64.
+#[inline(always)]
+fn shifted_down(bits: &[u64], i: usize, by: u32) -> u64 {
+    let next = bits.get(i + 1).map_or(0, |b| b << (64 - by));
+    bits[i] >> by | next
+}
+
+/// `out` = the OR of pixels `x - 2 ..= x + 2` of `bits` at each `x`.
+fn or5(bits: &[u64], out: &mut [u64]) {
+    for (i, o) in out.iter_mut().enumerate() {
+        *o = bits[i]
+            | shifted_up(bits, i, 1)
+            | shifted_up(bits, i, 2)
+            | shifted_down(bits, i, 1)
+            | shifted_down(bits, i, 2);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The clearing on the bytes, pass by pass, as it was first written: the reference.
+    fn drop_specks_bytes(bin: &mut [u8], width: usize, height: usize) {
+        let (w, h) = (width, height);
+        assert_eq!(bin.len(), w * h);
+        if w < 7 || h < 7 {
+            return;
+        }
+        let n = w - 6;
+        // `isolated` of rows k (slot k % 3): 255 where the ring around the position is empty,
+        // positions 3 .. size - 3 (so that the blocks cleared stay 2 from the edge).
+        let mut isolated = vec![0u8; 3 * w];
+        let (mut five_up, mut five_down) = (vec![0u8; n], vec![0u8; n]);
+        let mut three = vec![0u8; w];
+        let mut clear = vec![0u8; w];
+        for y in 2..h - 2 {
+            let k = y + 1;
+            let out = &mut isolated[(k % 3) * w..(k % 3 + 1) * w];
+            out.fill(0);
+            if (3..h - 3).contains(&k) {
+                let row = |r: usize| &bin[r * w..(r + 1) * w];
+                for (target, r) in [(&mut five_up, row(k - 2)), (&mut five_down, row(k + 2))] {
+                    let (a, b, c, d, e) = (&r[1..], &r[2..], &r[3..], &r[4..], &r[5..]);
+                    for (((((o, a), b), c), d), e) in
+                        target.iter_mut().zip(a).zip(b).zip(c).zip(d).zip(e)
+                    {
+                        *o = a | b | c | d | e;
+                    }
+                }
+                for (((t, a), b), c) in three.iter_mut().zip(row(k - 1)).zip(row(k)).zip(row(k + 1))
+                {
+                    *t = a | b | c;
+                }
+                let (left, right) = (&three[1..1 + n], &three[5..5 + n]);
+                for ((((o, u), d), l), r) in out[3..3 + n]
+                    .iter_mut()
+                    .zip(&five_up)
+                    .zip(&five_down)
+                    .zip(left)
+                    .zip(right)
+                {
+                    *o = !(u | d | l | r);
+                }
+            }
+            // Row y cleared where a position within 1 of it is isolated.
+            let slot = |r: usize| &isolated[(r % 3) * w..(r % 3 + 1) * w];
+            for (((t, a), b), c) in clear
+                .iter_mut()
+                .zip(slot(y - 1))
+                .zip(slot(y))
+                .zip(slot(y + 1))
+            {
+                *t = a | b | c;
+            }
+            let m = w - 4;
+            let (a, b, c) = (&clear[1..1 + m], &clear[2..2 + m], &clear[3..3 + m]);
+            for (((p, a), b), c) in bin[y * w + 2..y * w + 2 + m]
+                .iter_mut()
+                .zip(a)
+                .zip(b)
+                .zip(c)
+            {
+                *p &= !(a | b | c);
+            }
+        }
+    }
+
+    #[test]
+    fn the_packed_clearing_is_the_bytes_clearing() {
+        // Random binaries (sparse specks, dense blobs), widths across and off the words.
+        let mut state = 77_u32;
+        let mut next = || {
+            state = state.wrapping_mul(1_103_515_245).wrapping_add(12_345);
+            state >> 16
+        };
+        for (w, h) in [(7, 7), (13, 9), (64, 20), (65, 31), (130, 40), (1280, 24)] {
+            for density in [2u32, 10, 40] {
+                let bin: Vec<u8> = (0..w * h)
+                    .map(|_| if next() % 100 < density { 255 } else { 0 })
+                    .collect();
+                let (mut a, mut b) = (bin.clone(), bin);
+                drop_specks(&mut a, w, h);
+                drop_specks_bytes(&mut b, w, h);
+                assert_eq!(a, b, "{w} x {h}, {density} %");
+            }
         }
     }
 }
