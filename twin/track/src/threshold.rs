@@ -100,29 +100,30 @@ fn sweep_fast<const K: usize>(img: &Plane<'_>, least: u8, dark: &mut [u8], brigh
     let d = (K * K) as u16;
     let (half_down, half_up) = ((d - 1) / 2, d.div_ceil(2));
     let least16 = u16::from(least);
-    let mut rows = Rows::new(img, r);
+    let (mut rows, mut leaving) = (Rows::new(img, r), Rows::new(img, r));
     let mut cols = vec![0u16; w + 2 * r];
     for dy in -(r as isize)..=r as isize {
         for (c, p) in cols.iter_mut().zip(rows.padded(dy)) {
             *c += u16::from(*p);
         }
     }
-    let mut sums = vec![0u16; w];
     for y in 0..h {
-        for x in 0..w {
-            let mut s = 0u16;
-            for c in &cols[x..x + K] {
-                s += c;
-            }
-            sums[x] = s;
-        }
         let src = rows.row(y as isize);
         let (dark, bright) = (
             &mut dark[y * w..(y + 1) * w],
             &mut bright[y * w..(y + 1) * w],
         );
+        // The next row's column sums written behind the window as it moves (column x is
+        // last read by pixel x): one pass a row, each sum read once from memory.
+        let last = y + 1 == h;
+        let entering = rows.padded((y + r + 1) as isize);
+        let leaving = leaving.padded(y as isize - r as isize);
         for x in 0..w {
-            let (s, p) = (sums[x], u16::from(src[x]));
+            let mut s = 0u16;
+            for c in &cols[x..x + K] {
+                s += c;
+            }
+            let p = u16::from(src[x]);
             dark[x] = if s + half_down >= d * (p + least16) {
                 255
             } else {
@@ -130,13 +131,13 @@ fn sweep_fast<const K: usize>(img: &Plane<'_>, least: u8, dark: &mut [u8], brigh
             };
             let up = (p + 1).saturating_sub(least16);
             bright[x] = if s + half_up <= d * up { 255 } else { 0 };
-        }
-        if y + 1 < h {
-            for (c, p) in cols.iter_mut().zip(rows.padded((y + r + 1) as isize)) {
-                *c += u16::from(*p);
+            if !last {
+                cols[x] = cols[x] + u16::from(entering[x]) - u16::from(leaving[x]);
             }
-            for (c, p) in cols.iter_mut().zip(rows.padded(y as isize - r as isize)) {
-                *c -= u16::from(*p);
+        }
+        if !last {
+            for x in w..w + 2 * r {
+                cols[x] = cols[x] + u16::from(entering[x]) - u16::from(leaving[x]);
             }
         }
     }
