@@ -215,8 +215,14 @@ pub fn drop_specks(bin: &mut [u8], width: usize, height: usize) {
     let mut isolated = vec![0u64; 3 * words];
     let inner3 = span_mask(3, w - 3, words);
     let inner2 = span_mask(2, w - 2, words);
-    let (mut both, mut ends, mut three) = (vec![0u64; words], vec![0u64; words], vec![0u64; words]);
-    let (mut clear, mut wide) = (vec![0u64; words], vec![0u64; words]);
+    // Rows whose neighbouring pixels are read have a zero word either side (word i at
+    // i + 1): the shifts need no test at the row's ends.
+    let (mut both, mut three, mut clear) = (
+        vec![0u64; words + 2],
+        vec![0u64; words + 2],
+        vec![0u64; words + 2],
+    );
+    let (mut ends, mut wide) = (vec![0u64; words], vec![0u64; words]);
     for r in 0..5.min(h) {
         pack_row(
             &bin[r * w..(r + 1) * w],
@@ -234,12 +240,12 @@ pub fn drop_specks(bin: &mut [u8], width: usize, height: usize) {
             // The ring's top and bottom rows at once (the OR of the two rows' ORs of 5 is
             // the OR of 5 of their OR), then its sides.
             let (a, b) = (&packed[slot(k - 2)], &packed[slot(k + 2)]);
-            for ((t, a), b) in both.iter_mut().zip(a).zip(b) {
+            for ((t, a), b) in both[1..=words].iter_mut().zip(a).zip(b) {
                 *t = a | b;
             }
             or5(&both, &mut ends);
             let (a, b, c) = (&packed[slot(k - 1)], &packed[slot(k)], &packed[slot(k + 1)]);
-            for (((t, a), b), c) in three.iter_mut().zip(a).zip(b).zip(c) {
+            for (((t, a), b), c) in three[1..=words].iter_mut().zip(a).zip(b).zip(c) {
                 *t = a | b | c;
             }
             for (i, o) in isolated[at].iter_mut().enumerate() {
@@ -251,11 +257,11 @@ pub fn drop_specks(bin: &mut [u8], width: usize, height: usize) {
         }
         // Row y cleared where a position within 1 of it is isolated.
         let iso = |r: usize, i: usize| isolated[(r % 3) * words + i];
-        for (i, c) in clear.iter_mut().enumerate() {
+        for (i, c) in clear[1..=words].iter_mut().enumerate() {
             *c = iso(y - 1, i) | iso(y, i) | iso(y + 1, i);
         }
         for (i, o) in wide.iter_mut().enumerate() {
-            *o = (clear[i] | shifted_up(&clear, i, 1) | shifted_down(&clear, i, 1)) & inner2[i];
+            *o = (clear[i + 1] | shifted_up(&clear, i, 1) | shifted_down(&clear, i, 1)) & inner2[i];
         }
         let row = &mut bin[y * w..(y + 1) * w];
         for (i, (&gone, p)) in wide.iter().zip(&mut packed[slot(y)]).enumerate() {
@@ -314,26 +320,24 @@ fn pack_row(row: &[u8], out: &mut [u64]) {
     }
 }
 
-/// Word `i` of the row `bits` moved `by` pixels right (pixel `x - by` at `x`), `by` in
-/// 1..64.
+/// Word `i` of the row `bits` (word `i` at `i + 1`, zero words either side) moved `by`
+/// pixels right (pixel `x - by` at `x`), `by` in 1..64.
 #[inline(always)]
 fn shifted_up(bits: &[u64], i: usize, by: u32) -> u64 {
-    let prev = if i > 0 { bits[i - 1] >> (64 - by) } else { 0 };
-    bits[i] << by | prev
+    bits[i + 1] << by | bits[i] >> (64 - by)
 }
 
-/// Word `i` of the row `bits` moved `by` pixels left (pixel `x + by` at `x`), `by` in
-/// 1..64.
+/// Word `i` of the row `bits` (as [`shifted_up`]'s) moved `by` pixels left (pixel `x +
+/// by` at `x`), `by` in 1..64.
 #[inline(always)]
 fn shifted_down(bits: &[u64], i: usize, by: u32) -> u64 {
-    let next = bits.get(i + 1).map_or(0, |b| b << (64 - by));
-    bits[i] >> by | next
+    bits[i + 1] >> by | bits[i + 2] << (64 - by)
 }
 
-/// `out` = the OR of pixels `x - 2 ..= x + 2` of `bits` at each `x`.
+/// `out` = the OR of pixels `x - 2 ..= x + 2` of `bits` (as [`shifted_up`]'s) at each `x`.
 fn or5(bits: &[u64], out: &mut [u64]) {
     for (i, o) in out.iter_mut().enumerate() {
-        *o = bits[i]
+        *o = bits[i + 1]
             | shifted_up(bits, i, 1)
             | shifted_up(bits, i, 2)
             | shifted_down(bits, i, 1)
