@@ -1093,10 +1093,14 @@ fn design_row(
     let (qx, qy) = (ax[t + 2] - ax[0], ay[t + 2] - ay[0]);
     let (mx, my) = (ax[t + 1] - ax[1], ay[t + 1] - ay[1]);
     x[0] = qx * qy - mx * my;
-    for r in 0..n {
+    let mut dx = [0.0; MAX_CELLS];
+    for (c, d) in dx.iter_mut().enumerate().take(n) {
+        *d = ax[c + 3] - ax[c + 2];
+    }
+    for (r, row) in x[1..1 + n * n].chunks_exact_mut(n).enumerate() {
         let dy = ay[r + 3] - ay[r + 2];
-        for c in 0..n {
-            x[1 + r * n + c] = dy * (ax[c + 3] - ax[c + 2]);
+        for (v, d) in row.iter_mut().zip(&dx) {
+            *v = dy * d;
         }
     }
     // Data cell c lies between boundary indices c + 2 and c + 3: 0 unless the upper is

@@ -103,7 +103,11 @@ impl Samples {
         };
         for y in y0 as usize..=y1 as usize {
             for x in x0 as usize..=x1 as usize {
-                let p = [x as f64 - origin[0], y as f64 - origin[1]];
+                // Through `i32` (exact here): `usize -> f64` is several instructions.
+                let p = [
+                    f64::from(x as i32) - origin[0],
+                    f64::from(y as i32) - origin[1],
+                ];
                 let q = to_cells.apply(p);
                 if (lo_c..=hi_c).contains(&q[0]) && (lo_c..=hi_c).contains(&q[1]) {
                     let code = usize::from(img.data[y * img.step + x]);
