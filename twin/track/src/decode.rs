@@ -714,19 +714,20 @@ impl Nibbles {
         let groups = self.groups;
         // Column of bit `t` of group `g`, if the code has it.
         let col = |g: usize, t: usize| (4 * g + t < bits).then_some(1 + 4 * g + t);
-        let sums = |f: &dyn Fn(usize) -> f64| {
+        // Each table over a slice of its own (a closure a table was a call an entry).
+        let sums = |f: &[f64]| {
             let mut out = [[0.0; 16]; NIBBLES];
             for (g, row) in out.iter_mut().enumerate().take(groups) {
                 for v in 1..16usize {
                     let t = v.trailing_zeros() as usize;
-                    row[v] = row[v & (v - 1)] + col(g, t).map_or(0.0, f);
+                    row[v] = row[v & (v - 1)] + col(g, t).map_or(0.0, |i| f[i]);
                 }
             }
             out
         };
-        self.w0 = sums(&|i| pxx[i]);
-        self.xy = sums(&|i| pxy[i]);
-        self.bx = sums(&|i| bx0[i]);
+        self.w0 = sums(&pxx[..cols]);
+        self.xy = sums(&pxy[..cols]);
+        self.bx = sums(&bx0[..cols]);
         // Row sums first: rows[i][h][u] = sum_{j in (h, u)} pxx[i][j].
         let rows = &mut self.rows;
         for (i, r) in rows.iter_mut().enumerate().skip(1) {
