@@ -6,7 +6,7 @@
 //! leaves the black border grey, the edges alone are biased by the cells next to them,
 //! the whole pattern is not.
 
-use crate::model::{Affine, Axis, MAX_BOUNDS, MAX_CELLS, Samples};
+use crate::model::{Affine, Axis, MAX_BOUNDS, MAX_CELLS, Samples, with_side};
 
 /// Most Levenberg-Marquardt evaluations.
 const MAX_EVALUATIONS: usize = 8;
@@ -299,6 +299,16 @@ fn normal_equations(
     n: usize,
     mask: u64,
 ) -> (f64, [[f64; PARAMS]; PARAMS], [f64; PARAMS]) {
+    with_side!(n, side => normal_equations_of(samples, p, side, mask))
+}
+
+#[inline(always)]
+fn normal_equations_of(
+    samples: &Samples,
+    p: &Params,
+    n: usize,
+    mask: u64,
+) -> (f64, [[f64; PARAMS]; PARAMS], [f64; PARAMS]) {
     let mut jtj = [[0.0; PARAMS]; PARAMS];
     let mut jtr = [0.0; PARAMS];
     let mut cost = 0.0;
@@ -317,6 +327,11 @@ fn normal_equations(
 /// The weighted cost at `p` alone, as [`normal_equations`] sums it (the same value: the
 /// model from the same CDFs, without the derivatives or the normal equations).
 fn cost_at(samples: &Samples, p: &Params, n: usize, white_cells: &WhiteCells) -> f64 {
+    with_side!(n, side => cost_at_of(samples, p, side, white_cells))
+}
+
+#[inline(always)]
+fn cost_at_of(samples: &Samples, p: &Params, n: usize, white_cells: &WhiteCells) -> f64 {
     let cells = n + 2;
     let top = cells + 1;
     let (s, (a, c, e)) = (p[6], (p[7], p[8], p[9]));
@@ -359,6 +374,11 @@ const POLISH_MAX_MOVE_PX: f64 = 0.5;
 /// if the step is singular, not finite or moves a corner by more than
 /// [`POLISH_MAX_MOVE_PX`].
 pub fn polish(samples: &Samples, fit: &Fit, n: usize, mask: u64) -> Option<Fit> {
+    with_side!(n, side => polish_of(samples, fit, side, mask))
+}
+
+#[inline(always)]
+fn polish_of(samples: &Samples, fit: &Fit, n: usize, mask: u64) -> Option<Fit> {
     let cells = (n + 2) as f64;
     let origin = fit.to_cells.origin;
     let mut p = params_of(&fit.to_cells, fit.blur_cells, fit.levels);

@@ -21,6 +21,34 @@
 
 use crate::refine::{GrayView, linear_lut};
 
+/// `$body` with `$side` (a code's bits a side) bound to a constant where it is one of
+/// the dictionaries' (4 to 7): a per-pixel loop's inlined helpers then run over cells and
+/// boundaries of a known count, unrolled, and an axis is zeroed by a few stores.
+macro_rules! with_side {
+    ($n:expr, $side:ident => $body:expr) => {
+        match $n {
+            4 => {
+                let $side = 4;
+                $body
+            }
+            5 => {
+                let $side = 5;
+                $body
+            }
+            6 => {
+                let $side = 6;
+                $body
+            }
+            7 => {
+                let $side = 7;
+                $body
+            }
+            $side => $body,
+        }
+    };
+}
+pub(crate) use with_side;
+
 /// Most cells a side (7 x 7 data bits and the border).
 pub const MAX_CELLS: usize = 9;
 /// Boundaries on one axis: `-1..=cells + 1`.
@@ -271,10 +299,12 @@ impl Axis {
         let reach = Axis::REACH_BLURS * s;
         let (first, end) = reach_range(x, reach, bounds);
         let table = normal_table();
-        // Below the reach 0, above it 1, no derivatives: every entry zeroed at once (a
-        // fixed length, a few stores; a test a boundary cost as much as the boundaries'
-        // values), the reach's computed, the ones above set.
-        *self = Axis::new();
+        // Below the reach 0, above it 1, no derivatives: the boundaries zeroed at once (a
+        // few stores where `cells` is a constant of the caller's, no test a boundary), the
+        // reach's computed, the ones above set.
+        self.cdf[..bounds].fill(0.0);
+        self.d_dx[..bounds].fill(0.0);
+        self.d_ds[..bounds].fill(0.0);
         for k in first..end {
             let z = (boundary_at(k) - x) * inv;
             let (cdf, pdf) = normal_in(table, z);
