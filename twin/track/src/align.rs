@@ -6,7 +6,7 @@
 //! leaves the black border grey, the edges alone are biased by the cells next to them,
 //! the whole pattern is not.
 
-use crate::model::{Affine, Axis, MAX_CELLS, Samples};
+use crate::model::{Affine, Axis, MAX_BOUNDS, MAX_CELLS, Samples, with_side};
 
 /// Most Levenberg-Marquardt evaluations.
 const MAX_EVALUATIONS: usize = 8;
@@ -90,7 +90,8 @@ pub fn align(
     // The outside's level is unknown: start it from the levels' least squares.
     let (mut cost, mut jtj, mut jtr) = normal_equations(samples, &p, n, mask);
     let mut lambda = 1e-3;
-    for _ in 0..MAX_EVALUATIONS {
+    let white_cells = WhiteCells::of(mask, n);
+    for evaluation in 0..MAX_EVALUATIONS {
         let mut a = jtj;
         for i in 0..PARAMS {
             a[i][i] += lambda * jtj[i][i].max(1e-12);
@@ -120,7 +121,13 @@ pub fn align(
             p = q;
             break;
         }
-        let (c2, jtj2, jtr2) = normal_equations(samples, &q, n, mask);
+        // A step that ends the fit if it is taken (or the last) needs only its cost: the
+        // normal equations after it would not be used.
+        let (c2, jtj2, jtr2) = if moved < converged_px || evaluation + 1 == MAX_EVALUATIONS {
+            (cost_at(samples, &q, n, &white_cells), jtj, jtr)
+        } else {
+            normal_equations(samples, &q, n, mask)
+        };
         if c2 < cost {
             (p, cost, jtj, jtr) = (q, c2, jtj2, jtr2);
             lambda = (lambda * 0.3).max(1e-7);
@@ -144,15 +151,46 @@ pub fn align(
     })
 }
 
+/// The white data cells of a mask as `(column, row)`, in the mask's bit order (row-major):
+/// found once a fit, not once a pixel (a bit's position and its division by `n` were a
+/// fifth of a pixel's terms).
+struct WhiteCells {
+    at: [(u8, u8); MAX_CELLS * MAX_CELLS],
+    len: usize,
+}
+
+impl WhiteCells {
+    fn of(mask: u64, n: usize) -> WhiteCells {
+        let mut out = WhiteCells {
+            at: [(0, 0); MAX_CELLS * MAX_CELLS],
+            len: 0,
+        };
+        let mut m = mask;
+        while m != 0 && out.len < out.at.len() {
+            let bit = m.trailing_zeros() as usize;
+            m &= m - 1;
+            out.at[out.len] = ((bit % n) as u8, (bit / n) as u8);
+            out.len += 1;
+        }
+        out
+    }
+
+    fn iter(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
+        self.at[..self.len]
+            .iter()
+            .map(|&(c, r)| (usize::from(c), usize::from(r)))
+    }
+}
+
 /// The model's terms at one pixel: `[W, dW/dqx, dW/dqy, dW/ds]` and the same of `O`
-/// (`at`: the pixel relative to the outline's origin); `axes` is room for the two axes,
-/// kept from pixel to pixel.
+/// (`at`: the pixel relative to the outline's origin; `white`: the mask's cells of an
+/// `n x n` code); `axes` is room for the two axes, kept from pixel to pixel.
 #[inline(always)]
 fn pixel_terms(
     p: &Params,
     at: [f64; 2],
     n: usize,
-    mask: u64,
+    white_cells: &WhiteCells,
     axes: &mut [Axis; 2],
 ) -> ([f64; 4], [f64; 4]) {
     let cells = n + 2;
@@ -181,11 +219,8 @@ fn pixel_terms(
         cols[i] = ax.mass(i as i32 + 1, i as i32 + 2);
         rows[i] = ay.mass(i as i32 + 1, i as i32 + 2);
     }
-    let mut m = mask;
-    while m != 0 {
-        let bit = m.trailing_zeros() as usize;
-        m &= m - 1;
-        let (dx, dy) = (cols[bit % n], rows[bit / n]);
+    for (c, r) in white_cells.iter() {
+        let (dx, dy) = (cols[c], rows[r]);
         white[0] += dx[0] * dy[0];
         white[1] += dx[1] * dy[0];
         white[2] += dx[0] * dy[1];
@@ -264,18 +299,65 @@ fn normal_equations(
     n: usize,
     mask: u64,
 ) -> (f64, [[f64; PARAMS]; PARAMS], [f64; PARAMS]) {
+    with_side!(n, side => normal_equations_of(samples, p, side, mask))
+}
+
+#[inline(always)]
+fn normal_equations_of(
+    samples: &Samples,
+    p: &Params,
+    n: usize,
+    mask: u64,
+) -> (f64, [[f64; PARAMS]; PARAMS], [f64; PARAMS]) {
     let mut jtj = [[0.0; PARAMS]; PARAMS];
     let mut jtr = [0.0; PARAMS];
     let mut cost = 0.0;
     let mut axes = [Axis::new(), Axis::new()];
+    let white_cells = WhiteCells::of(mask, n);
     for (y, w, at) in samples.iter() {
-        let (white, outside) = pixel_terms(p, at, n, mask, &mut axes);
+        let (white, outside) = pixel_terms(p, at, n, &white_cells, &mut axes);
         let (r, g) = residual_and_gradient(p, at, y, &white, &outside);
         cost += w * r * r;
         add_normal(&mut jtj, &mut jtr, w, r, &g);
     }
     mirror(&mut jtj);
     (cost, jtj, jtr)
+}
+
+/// The weighted cost at `p` alone, as [`normal_equations`] sums it (the same value: the
+/// model from the same CDFs, without the derivatives or the normal equations).
+fn cost_at(samples: &Samples, p: &Params, n: usize, white_cells: &WhiteCells) -> f64 {
+    with_side!(n, side => cost_at_of(samples, p, side, white_cells))
+}
+
+#[inline(always)]
+fn cost_at_of(samples: &Samples, p: &Params, n: usize, white_cells: &WhiteCells) -> f64 {
+    let cells = n + 2;
+    let top = cells + 1;
+    let (s, (a, c, e)) = (p[6], (p[7], p[8], p[9]));
+    let mut axes = [[0.0; MAX_BOUNDS]; 2];
+    let mut cost = 0.0;
+    for (y, w, at) in samples.iter() {
+        let q = [
+            p[0] * at[0] + p[1] * at[1] + p[4],
+            p[2] * at[0] + p[3] * at[1] + p[5],
+        ];
+        let [ax, ay] = &mut axes;
+        Axis::cdf_into(ax, q[0], s, cells);
+        Axis::cdf_into(ay, q[1], s, cells);
+        // Boundary b at index b + 1 ([`Axis::mass`]).
+        let (qx, qy) = (ax[top + 1] - ax[0], ay[top + 1] - ay[0]);
+        let (mx, my) = (ax[top] - ax[1], ay[top] - ay[1]);
+        let mut white = qx * qy - mx * my;
+        for (col, row) in white_cells.iter() {
+            white += (ax[col + 3] - ax[col + 2]) * (ay[row + 3] - ay[row + 2]);
+        }
+        let outside = 1.0 - qx * qy;
+        let model = a + c * white + e * outside;
+        let r = y - model;
+        cost += w * r * r;
+    }
+    cost
 }
 
 /// Most a polish may move a corner of the fit it starts from, pixels: it starts from a
@@ -292,6 +374,11 @@ const POLISH_MAX_MOVE_PX: f64 = 0.5;
 /// if the step is singular, not finite or moves a corner by more than
 /// [`POLISH_MAX_MOVE_PX`].
 pub fn polish(samples: &Samples, fit: &Fit, n: usize, mask: u64) -> Option<Fit> {
+    with_side!(n, side => polish_of(samples, fit, side, mask))
+}
+
+#[inline(always)]
+fn polish_of(samples: &Samples, fit: &Fit, n: usize, mask: u64) -> Option<Fit> {
     let cells = (n + 2) as f64;
     let origin = fit.to_cells.origin;
     let mut p = params_of(&fit.to_cells, fit.blur_cells, fit.levels);
@@ -299,8 +386,9 @@ pub fn polish(samples: &Samples, fit: &Fit, n: usize, mask: u64) -> Option<Fit> 
     let mut terms = Vec::with_capacity(samples.values.len());
     let (mut ata, mut atb) = ([[0.0; 3]; 3], [0.0; 3]);
     let mut axes = [Axis::new(), Axis::new()];
+    let white_cells = WhiteCells::of(mask, n);
     for (y, w, at) in samples.iter() {
-        let (white, outside) = pixel_terms(&p, at, n, mask, &mut axes);
+        let (white, outside) = pixel_terms(&p, at, n, &white_cells, &mut axes);
         let g = [1.0, white[0], outside[0]];
         for i in 0..3 {
             atb[i] += w * g[i] * y;

@@ -523,11 +523,34 @@ impl Codes {
         })
     }
 
+    /// Every code in every rotation fitted to `stats`; the best and the runner-up. With
+    /// the nibble tables, the group count is matched once a ranking, not once a
+    /// hypothesis, and each fit is inlined (a call, a jump table and the tables' bounds
+    /// checks were about a third of a hypothesis's instructions).
     fn rank(&self, stats: &Stats) -> Ranking {
+        match &stats.nibbles {
+            Some(t) if t.groups == 4 => {
+                self.rank_by(|m| stats.fit_sums(stats.table_sums::<4>(t, m)))
+            }
+            Some(t) if t.groups == 3 => {
+                self.rank_by(|m| stats.fit_sums(stats.table_sums::<3>(t, m)))
+            }
+            Some(t) if t.groups == 2 => {
+                self.rank_by(|m| stats.fit_sums(stats.table_sums::<2>(t, m)))
+            }
+            Some(t) if t.groups == 1 => {
+                self.rank_by(|m| stats.fit_sums(stats.table_sums::<1>(t, m)))
+            }
+            _ => self.rank_by(|m| stats.fit(m)),
+        }
+    }
+
+    #[inline(always)]
+    fn rank_by(&self, fit: impl Fn(u64) -> Option<(f64, [f64; 2])>) -> Ranking {
         let mut rank = Ranking::default();
         for (id, masks) in self.rotated.iter().enumerate() {
             for (k, &mask) in masks.iter().enumerate() {
-                if let Some((rss, levels)) = stats.fit(mask) {
+                if let Some((rss, levels)) = fit(mask) {
                     rank.offer(Hypothesis {
                         rss,
                         id: id as u32,
@@ -636,7 +659,7 @@ struct Nibbles {
     xy: [[f64; 16]; NIBBLES],
     bx: [[f64; 16]; NIBBLES],
     /// `pair[g][h][v][u] = sum_{i in (g, v), j in (h, u)} pxx[i][j]`, `g <= h`.
-    pair: Vec<[[f64; 16]; 16]>,
+    pair: Box<[[[f64; 16]; 16]; PAIRS]>,
     /// `rows[i][h][u] = sum_{j in (h, u)} pxx[i][j]`, to build `pair`.
     rows: Vec<[[f64; 16]; NIBBLES]>,
 }
@@ -672,7 +695,11 @@ impl Nibbles {
             w0: [[0.0; 16]; NIBBLES],
             xy: [[0.0; 16]; NIBBLES],
             bx: [[0.0; 16]; NIBBLES],
-            pair: (0..PAIRS).map(|_| [[0.0; 16]; 16]).collect(),
+            pair: (0..PAIRS)
+                .map(|_| [[0.0; 16]; 16])
+                .collect::<Box<[_]>>()
+                .try_into()
+                .expect("PAIRS tables"),
             rows: (0..1 + bits).map(|_| [[0.0; 16]; NIBBLES]).collect(),
         }
     }
@@ -687,19 +714,20 @@ impl Nibbles {
         let groups = self.groups;
         // Column of bit `t` of group `g`, if the code has it.
         let col = |g: usize, t: usize| (4 * g + t < bits).then_some(1 + 4 * g + t);
-        let sums = |f: &dyn Fn(usize) -> f64| {
+        // Each table over a slice of its own (a closure a table was a call an entry).
+        let sums = |f: &[f64]| {
             let mut out = [[0.0; 16]; NIBBLES];
             for (g, row) in out.iter_mut().enumerate().take(groups) {
                 for v in 1..16usize {
                     let t = v.trailing_zeros() as usize;
-                    row[v] = row[v & (v - 1)] + col(g, t).map_or(0.0, f);
+                    row[v] = row[v & (v - 1)] + col(g, t).map_or(0.0, |i| f[i]);
                 }
             }
             out
         };
-        self.w0 = sums(&|i| pxx[i]);
-        self.xy = sums(&|i| pxy[i]);
-        self.bx = sums(&|i| bx0[i]);
+        self.w0 = sums(&pxx[..cols]);
+        self.xy = sums(&pxy[..cols]);
+        self.bx = sums(&bx0[..cols]);
         // Row sums first: rows[i][h][u] = sum_{j in (h, u)} pxx[i][j].
         let rows = &mut self.rows;
         for (i, r) in rows.iter_mut().enumerate().skip(1) {
@@ -789,8 +817,8 @@ impl Stats {
         let mut x = std::mem::take(&mut self.x);
         let mut axes = [[0.0; MAX_BOUNDS]; 2];
         for (y, w, p) in samples.iter() {
-            let o = design_row(&mut x, &mut axes, to_cells.apply(p), s, n, cells);
-            self.add(&x, o, y, w);
+            let (o, span) = design_row(&mut x, &mut axes, to_cells.apply(p), s, n, cells);
+            self.add(&x, span, o, y, w);
         }
         self.x = x;
         self.finish();
@@ -815,9 +843,15 @@ impl Stats {
         let mut x = std::mem::take(&mut self.x);
         let mut axes = [[0.0; MAX_BOUNDS]; 2];
         for (i, p) in a.at_px.iter().enumerate() {
-            let o = design_row(&mut x, &mut axes, to_cells.apply(*p), s, n, cells);
-            self.add(&x, o, a.values[i], a.weights[i]);
-            other.add(&x, o, b.values[i], b.weights[i]);
+            let (o, span) = design_row(&mut x, &mut axes, to_cells.apply(*p), s, n, cells);
+            Stats::add_both(
+                [&mut *self, &mut *other],
+                &x,
+                span,
+                o,
+                [a.values[i], b.values[i]],
+                [a.weights[i], b.weights[i]],
+            );
         }
         self.x = x;
         self.finish();
@@ -834,10 +868,13 @@ impl Stats {
         }
     }
 
-    /// One pixel's terms: the model's row `x` (`W0`, then the data cells), the outside `o`,
-    /// the value `y` and weight `w`.
+    /// One pixel's terms: the model's row `x` (`W0`, then the data cells, 0 outside the
+    /// columns `span`), the outside `o`, the value `y` and weight `w`. Only the products
+    /// of `W0` and the span's columns are added: the others are 0 and leave every sum as
+    /// it is (a sum starts at +0, and adding a zero of either sign to it, or to anything
+    /// else, changes nothing). Most of a pixel's data cells are beyond the blur's reach.
     #[inline]
-    fn add(&mut self, x: &[f64], o: f64, y: f64, w: f64) {
+    fn add(&mut self, x: &[f64], span: (usize, usize), o: f64, y: f64, w: f64) {
         let cols = 1 + self.bits;
         self.zz[0][0] += w;
         self.zz[0][1] += w * o;
@@ -848,7 +885,8 @@ impl Stats {
         let x = &x[..cols];
         let [zx0, zx1] = &mut self.zx;
         let (zx0, zx1, xy) = (&mut zx0[..cols], &mut zx1[..cols], &mut self.xy[..cols]);
-        for i in 0..cols {
+        let (lo, hi) = (span.0.clamp(1, cols), span.1.clamp(1, cols));
+        for i in std::iter::once(0).chain(lo..hi) {
             let wx = w * x[i];
             if wx == 0.0 {
                 continue;
@@ -856,10 +894,76 @@ impl Stats {
             zx0[i] += wx;
             zx1[i] += wx * o;
             xy[i] += wx * y;
+            let row = &mut self.xx[i * cols..(i + 1) * cols];
+            if i == 0 {
+                row[0] += wx * x[0];
+            }
             // Slices of one length: the loop runs two columns an instruction.
-            let row = &mut self.xx[i * cols + i..(i + 1) * cols];
-            for (g, xj) in row.iter_mut().zip(&x[i..]) {
+            let from = i.max(lo);
+            for (g, xj) in row[from..hi].iter_mut().zip(&x[from..hi]) {
                 *g += wx * xj;
+            }
+        }
+    }
+
+    /// [`Stats::add`] of one row `x` to two sums (`stats`, with their values `y` and
+    /// weights `w`): the same sums, the row's columns walked once for both.
+    #[inline]
+    fn add_both(
+        stats: [&mut Stats; 2],
+        x: &[f64],
+        span: (usize, usize),
+        o: f64,
+        y: [f64; 2],
+        w: [f64; 2],
+    ) {
+        let [a, b] = stats;
+        let cols = 1 + a.bits;
+        assert_eq!(cols, 1 + b.bits);
+        for (s, (y, w)) in [(&mut *a, (y[0], w[0])), (&mut *b, (y[1], w[1]))] {
+            s.zz[0][0] += w;
+            s.zz[0][1] += w * o;
+            s.zz[1][1] += w * o * o;
+            s.zy[0] += w * y;
+            s.zy[1] += w * o * y;
+            s.yy += w * y * y;
+        }
+        let x = &x[..cols];
+        let (lo, hi) = (span.0.clamp(1, cols), span.1.clamp(1, cols));
+        let (axx, bxx) = (&mut a.xx[..cols * cols], &mut b.xx[..cols * cols]);
+        let [azx0, azx1] = &mut a.zx;
+        let [bzx0, bzx1] = &mut b.zx;
+        let (azx0, azx1, axy) = (&mut azx0[..cols], &mut azx1[..cols], &mut a.xy[..cols]);
+        let (bzx0, bzx1, bxy) = (&mut bzx0[..cols], &mut bzx1[..cols], &mut b.xy[..cols]);
+        for i in std::iter::once(0).chain(lo..hi) {
+            let xi = x[i];
+            let from = i.max(lo);
+            let xs = &x[from..hi];
+            let wx = w[0] * xi;
+            if wx != 0.0 {
+                azx0[i] += wx;
+                azx1[i] += wx * o;
+                axy[i] += wx * y[0];
+                let row = &mut axx[i * cols..(i + 1) * cols];
+                if i == 0 {
+                    row[0] += wx * xi;
+                }
+                for (g, xj) in row[from..hi].iter_mut().zip(xs) {
+                    *g += wx * xj;
+                }
+            }
+            let wx = w[1] * xi;
+            if wx != 0.0 {
+                bzx0[i] += wx;
+                bzx1[i] += wx * o;
+                bxy[i] += wx * y[1];
+                let row = &mut bxx[i * cols..(i + 1) * cols];
+                if i == 0 {
+                    row[0] += wx * xi;
+                }
+                for (g, xj) in row[from..hi].iter_mut().zip(xs) {
+                    *g += wx * xj;
+                }
             }
         }
     }
@@ -910,13 +1014,26 @@ impl Stats {
     /// `mask`; `None` for a fit whose white is darker than its black.
     fn fit(&self, mask: u64) -> Option<(f64, [f64; 2])> {
         // W = X b with b = [1, bits of mask].
-        let (sxx, sxy, bw) = match &self.nibbles {
+        let sums = match &self.nibbles {
             Some(t) => {
                 let (xx, xy, bw) = t.sums(mask);
                 (self.pxx[0] + xx, self.pxy[0] + xy, self.bx[0][0] + bw)
             }
             None => self.sums_bit_by_bit(mask),
         };
+        self.fit_sums(sums)
+    }
+
+    /// [`Stats::fit`]'s sums from the nibble tables `t` of `G` groups.
+    #[inline(always)]
+    fn table_sums<const G: usize>(&self, t: &Nibbles, mask: u64) -> (f64, f64, f64) {
+        let (xx, xy, bw) = t.sums_of::<G>(mask);
+        (self.pxx[0] + xx, self.pxy[0] + xy, self.bx[0][0] + bw)
+    }
+
+    /// [`Stats::fit`] from its sums `b^T P_xx b`, `P_xy . b` and `bx[0] . b`.
+    #[inline(always)]
+    fn fit_sums(&self, (sxx, sxy, bw): (f64, f64, f64)) -> Option<(f64, [f64; 2])> {
         if sxx <= 1e-12 || sxy <= 0.0 {
             return None;
         }
@@ -956,8 +1073,10 @@ impl Stats {
 }
 
 /// The ranking regression's row of the pixel at cell coordinates `q` for a blur of `s`
-/// cells, into `x` (`W0`: the quiet zone ring, then one column per data cell), and its
-/// outside `O`; `axes` is room for the two axes' CDFs, kept from pixel to pixel.
+/// cells, into `x` (`W0`: the quiet zone ring, then one column per data cell), its outside
+/// `O` and the columns `lo..hi` of the data cells that may be nonzero (every other data
+/// cell is beyond the blur's reach: 0); `axes` is room for the two axes' CDFs, kept from
+/// pixel to pixel.
 #[inline]
 fn design_row(
     x: &mut [f64],
@@ -966,22 +1085,37 @@ fn design_row(
     s: f64,
     n: usize,
     cells: usize,
-) -> f64 {
+) -> (f64, (usize, usize)) {
     let [ax, ay] = axes;
-    Axis::cdf_into(ax, q[0], s, cells);
-    Axis::cdf_into(ay, q[1], s, cells);
+    let reach_x = Axis::cdf_into(ax, q[0], s, cells);
+    let reach_y = Axis::cdf_into(ay, q[1], s, cells);
     // Boundary b is at index b + 1.
     let t = cells;
     let (qx, qy) = (ax[t + 2] - ax[0], ay[t + 2] - ay[0]);
     let (mx, my) = (ax[t + 1] - ax[1], ay[t + 1] - ay[1]);
     x[0] = qx * qy - mx * my;
-    for r in 0..n {
+    let mut dx = [0.0; MAX_CELLS];
+    for (c, d) in dx.iter_mut().enumerate().take(n) {
+        *d = ax[c + 3] - ax[c + 2];
+    }
+    for (r, row) in x[1..1 + n * n].chunks_exact_mut(n).enumerate() {
         let dy = ay[r + 3] - ay[r + 2];
-        for c in 0..n {
-            x[1 + r * n + c] = dy * (ax[c + 3] - ax[c + 2]);
+        for (v, d) in row.iter_mut().zip(&dx) {
+            *v = dy * d;
         }
     }
-    1.0 - qx * qy
+    // Data cell c lies between boundary indices c + 2 and c + 3: 0 unless the upper is
+    // from `first` on and the lower below `end`.
+    let cells_of = |(first, end): (usize, usize)| {
+        (first.saturating_sub(3).min(n), end.saturating_sub(2).min(n))
+    };
+    let ((c0, c1), (r0, r1)) = (cells_of(reach_x), cells_of(reach_y));
+    let span = if c0 < c1 && r0 < r1 {
+        (1 + r0 * n + c0, 1 + (r1 - 1) * n + c1)
+    } else {
+        (1, 1)
+    };
+    (1.0 - qx * qy, span)
 }
 
 /// Data cell `(r, c)` of a marker read with corner `k` as its top-left -> the cell of

@@ -21,6 +21,34 @@
 
 use crate::refine::{GrayView, linear_lut};
 
+/// `$body` with `$side` (a code's bits a side) bound to a constant where it is one of
+/// the dictionaries' (4 to 7): a per-pixel loop's inlined helpers then run over cells and
+/// boundaries of a known count, unrolled, and an axis is zeroed by a few stores.
+macro_rules! with_side {
+    ($n:expr, $side:ident => $body:expr) => {
+        match $n {
+            4 => {
+                let $side = 4;
+                $body
+            }
+            5 => {
+                let $side = 5;
+                $body
+            }
+            6 => {
+                let $side = 6;
+                $body
+            }
+            7 => {
+                let $side = 7;
+                $body
+            }
+            $side => $body,
+        }
+    };
+}
+pub(crate) use with_side;
+
 /// Most cells a side (7 x 7 data bits and the border).
 pub const MAX_CELLS: usize = 9;
 /// Boundaries on one axis: `-1..=cells + 1`.
@@ -103,7 +131,11 @@ impl Samples {
         };
         for y in y0 as usize..=y1 as usize {
             for x in x0 as usize..=x1 as usize {
-                let p = [x as f64 - origin[0], y as f64 - origin[1]];
+                // Through `i32` (exact here): `usize -> f64` is several instructions.
+                let p = [
+                    f64::from(x as i32) - origin[0],
+                    f64::from(y as i32) - origin[1],
+                ];
                 let q = to_cells.apply(p);
                 if (lo_c..=hi_c).contains(&q[0]) && (lo_c..=hi_c).contains(&q[1]) {
                     let code = usize::from(img.data[y * img.step + x]);
@@ -267,40 +299,42 @@ impl Axis {
         let reach = Axis::REACH_BLURS * s;
         let (first, end) = reach_range(x, reach, bounds);
         let table = normal_table();
-        for k in 0..bounds {
-            let (cdf, d_dx, d_ds) = if k < first {
-                (0.0, 0.0, 0.0)
-            } else if k >= end {
-                (1.0, 0.0, 0.0)
-            } else {
-                let z = (boundary_at(k) - x) * inv;
-                let (cdf, pdf) = normal_in(table, z);
-                (cdf, -pdf * inv, -pdf * z * inv)
-            };
+        // Below the reach 0, above it 1, no derivatives: the boundaries zeroed at once (a
+        // few stores where `cells` is a constant of the caller's, no test a boundary), the
+        // reach's computed, the ones above set.
+        self.cdf[..bounds].fill(0.0);
+        self.d_dx[..bounds].fill(0.0);
+        self.d_ds[..bounds].fill(0.0);
+        for k in first..end {
+            let z = (boundary_at(k) - x) * inv;
+            let (cdf, pdf) = normal_in(table, z);
             self.cdf[k] = cdf;
-            self.d_dx[k] = d_dx;
-            self.d_ds[k] = d_ds;
+            self.d_dx[k] = -pdf * inv;
+            self.d_ds[k] = -pdf * z * inv;
+        }
+        for c in &mut self.cdf[end..bounds] {
+            *c = 1.0;
         }
     }
 
     /// The CDF alone at the boundaries (what [`Axis::set`] writes as `cdf`) into `cdf`, for
-    /// sums that need no derivatives.
+    /// sums that need no derivatives; the indices `first..end` computed (0 below, 1
+    /// above).
     #[inline(always)]
-    pub fn cdf_into(cdf: &mut [f64; MAX_BOUNDS], x: f64, s: f64, cells: usize) {
+    pub fn cdf_into(cdf: &mut [f64; MAX_BOUNDS], x: f64, s: f64, cells: usize) -> (usize, usize) {
         let bounds = cells + 3;
         let inv = 1.0 / s;
         let reach = Axis::REACH_BLURS * s;
         let (first, end) = reach_range(x, reach, bounds);
         let table = normal_table();
-        for (k, c) in cdf.iter_mut().enumerate().take(bounds) {
-            *c = if k < first {
-                0.0
-            } else if k >= end {
-                1.0
-            } else {
-                normal_in(table, (boundary_at(k) - x) * inv).0
-            };
+        *cdf = [0.0; MAX_BOUNDS];
+        for (k, c) in cdf.iter_mut().enumerate().take(end).skip(first) {
+            *c = normal_in(table, (boundary_at(k) - x) * inv).0;
         }
+        for c in &mut cdf[end..bounds] {
+            *c = 1.0;
+        }
+        (first, end)
     }
 
     /// Blurred mass between boundaries `from` and `to` (cell coordinates, `-1..=cells+1`)
