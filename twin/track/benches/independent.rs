@@ -22,13 +22,15 @@
 //! every thread; on a machine shared with other work the wall clock includes waiting for a
 //! core, the CPU time does not), mean and max; each row also names the frame and robot of
 //! its worst heading (the same in every repeat: the tracker is deterministic) and the
-//! frame of its largest CPU time over the repeats. Prints tables; `cargo bench -p twin-track --bench
-//! independent`.
+//! frame of its largest CPU time over the repeats. After each table, a digest of every
+//! pose of each row: a change meant as a pure speedup must leave it unchanged. Prints
+//! tables; `cargo bench -p twin-track --bench independent`.
 
 #[allow(dead_code)]
 #[path = "../tests/common/opencv_frames.rs"]
 mod opencv_frames;
 
+use std::hash::{DefaultHasher, Hash, Hasher};
 use std::time::Instant;
 
 use opencv::aruco;
@@ -109,6 +111,9 @@ struct Run {
     worst_heading: (f64, u64, u32),
     /// The worst CPU time's frame.
     worst_cpu_frame: u64,
+    /// Every pose the row reported (id and the bits of x, y, heading), hashed: a change
+    /// that only speeds the tracker up leaves it as it was.
+    poses: DefaultHasher,
 }
 
 impl Run {
@@ -120,6 +125,15 @@ impl Run {
         self.stages.push(tracked.stage_time_s);
         self.cpu_s.push(cpu_s);
         self.full += usize::from(tracked.full_search);
+        for p in &tracked.poses {
+            (
+                p.id,
+                p.x_m.to_bits(),
+                p.y_m.to_bits(),
+                p.theta_rad.to_bits(),
+            )
+                .hash(&mut self.poses);
+        }
         let mut found = 0;
         for r in truth {
             if let Some(p) = tracked.pose(r.id) {
@@ -308,6 +322,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 run.worst_cpu_frame,
             );
         }
+        println!();
+        println!(
+            "Poses digest (every pose of the row, each repeat, hashed; the same for a pure speedup): {}",
+            runs.iter()
+                .map(|(_, run)| format!("{:016x}", run.poses.finish()))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
         println!();
         println!(
             "Stages (wall clock, ms per frame, mean / max): detect = OpenCV's searches, refine = following the prior and reading outlines"

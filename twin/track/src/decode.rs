@@ -643,6 +643,50 @@ struct Stats {
     nibbles: Option<Nibbles>,
 }
 
+/// One sum's column terms (`Z^T X`, `X^T y` and `X^T X`, over its `cols` columns), where
+/// [`Stats::add`] and [`Stats::add_both`] put a pixel's products.
+struct Columns<'a> {
+    cols: usize,
+    zx: [&'a mut [f64]; 2],
+    xy: &'a mut [f64],
+    xx: &'a mut [f64],
+}
+
+impl<'a> Columns<'a> {
+    fn of(stats: &'a mut Stats, cols: usize) -> Self {
+        let [zx0, zx1] = &mut stats.zx;
+        Self {
+            cols,
+            zx: [&mut zx0[..cols], &mut zx1[..cols]],
+            xy: &mut stats.xy[..cols],
+            xx: &mut stats.xx[..cols * cols],
+        }
+    }
+
+    /// Column `i`'s products with weight `wx` (the pixel's weight times `x[i]`): its
+    /// `Z^T X` (with the outside `o`) and `X^T y` (value `y`) entries, and row `i` of
+    /// `X^T X` over the columns `from..` of the row that `tail` holds (`x[from..hi]`),
+    /// plus `W0`'s own product `x[0]` when `i` is 0. A zero `wx` adds nothing.
+    #[inline(always)]
+    fn add(&mut self, x: &[f64], i: usize, (from, tail): (usize, &[f64]), wx: f64, o: f64, y: f64) {
+        if wx == 0.0 {
+            return;
+        }
+        let cols = self.cols;
+        self.zx[0][i] += wx;
+        self.zx[1][i] += wx * o;
+        self.xy[i] += wx * y;
+        let row = &mut self.xx[i * cols..(i + 1) * cols];
+        if i == 0 {
+            row[0] += wx * x[0];
+        }
+        // Slices of one length: the loop runs two columns an instruction.
+        for (g, xj) in row[from..from + tail.len()].iter_mut().zip(tail) {
+            *g += wx * xj;
+        }
+    }
+}
+
 /// Codes of at most this many bits are ranked by [`Nibbles`].
 const NIBBLE_BITS: usize = 16;
 const NIBBLES: usize = NIBBLE_BITS / 4;
@@ -876,34 +920,25 @@ impl Stats {
     #[inline]
     fn add(&mut self, x: &[f64], span: (usize, usize), o: f64, y: f64, w: f64) {
         let cols = 1 + self.bits;
+        self.add_z(o, y, w);
+        let x = &x[..cols];
+        let span = (span.0.clamp(1, cols), span.1.clamp(1, cols));
+        let mut sums = Columns::of(self, cols);
+        for i in std::iter::once(0).chain(span.0..span.1) {
+            let from = i.max(span.0);
+            sums.add(x, i, (from, &x[from..span.1]), w * x[i], o, y);
+        }
+    }
+
+    /// A pixel's terms of `Z^T Z`, `Z^T y` and `y^T y` (outside `o`, value `y`, weight `w`).
+    #[inline(always)]
+    fn add_z(&mut self, o: f64, y: f64, w: f64) {
         self.zz[0][0] += w;
         self.zz[0][1] += w * o;
         self.zz[1][1] += w * o * o;
         self.zy[0] += w * y;
         self.zy[1] += w * o * y;
         self.yy += w * y * y;
-        let x = &x[..cols];
-        let [zx0, zx1] = &mut self.zx;
-        let (zx0, zx1, xy) = (&mut zx0[..cols], &mut zx1[..cols], &mut self.xy[..cols]);
-        let (lo, hi) = (span.0.clamp(1, cols), span.1.clamp(1, cols));
-        for i in std::iter::once(0).chain(lo..hi) {
-            let wx = w * x[i];
-            if wx == 0.0 {
-                continue;
-            }
-            zx0[i] += wx;
-            zx1[i] += wx * o;
-            xy[i] += wx * y;
-            let row = &mut self.xx[i * cols..(i + 1) * cols];
-            if i == 0 {
-                row[0] += wx * x[0];
-            }
-            // Slices of one length: the loop runs two columns an instruction.
-            let from = i.max(lo);
-            for (g, xj) in row[from..hi].iter_mut().zip(&x[from..hi]) {
-                *g += wx * xj;
-            }
-        }
     }
 
     /// [`Stats::add`] of one row `x` to two sums (`stats`, with their values `y` and
@@ -920,51 +955,16 @@ impl Stats {
         let [a, b] = stats;
         let cols = 1 + a.bits;
         assert_eq!(cols, 1 + b.bits);
-        for (s, (y, w)) in [(&mut *a, (y[0], w[0])), (&mut *b, (y[1], w[1]))] {
-            s.zz[0][0] += w;
-            s.zz[0][1] += w * o;
-            s.zz[1][1] += w * o * o;
-            s.zy[0] += w * y;
-            s.zy[1] += w * o * y;
-            s.yy += w * y * y;
-        }
+        a.add_z(o, y[0], w[0]);
+        b.add_z(o, y[1], w[1]);
         let x = &x[..cols];
-        let (lo, hi) = (span.0.clamp(1, cols), span.1.clamp(1, cols));
-        let (axx, bxx) = (&mut a.xx[..cols * cols], &mut b.xx[..cols * cols]);
-        let [azx0, azx1] = &mut a.zx;
-        let [bzx0, bzx1] = &mut b.zx;
-        let (azx0, azx1, axy) = (&mut azx0[..cols], &mut azx1[..cols], &mut a.xy[..cols]);
-        let (bzx0, bzx1, bxy) = (&mut bzx0[..cols], &mut bzx1[..cols], &mut b.xy[..cols]);
-        for i in std::iter::once(0).chain(lo..hi) {
-            let xi = x[i];
-            let from = i.max(lo);
-            let xs = &x[from..hi];
-            let wx = w[0] * xi;
-            if wx != 0.0 {
-                azx0[i] += wx;
-                azx1[i] += wx * o;
-                axy[i] += wx * y[0];
-                let row = &mut axx[i * cols..(i + 1) * cols];
-                if i == 0 {
-                    row[0] += wx * xi;
-                }
-                for (g, xj) in row[from..hi].iter_mut().zip(xs) {
-                    *g += wx * xj;
-                }
-            }
-            let wx = w[1] * xi;
-            if wx != 0.0 {
-                bzx0[i] += wx;
-                bzx1[i] += wx * o;
-                bxy[i] += wx * y[1];
-                let row = &mut bxx[i * cols..(i + 1) * cols];
-                if i == 0 {
-                    row[0] += wx * xi;
-                }
-                for (g, xj) in row[from..hi].iter_mut().zip(xs) {
-                    *g += wx * xj;
-                }
-            }
+        let span = (span.0.clamp(1, cols), span.1.clamp(1, cols));
+        let (mut a, mut b) = (Columns::of(a, cols), Columns::of(b, cols));
+        for i in std::iter::once(0).chain(span.0..span.1) {
+            let from = i.max(span.0);
+            let tail = (from, &x[from..span.1]);
+            a.add(x, i, tail, w[0] * x[i], o, y[0]);
+            b.add(x, i, tail, w[1] * x[i], o, y[1]);
         }
     }
 
